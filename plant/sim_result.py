@@ -1,0 +1,86 @@
+"""The table an offline run returns, and its Parquet form.
+
+Columns: ``time`` [s] and one column per channel, named as in DESIGN.md
+(:data:`plant.layout.CHANNELS`). The Parquet file's metadata carries the units,
+the scenario, the road and the run summary, so a file alone says what it holds.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from plant.atomic_io import atomic_path
+from plant.layout import CORNERS, UNITS
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Channels of one run, sampled at the output rate (``time`` first)."""
+
+    columns: dict[str, np.ndarray] = field(repr=False)
+    metadata: dict[str, object] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __len__(self) -> int:
+        return int(self.columns["time"].size)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.columns)
+
+    def window(self, t_start_s: float, t_end_s: float | None = None) -> SimResult:
+        """Rows with t_start <= time < t_end (e.g. to drop the thesis's first 10 s)."""
+        t = self.columns["time"]
+        keep = t >= t_start_s - 1e-9
+        if t_end_s is not None:
+            keep &= t < t_end_s - 1e-9
+        return SimResult({k: v[keep] for k, v in self.columns.items()}, dict(self.metadata))
+
+    def summary(self) -> dict[str, float]:
+        """Headline figures of the run: comfort signal, wheel loads, travel, contact."""
+        az = self.columns["az_cog"]
+        s: dict[str, float] = {
+            "duration_s": float(self.columns["time"][-1]) if len(self) else 0.0,
+            "az_cog_rms_mps2": float(np.sqrt(np.mean(az**2))),
+            "az_cog_min_mps2": float(az.min()),
+            "az_cog_max_mps2": float(az.max()),
+            "mean_speed_kmh": float(np.mean(self.columns["vehicle_speed"]) * 3.6),
+        }
+        for c in CORNERS:
+            fz = self.columns[f"tyre_force_{c}"]
+            s[f"tyre_force_mean_{c}_n"] = float(fz.mean())
+            s[f"tyre_load_variation_{c}"] = float(fz.std() / fz.mean()) if fz.mean() > 0 else float("nan")
+            s[f"susp_travel_peak_{c}_m"] = float(np.max(np.abs(self.columns[f"susp_travel_{c}"])))
+            s[f"airborne_fraction_{c}"] = float(1.0 - self.columns[f"tyre_contact_{c}"].mean())
+        return s
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write the table atomically; metadata (JSON) holds units, scenario and summary."""
+        table = pa.table({k: pa.array(np.asarray(v, dtype=np.float64)) for k, v in self.columns.items()})
+        meta = {
+            "units": {k: UNITS.get(k, "") for k in self.columns},
+            "run": self.metadata,
+            "summary": self.summary() if len(self) else {},
+        }
+        table = table.replace_schema_metadata({b"plant": json.dumps(meta, default=str).encode()})
+        dest = Path(path)
+        with atomic_path(dest) as tmp:
+            pq.write_table(table, tmp)
+        return dest
+
+
+def read_parquet(path: str | Path) -> SimResult:
+    """Read a table written by :meth:`SimResult.to_parquet`."""
+    table = pq.read_table(path)
+    raw = (table.schema.metadata or {}).get(b"plant")
+    meta = json.loads(raw) if raw else {}
+    cols = {name: table.column(name).to_numpy() for name in table.column_names}
+    return SimResult(cols, meta.get("run", {}))

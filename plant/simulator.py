@@ -1,0 +1,176 @@
+"""The simulator: offline runs that return a table, and a closed-loop step API.
+
+``Simulator.run()`` integrates a whole scenario and returns a
+:class:`~plant.sim_result.SimResult`. ``Simulator.step(currents)`` advances one
+output period (10 ms at 100 Hz) with the given damper currents and returns the
+sensor and truth values at its end: this is what the plant's CAN node and an
+in-process ECU loop call. Both paths run the same numba kernel, so the same
+inputs give bit-identical outputs, whether in one call or in many.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from plant import layout as L
+from plant.errors import ScenarioError
+from plant.kernel import ROAD_GRID, ROAD_POSTS, integrate
+from plant.param_pack import pack_parameters
+from plant.road_grid import RoadGrid
+from plant.scenario import PostRigInput, Scenario, SimConfig
+from plant.sensor_errors import SensorErrors
+from plant.sim_result import SimResult
+from plant.tyre_envelope import effective_road
+from plant.vehicle_params import VehicleParams
+
+_ROAD_MARGIN_M = 1.0
+
+
+class Simulator:
+    """A vehicle on a road (or a four-post rig) under one scenario."""
+
+    def __init__(self, road: RoadGrid | PostRigInput, scenario: Scenario | None = None,
+                 vehicle: VehicleParams | None = None, config: SimConfig | None = None,
+                 sensor_errors: SensorErrors | None = None) -> None:
+        self.road = road
+        self.scenario = scenario or Scenario()
+        self.vehicle = vehicle or VehicleParams()
+        self.vehicle.validate()
+        self.config = config or SimConfig()
+        self.sensor_errors = sensor_errors
+        sc = self.scenario
+        if isinstance(road, PostRigInput):
+            if sc.speed_kmh != 0:
+                raise ScenarioError("a four-post rig holds the car still: use speed 0")
+            self._road_mode = ROAD_POSTS
+            self._zg = np.zeros((2, 2))
+            self._sg = np.zeros((2, 2))
+            self._geo = np.array([0.0, 1.0, 0.0, 1.0])
+        else:
+            self._road_mode = ROAD_GRID
+            self._check_road_length(road)
+            vp = self.vehicle
+            self._zg, self._sg = effective_road(road, vp.cam_half_length_m, vp.wheel_radius_m, vp.cam_spacing_m)
+            self._geo = np.array([road.x0_m, road.dx_m, road.y0_m, road.dy_m])
+        self._P, self._C = pack_parameters(
+            self.vehicle, passive=sc.damper_mode == "passive", target_speed_mps=sc.speed_mps,
+            drive_on=sc.speed_kmh > 0, kp_per_s=sc.speed_controller.kp_per_s,
+            ki_per_s2=sc.speed_controller.ki_per_s2)
+        self.fail_safe_current_a = self.vehicle.damper.current_for_coefficient(self.vehicle.damping_front_nspm, False)
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def _check_road_length(self, road: RoadGrid) -> None:
+        sc, vp = self.scenario, self.vehicle
+        needed = sc.start_x_m + vp.wheelbase_m + sc.speed_mps * sc.duration_s * 1.02 + _ROAD_MARGIN_M
+        if sc.start_x_m < road.x0_m:
+            raise ScenarioError(f"road '{road.name}' starts at x = {road.x0_m:g} m, after the car's start position")
+        if needed > road.x_end_m:
+            raise ScenarioError(
+                f"road '{road.name}' ends at {road.x_end_m:.1f} m but {sc.duration_s:g} s at {sc.speed_kmh:g} km/h "
+                f"needs {needed:.1f} m: shorten the duration or use a longer road")
+
+    def initial_state(self) -> np.ndarray:
+        """Ride height, at the target speed, wheels rolling freely, valves at the initial current."""
+        vp, sc = self.vehicle, self.scenario
+        x = np.zeros(L.N_STATE)
+        x[L.S_X] = sc.start_x_m + vp.cog_to_rear_m
+        x[L.S_U] = sc.speed_mps
+        defl0 = self._C[L.C_DEFL0]
+        x[L.S_OM:L.S_OM + 4] = sc.speed_mps / (vp.wheel_radius_m - defl0 / 3.0)
+        i0 = self.fail_safe_current_a if sc.initial_current_a is None else sc.initial_current_a
+        x[L.S_I:L.S_I + 4] = i0
+        return x
+
+    def reset(self, state: np.ndarray | None = None) -> None:
+        """Back to t = 0 (or to a given state at t = 0)."""
+        self.state = self.initial_state() if state is None else np.array(state, dtype=np.float64)
+        self.time_s = 0.0
+        self._step_index = 0
+        self.contact_losses = np.zeros(4, dtype=np.int64)
+        self._icmd = self.state[L.S_I:L.S_I + 4].copy()
+        self._rng = self.sensor_errors.generator() if self.sensor_errors else None
+
+    # ------------------------------------------------------------------ inputs
+    def _inputs(self, first_step: int, n_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = (first_step + np.arange(n_steps + 1)) * self.config.dt_internal_s
+        steer, rate = self.scenario.steering.angle_and_rate(t)
+        if self._road_mode == ROAD_POSTS:
+            assert isinstance(self.road, PostRigInput)
+            posts = self.road.sample(t)
+        else:
+            posts = np.zeros((4, n_steps + 1))
+        return steer, rate, posts
+
+    def _advance(self, n_out: int, currents_a: np.ndarray) -> np.ndarray:
+        n_sub = self.config.substeps
+        steer, rate, posts = self._inputs(self._step_index, n_out * n_sub)
+        out = np.empty((n_out, L.N_CHANNEL))
+        integrate(self.state, self._P, self._C, self._zg, self._sg, self._geo, self._road_mode, posts, steer, rate,
+                  currents_a, self.config.dt_internal_s, n_sub, out, self.contact_losses)
+        self._step_index += n_out * n_sub
+        self.time_s = self._step_index * self.config.dt_internal_s
+        if self.sensor_errors is not None and self._rng is not None:
+            self.sensor_errors.apply(out, self._rng)
+        return out
+
+    def _currents(self, currents_a: Sequence[float] | np.ndarray | None) -> np.ndarray:
+        if currents_a is None:
+            return self._icmd
+        c = np.asarray(currents_a, dtype=np.float64)
+        if c.shape != (4,) or not np.all(np.isfinite(c)):
+            raise ScenarioError(f"damper currents must be four finite numbers (FL, FR, RL, RR), got {currents_a!r}")
+        dm = self.vehicle.damper
+        self._icmd = np.clip(c, dm.current_min_a, dm.current_max_a)
+        return self._icmd
+
+    # ------------------------------------------------------------------ API
+    def step(self, currents_a: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
+        """Advance one output period with these valve currents [A] (held from before if None).
+
+        Returns one row of :data:`plant.layout.CHANNELS` at the end of the period
+        (index it with ``plant.layout.CH``). Currents outside the damper's range are
+        clamped: the valve driver cannot deliver more. In passive mode they are ignored.
+        """
+        return self._advance(1, self._currents(currents_a))[0]
+
+    def run(self, progress: bool = False, chunk_s: float = 1.0) -> SimResult:
+        """Integrate the whole scenario from t = 0 and return the table."""
+        self.reset()
+        n_total = round(self.scenario.duration_s * self.config.output_rate_hz)
+        chunk = max(1, round(chunk_s * self.config.output_rate_hz))
+        rows = []
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=round(self.scenario.duration_s, 2), unit="s", desc="simulating", leave=False)
+        try:
+            done = 0
+            while done < n_total:
+                n = min(chunk, n_total - done)
+                rows.append(self._advance(n, self._icmd))
+                done += n
+                if bar is not None:
+                    bar.update(n / self.config.output_rate_hz)
+        finally:
+            if bar is not None:
+                bar.close()
+        data = np.concatenate(rows) if rows else np.empty((0, L.N_CHANNEL))
+        time = (np.arange(1, n_total + 1)) * self.config.dt_output_s
+        columns = {"time": time, **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
+        return SimResult(columns, self.describe())
+
+    def describe(self) -> dict[str, object]:
+        """What this run is (goes into result metadata)."""
+        sc = self.scenario
+        return {
+            "road": getattr(self.road, "name", "post-rig"),
+            "road_description": getattr(self.road, "description", ""),
+            "speed_kmh": sc.speed_kmh, "duration_s": sc.duration_s, "steering": sc.steering.kind,
+            "damper_mode": sc.damper_mode, "internal_rate_hz": self.config.internal_rate_hz,
+            "output_rate_hz": self.config.output_rate_hz,
+            "contact_losses": [int(v) for v in self.contact_losses],
+            "lead_in_m": getattr(self.road, "lead_in_m", 0.0),
+        }

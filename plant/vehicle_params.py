@@ -1,0 +1,227 @@
+"""Vehicle parameters: Table 2.1 of the thesis by default, every other value sourced.
+
+The thesis gives eight numbers (Table 2.1); a 14-degree-of-freedom model needs
+more. Each additional default below is an estimate for a mid-size SUV, chosen
+inside the ranges of ``shared/REFERENCES.md`` ("Typical SUV parameters beyond
+Table 2.1") and documented field by field, so that nobody mistakes an estimate
+for a thesis value. With these defaults the body modes fall at 1.05 Hz (front)
+and 1.39 Hz (rear), wheel hop at 12.2 Hz, and the corner damping ratios are
+0.34 / 0.46, as the reference expects.
+
+Parameters load from a TOML file (``[vehicle]`` table, field names as below) and
+are validated on load: a negative mass, a NaN or an unknown key is a one-line
+:class:`~plant.errors.ParameterError`.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+from plant.damper import DamperMap
+from plant.errors import ParameterError
+
+G_MPS2 = 9.80665
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Full-vehicle parameters (SI units: kg, m, N/m, N s/m, kg m^2, rad)."""
+
+    # --- Table 2.1 of the thesis ---
+    mass_kg: float = 1963.3
+    """Overall vehicle mass, sprung plus unsprung (Table 2.1)."""
+    wheelbase_m: float = 2.662
+    """Wheelbase (Table 2.1)."""
+    cog_to_front_m: float = 1.093
+    """Whole-vehicle CoG to front axle (Table 2.1)."""
+    spring_front_npm: float = 25_000.0
+    """Front spring rate at the wheel (Table 2.1)."""
+    spring_rear_npm: float = 30_000.0
+    """Rear spring rate at the wheel (Table 2.1)."""
+    damping_front_nspm: float = 2500.0
+    """Front passive damping at the wheel (Table 2.1): the reference system."""
+    damping_rear_nspm: float = 3000.0
+    """Rear passive damping at the wheel (Table 2.1): the reference system."""
+
+    # --- estimates (REFERENCES.md, typical SUV) ---
+    unsprung_front_kg: float = 50.0
+    """Unsprung mass per front corner; middle of the 45-55 kg SUV range."""
+    unsprung_rear_kg: float = 50.0
+    """Unsprung mass per rear corner; middle of the 45-55 kg SUV range."""
+    tyre_stiffness_npm: float = 270_000.0
+    """Tyre vertical stiffness; middle of 250-300 kN/m, gives wheel hop near 12 Hz."""
+    tyre_damping_nspm: float = 100.0
+    """Tyre vertical damping; small (rubber hysteresis), a common 14-DOF choice."""
+    track_front_m: float = 1.62
+    """Front track; 1.60-1.65 m SUV range."""
+    track_rear_m: float = 1.62
+    """Rear track; 1.60-1.65 m SUV range."""
+    cog_height_m: float = 0.70
+    """Sprung-mass CoG height above ground; typical SUV (0.65-0.75 m)."""
+    pitch_inertia_kgm2: float = 3000.0
+    """Sprung-mass pitch inertia; about m_s a_s b_s (= 3000 kg m^2 here, REFERENCES)."""
+    roll_inertia_kgm2: float = 800.0
+    """Sprung-mass roll inertia; middle of 700-900 kg m^2."""
+    yaw_inertia_kgm2: float = 3800.0
+    """Whole-vehicle yaw inertia; about m (a^2 + b^2) / 2 for this mass and wheelbase."""
+    wheel_radius_m: float = 0.36
+    """Unloaded tyre radius; a 255/55 R18 SUV tyre."""
+    wheel_inertia_kgm2: float = 1.2
+    """Spin inertia of wheel, tyre, hub and brake disc."""
+    steering_ratio: float = 16.0
+    """Steering-wheel angle over road-wheel angle; typical SUV rack."""
+    drive_split_front: float = 0.5
+    """Share of drive torque on the front axle (all-wheel drive SUV)."""
+
+    # --- tyre force model (simplified Magic Formula with relaxation) ---
+    road_friction: float = 1.0
+    """Peak friction coefficient of a dry road."""
+    long_slip_stiffness_per_load: float = 20.0
+    """Longitudinal slip stiffness over load, dFx/dkappa / Fz (passenger tyres 15-25)."""
+    cornering_stiffness_per_load: float = 14.0
+    """Cornering stiffness over load, dFy/dalpha / Fz [1/rad] (passenger tyres 10-18)."""
+    long_shape_factor: float = 1.65
+    """Magic Formula C for Fx (Pacejka's typical value)."""
+    lat_shape_factor: float = 1.3
+    """Magic Formula C for Fy (Pacejka's typical value)."""
+    long_relaxation_m: float = 0.15
+    """Longitudinal relaxation length; passenger tyres 0.1-0.3 m."""
+    lat_relaxation_m: float = 0.40
+    """Lateral relaxation length; passenger tyres 0.3-0.6 m."""
+    rolling_resistance: float = 0.012
+    """Rolling resistance coefficient on asphalt."""
+    drag_area_m2: float = 1.06
+    """Drag coefficient times frontal area (0.38 x 2.8 m^2)."""
+    air_density_kgpm3: float = 1.2
+
+    # --- tyre enveloping (tandem cam after Schmeitz / Pacejka ch. 10) ---
+    cam_half_length_m: float = 0.36
+    """Half length of each cam; circular cams of the tyre radius (ellipse a_e = b_e = r0)."""
+    cam_spacing_m: float = 0.18
+    """Distance between the two cams; 0.8 x the nominal contact length (0.226 m)."""
+
+    # --- suspension travel and bump stops ---
+    bump_clearance_m: float = 0.080
+    """Compression travel from ride height to bump-stop contact."""
+    rebound_clearance_m: float = 0.100
+    """Extension travel from ride height to rebound-stop contact."""
+    bump_stop_npm: float = 200_000.0
+    """Linear rate of the bump and rebound stops."""
+    bump_stop_cubic_npm3: float = 5.0e8
+    """Cubic progression of the stops [N/m^3]: they stiffen as they compress."""
+
+    damper: DamperMap = DamperMap()
+    """Semi-active damper map (force-velocity-current) and valve lag."""
+
+    # --- derived quantities ---
+    @property
+    def cog_to_rear_m(self) -> float:
+        """Whole-vehicle CoG to rear axle (1.569 m for Table 2.1)."""
+        return self.wheelbase_m - self.cog_to_front_m
+
+    @property
+    def unsprung_total_kg(self) -> float:
+        return 2.0 * (self.unsprung_front_kg + self.unsprung_rear_kg)
+
+    @property
+    def sprung_mass_kg(self) -> float:
+        return self.mass_kg - self.unsprung_total_kg
+
+    @property
+    def sprung_cog_to_front_m(self) -> float:
+        """Sprung-mass CoG to front axle: the whole CoG less the unsprung masses at the axles."""
+        return (self.mass_kg * self.cog_to_front_m - 2.0 * self.unsprung_rear_kg * self.wheelbase_m) / self.sprung_mass_kg
+
+    @property
+    def sprung_cog_to_rear_m(self) -> float:
+        return self.wheelbase_m - self.sprung_cog_to_front_m
+
+    def static_spring_loads_n(self) -> tuple[float, float, float, float]:
+        """Suspension preloads FL, FR, RL, RR that hold the sprung mass in equilibrium."""
+        ms_g = self.sprung_mass_kg * G_MPS2
+        front = ms_g * self.sprung_cog_to_rear_m / self.wheelbase_m / 2.0
+        rear = ms_g * self.sprung_cog_to_front_m / self.wheelbase_m / 2.0
+        return front, front, rear, rear
+
+    def static_tyre_loads_n(self) -> tuple[float, float, float, float]:
+        """Static wheel loads FL, FR, RL, RR (they sum to m g and split b/L : a/L)."""
+        s = self.static_spring_loads_n()
+        uf = self.unsprung_front_kg * G_MPS2
+        ur = self.unsprung_rear_kg * G_MPS2
+        return s[0] + uf, s[1] + uf, s[2] + ur, s[3] + ur
+
+    def with_changes(self, **changes: object) -> VehicleParams:
+        """A copy with some fields replaced (validated like a loaded file)."""
+        p = replace(self, **changes)
+        p.validate()
+        return p
+
+    def validate(self) -> None:
+        """Raise ParameterError for any non-finite, non-positive or inconsistent value."""
+        may_be_zero = {"tyre_damping_nspm", "damping_front_nspm", "damping_rear_nspm", "drive_split_front",
+                       "rolling_resistance", "drag_area_m2", "air_density_kgpm3", "bump_stop_cubic_npm3",
+                       "cog_height_m"}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, DamperMap):
+                value.validate()
+                continue
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+                raise ParameterError(f"vehicle parameter '{f.name}' must be a finite number, got {value!r}")
+            if value < 0 or (value == 0 and f.name not in may_be_zero):
+                raise ParameterError(f"vehicle parameter '{f.name}' must be positive, got {value!r}")
+        if not 0 < self.cog_to_front_m < self.wheelbase_m:
+            raise ParameterError(
+                f"vehicle parameter 'cog_to_front_m' ({self.cog_to_front_m}) must lie inside the wheelbase "
+                f"({self.wheelbase_m})"
+            )
+        if self.sprung_mass_kg <= 0:
+            raise ParameterError("vehicle parameters: unsprung masses exceed the overall mass")
+        if not 0 < self.sprung_cog_to_front_m < self.wheelbase_m:
+            raise ParameterError("vehicle parameters: the sprung-mass CoG falls outside the wheelbase")
+        if self.drive_split_front > 1:
+            raise ParameterError(f"vehicle parameter 'drive_split_front' must be within 0..1, got {self.drive_split_front}")
+
+
+def load_vehicle_params(path: str | Path) -> VehicleParams:
+    """Read a TOML file with a ``[vehicle]`` table (and optional ``[vehicle.damper]``).
+
+    Keys not given keep their defaults; an unknown key is an error (a typo must
+    not silently fall back to a default).
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            doc = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from None
+    table = doc.get("vehicle", doc)
+    if not isinstance(table, dict):
+        raise ParameterError(f"{path}: [vehicle] must be a table")
+    known = {f.name for f in fields(VehicleParams)}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ParameterError(f"{path}: unknown vehicle parameter(s) {', '.join(unknown)}; see plant/data/vehicle.toml")
+    values = dict(table)
+    if "damper" in values:
+        if not isinstance(values["damper"], dict):
+            raise ParameterError(f"{path}: [vehicle.damper] must be a table")
+        try:
+            values["damper"] = DamperMap.from_mapping(values["damper"])
+        except ParameterError as exc:
+            raise ParameterError(f"{path}: {exc}") from None
+    try:
+        params = VehicleParams(**values)
+        params.validate()
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    except TypeError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    return params
