@@ -76,10 +76,13 @@ class Steering:
 
 @dataclass(frozen=True)
 class SpeedController:
-    """PI speed holder: drive force = m (kp e + ki integral(e)) + rolling resistance + drag."""
+    """PI speed holder: drive force = m (kp e + ki integral(e)) + rolling resistance + drag.
 
-    kp_per_s: float = 1.0
-    ki_per_s2: float = 0.2
+    The defaults give a critically damped speed loop (natural frequency 1 rad/s).
+    """
+
+    kp_per_s: float = 2.0
+    ki_per_s2: float = 1.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.kp_per_s) and math.isfinite(self.ki_per_s2)) or self.kp_per_s < 0 \

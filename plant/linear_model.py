@@ -133,7 +133,8 @@ def mechanical_energy_j(state: np.ndarray, vp: VehicleParams) -> float:
     zud = state[L.S_ZUD:L.S_ZUD + 4]
     ms = vp.sprung_mass_kg
     kinetic = 0.5 * (ms * w**2 + vp.roll_inertia_kgm2 * p**2 + vp.pitch_inertia_kgm2 * q**2 + np.sum(mu * zud**2))
-    kinetic += 0.5 * vp.mass_kg * (state[L.S_U] ** 2 + state[L.S_V] ** 2) + 0.5 * vp.yaw_inertia_kgm2 * state[L.S_R] ** 2
+    kinetic += 0.5 * vp.mass_kg * (state[L.S_U] ** 2 + state[L.S_V] ** 2)
+    kinetic += 0.5 * vp.yaw_inertia_kgm2 * state[L.S_R] ** 2
     kinetic += 0.5 * vp.wheel_inertia_kgm2 * np.sum(state[L.S_OM:L.S_OM + 4] ** 2)
     d = zu - (z + y * phi - xs * th)
     springs = np.sum(pre * d + 0.5 * ks * d**2)

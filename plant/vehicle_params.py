@@ -133,7 +133,8 @@ class VehicleParams:
     @property
     def sprung_cog_to_front_m(self) -> float:
         """Sprung-mass CoG to front axle: the whole CoG less the unsprung masses at the axles."""
-        return (self.mass_kg * self.cog_to_front_m - 2.0 * self.unsprung_rear_kg * self.wheelbase_m) / self.sprung_mass_kg
+        moment = self.mass_kg * self.cog_to_front_m - 2.0 * self.unsprung_rear_kg * self.wheelbase_m
+        return moment / self.sprung_mass_kg
 
     @property
     def sprung_cog_to_rear_m(self) -> float:
@@ -183,7 +184,8 @@ class VehicleParams:
         if not 0 < self.sprung_cog_to_front_m < self.wheelbase_m:
             raise ParameterError("vehicle parameters: the sprung-mass CoG falls outside the wheelbase")
         if self.drive_split_front > 1:
-            raise ParameterError(f"vehicle parameter 'drive_split_front' must be within 0..1, got {self.drive_split_front}")
+            raise ParameterError(
+                f"vehicle parameter 'drive_split_front' must be within 0..1, got {self.drive_split_front}")
 
 
 def load_vehicle_params(path: str | Path) -> VehicleParams:

@@ -1,0 +1,34 @@
+# The README's two commands: `make demo` and `make test`. Both work from a fresh
+# clone with only Python 3.11+ and make: they create .venv and install what is needed.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+OUT    ?= out
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/plant simulate --road cleats --speed 20 --duration 30 --out $(OUT)/demo/cleats_20kmh.parquet \
+		--plot $(OUT)/demo/cleats_20kmh.png
+	$(BIN)/plant roads plot cleats --out $(OUT)/demo/road_cleats.png
+	$(BIN)/rig matrix --out $(OUT)/demo/matrix
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/plant_speed.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .ruff_cache

@@ -1,0 +1,185 @@
+"""The ``plant`` command: simulate the vehicle on a road, export and plot roads.
+
+    plant simulate --road cleats --speed 20 --duration 30 --out run.parquet
+    plant roads export parallel --out parallel.crg
+    plant roads plot fatigue --out fatigue.png
+    plant params > vehicle.toml
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import fields
+
+from plant.cli_common import OneLineArgumentParser, run_cli
+from plant.driver import Steering
+from plant.errors import PlantError
+from plant.roads import ROAD_NAMES, make_road
+from plant.scenario import Scenario, SimConfig
+from plant.simulator import Simulator
+from plant.vehicle_params import VehicleParams, load_vehicle_params
+
+_ROAD_HELP = f"road name ({', '.join(ROAD_NAMES)}) or a path to an OpenCRG .crg file"
+_ROAD_MARGIN_M = 20.0
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
+
+
+def _speed(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of km/h") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"speed must be >= 0 km/h, got {text}")
+    return v
+
+
+def _road_length(speed_kmh: float, duration_s: float, vehicle: VehicleParams) -> float:
+    """Enough road for the run: start, car, distance driven, a margin."""
+    return 1.0 + vehicle.wheelbase_m + speed_kmh / 3.6 * duration_s * 1.02 + _ROAD_MARGIN_M
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
+    steering = Steering(kind=args.steer, amplitude_deg=args.steer_amplitude, frequency_hz=args.steer_frequency)
+    scenario = Scenario(speed_kmh=args.speed, duration_s=args.duration, steering=steering,
+                        damper_mode=args.damper, initial_current_a=args.current)
+    config = SimConfig(output_rate_hz=args.rate)
+    road = make_road(args.road, length_m=_road_length(args.speed, args.duration, vehicle), seed=args.seed)
+    sim = Simulator(road, scenario, vehicle=vehicle, config=config)
+    result = sim.run(progress=not args.quiet and sys.stderr.isatty())
+    result.to_parquet(args.out)
+    if args.plot:
+        from plant.sim_plot import plot_run
+        plot_run(result, args.plot)
+    if not args.quiet:
+        _print_summary(result.summary(), road.name, args)
+        print(f"wrote {args.out} ({len(result)} rows x {len(result.names)} columns)"
+              + (f" and {args.plot}" if args.plot else ""))
+    return 0
+
+
+def _print_summary(summary: dict[str, float], road_name: str, args: argparse.Namespace) -> None:
+    print(f"{road_name} at {args.speed:g} km/h for {args.duration:g} s, {args.damper} dampers")
+    print(f"  az_cog   RMS {summary['az_cog_rms_mps2']:.3f} m/s^2   min {summary['az_cog_min_mps2']:.2f}   "
+          f"max {summary['az_cog_max_mps2']:.2f}")
+    print(f"  speed    mean {summary['mean_speed_kmh']:.2f} km/h")
+    print("  corner   mean load [N]   load variation   peak travel [mm]   airborne")
+    for c in ("fl", "fr", "rl", "rr"):
+        print(f"  {c.upper():6s}   {summary[f'tyre_force_mean_{c}_n']:13.0f}   "
+              f"{summary[f'tyre_load_variation_{c}']:14.3f}   {1000 * summary[f'susp_travel_peak_{c}_m']:16.1f}   "
+              f"{100 * summary[f'airborne_fraction_{c}']:7.1f} %")
+
+
+def _cmd_roads_list(_args: argparse.Namespace) -> int:
+    for name in ROAD_NAMES:
+        road = make_road(name, length_m=60.0)
+        print(f"{name:12s} {road.description}")
+    return 0
+
+
+def _cmd_roads_export(args: argparse.Namespace) -> int:
+    from plant.roads_crg import write_crg
+    road = make_road(args.road, length_m=args.length, seed=args.seed)
+    write_crg(road, args.out)
+    print(f"wrote {args.out}: {road.name}, {road.length_m:.1f} m x {road.dy_m * (road.ny - 1):.2f} m, "
+          f"grid {road.dx_m:g} x {road.dy_m:g} m")
+    return 0
+
+
+def _cmd_roads_plot(args: argparse.Namespace) -> int:
+    from plant.roads_plot import plot_height_map
+    road = make_road(args.road, length_m=args.length, seed=args.seed)
+    x_range = (args.x_from, args.x_to) if args.x_from is not None and args.x_to is not None else None
+    if x_range is not None and not x_range[0] < x_range[1]:
+        raise PlantError(f"--from ({args.x_from}) must be less than --to ({args.x_to})")
+    plot_height_map(road, args.out, x_range_m=x_range)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_params(_args: argparse.Namespace) -> int:
+    vp = VehicleParams()
+    print("# Vehicle parameters (SI units). Table 2.1 of the thesis plus documented estimates;")
+    print("# see plant/vehicle_params.py for the source of each value. Load with --params FILE.")
+    print("[vehicle]")
+    for f in fields(vp):
+        if f.name != "damper":
+            print(f"{f.name} = {getattr(vp, f.name)!r}")
+    print("\n[vehicle.damper]")
+    for f in fields(vp.damper):
+        print(f"{f.name} = {getattr(vp.damper, f.name)!r}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineArgumentParser(prog="plant", description="Full-vehicle ride-and-handling plant: simulate the "
+                                   "14-DOF vehicle on test roads, export and plot roads.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
+
+    sim = sub.add_parser("simulate", help="run one scenario and write its channels to Parquet",
+                         description="Run one scenario offline (1 kHz RK4 inside, sensors at --rate) and write a "
+                         "Parquet table: a 'time' column and one column per channel (DESIGN.md names).")
+    sim.add_argument("--road", required=True, help=_ROAD_HELP)
+    sim.add_argument("--speed", type=_speed, required=True, help="target speed [km/h]; the driver holds it")
+    sim.add_argument("--duration", type=_positive_float, default=30.0, help="simulated time [s] (default 30)")
+    sim.add_argument("--out", required=True, help="output Parquet file")
+    sim.add_argument("--params", help="vehicle parameter TOML file (see 'plant params')")
+    sim.add_argument("--steer", choices=("straight", "sine"), default="straight",
+                     help="steering programme (default straight)")
+    sim.add_argument("--steer-amplitude", type=float, default=15.0, help="sine amplitude at the wheel [deg]")
+    sim.add_argument("--steer-frequency", type=_positive_float, default=0.5, help="sine frequency [Hz]")
+    sim.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
+                     help="passive = Table 2.1 linear damping (default); semi-active = current-controlled map")
+    sim.add_argument("--current", type=_positive_float, default=None,
+                     help="semi-active: constant valve current [A] (default: fail-safe, passive-equivalent)")
+    sim.add_argument("--rate", type=_positive_float, default=100.0, help="sensor output rate [Hz] (default 100)")
+    sim.add_argument("--seed", type=int, default=None, help="seed of random roads (fatigue, iso8608-*)")
+    sim.add_argument("--plot", help="also write a time plot (PNG)")
+    sim.add_argument("--quiet", action="store_true", help="print nothing on success")
+    sim.set_defaults(func=_cmd_simulate)
+
+    roads = sub.add_parser("roads", help="list, export (OpenCRG) or plot the roads")
+    rsub = roads.add_subparsers(dest="roads_command", required=True, parser_class=OneLineArgumentParser)
+    rl = rsub.add_parser("list", help="list the built-in roads")
+    rl.set_defaults(func=_cmd_roads_list)
+    for name, func, what in (("export", _cmd_roads_export, "OpenCRG .crg file"), ("plot", _cmd_roads_plot,
+                                                                                 "height-map PNG")):
+        p = rsub.add_parser(name, help=f"write a road as a {what}")
+        p.add_argument("road", help=_ROAD_HELP)
+        p.add_argument("--out", required=True, help=f"output {what}")
+        p.add_argument("--length", type=_positive_float, default=250.0, help="road length [m] (default 250)")
+        p.add_argument("--seed", type=int, default=None, help="seed of random roads")
+        if name == "plot":
+            p.add_argument("--from", dest="x_from", type=float, default=None, help="plot window start x [m]")
+            p.add_argument("--to", dest="x_to", type=float, default=None, help="plot window end x [m]")
+        p.set_defaults(func=func)
+
+    pp = sub.add_parser("params", help="print the default vehicle parameters as TOML")
+    pp.set_defaults(func=_cmd_params)
+    return parser
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli(_main, argv, (PlantError,), "plant")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
