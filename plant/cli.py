@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 from plant.cli_common import OneLineArgumentParser, run_cli
-from plant.driver import Steering
+from plant.driver import Steering, load_steering_csv
 from plant.errors import PlantError
 from plant.roads import ROAD_NAMES, make_road
 from plant.scenario import Scenario, SimConfig
@@ -51,9 +51,19 @@ def _road_length(speed_kmh: float, duration_s: float, vehicle: VehicleParams) ->
     return 1.0 + vehicle.wheelbase_m + speed_kmh / 3.6 * duration_s * 1.02 + _ROAD_MARGIN_M
 
 
+def _steering(args: argparse.Namespace) -> Steering:
+    if args.steer != "series":
+        if args.steer_file:
+            raise PlantError("--steer-file goes with --steer series")
+        return Steering(kind=args.steer, amplitude_deg=args.steer_amplitude, frequency_hz=args.steer_frequency)
+    if not args.steer_file:
+        raise PlantError("--steer series needs --steer-file FILE.csv (columns: time_s, angle_deg)")
+    return load_steering_csv(args.steer_file)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
-    steering = Steering(kind=args.steer, amplitude_deg=args.steer_amplitude, frequency_hz=args.steer_frequency)
+    steering = _steering(args)
     scenario = Scenario(speed_kmh=args.speed, duration_s=args.duration, steering=steering,
                         damper_mode=args.damper, initial_current_a=args.current)
     config = SimConfig(output_rate_hz=args.rate)
@@ -137,8 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=_positive_float, default=30.0, help="simulated time [s] (default 30)")
     sim.add_argument("--out", required=True, help="output Parquet file")
     sim.add_argument("--params", help="vehicle parameter TOML file (see 'plant params')")
-    sim.add_argument("--steer", choices=("straight", "sine"), default="straight",
-                     help="steering programme (default straight)")
+    sim.add_argument("--steer", choices=("straight", "sine", "series"), default="straight",
+                     help="steering programme (default straight); series reads --steer-file")
+    sim.add_argument("--steer-file", help="CSV of the steering-wheel angle: header time_s,angle_deg")
     sim.add_argument("--steer-amplitude", type=float, default=15.0, help="sine amplitude at the wheel [deg]")
     sim.add_argument("--steer-frequency", type=_positive_float, default=0.5, help="sine frequency [Hz]")
     sim.add_argument("--damper", choices=("passive", "semi-active"), default="passive",

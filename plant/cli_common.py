@@ -2,19 +2,29 @@
 
 A user who types a wrong argument or points at a broken file gets one line on
 stderr that says what is wrong and what to do, exit code 2, and no traceback.
-Ctrl-C exits 130 with a one-line note; outputs are written atomically, so an
+Ctrl-C exits 130 and SIGTERM 143, each with a one-line note; outputs are written atomically, so an
 interrupted command leaves no half-written file behind.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
 EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: unwind like Ctrl-C, so temporary files are removed and logs flushed."""
+
+
+def _on_sigterm(_signum: int, _frame: object) -> None:
+    raise Terminated()
 
 
 class OneLineArgumentParser(argparse.ArgumentParser):
@@ -26,7 +36,12 @@ class OneLineArgumentParser(argparse.ArgumentParser):
 
 def run_cli(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None,
             user_errors: tuple[type[BaseException], ...], prog: str) -> int:
-    """Call ``main``; turn the user-facing errors into one line and exit code 2."""
+    """Call ``main``; turn the user-facing errors into one line and exit code 2.
+
+    SIGTERM is turned into an exception so that ``finally`` blocks and the atomic
+    writers clean up exactly as on Ctrl-C.
+    """
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return main(argv)
     except user_errors as exc:
@@ -35,5 +50,10 @@ def run_cli(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | N
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except BrokenPipeError:
         return EXIT_OK
+    finally:
+        signal.signal(signal.SIGTERM, previous)

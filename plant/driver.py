@@ -10,8 +10,10 @@ internal step.
 
 from __future__ import annotations
 
+import csv
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -72,6 +74,27 @@ class Steering:
         seg = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, ts.size - 2)
         inside = (t >= ts[0]) & (t <= ts[-1])
         return np.interp(t, ts, angle), np.where(inside, slopes[seg], 0.0)
+
+
+def load_steering_csv(path: str | Path) -> Steering:
+    """A ``series`` steering programme from a CSV file with columns ``time_s,angle_deg``."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read steering file ({exc.strerror})") from None
+    if not rows or not {"time_s", "angle_deg"} <= set(rows[0]):
+        raise ScenarioError(f"{path}: steering file needs a header 'time_s,angle_deg' and at least two rows")
+    try:
+        t = tuple(float(r["time_s"]) for r in rows)
+        a = tuple(float(r["angle_deg"]) for r in rows)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{path}: steering file has a value that is not a number") from None
+    try:
+        return Steering(kind="series", series_time_s=t, series_angle_deg=a)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
 
 
 @dataclass(frozen=True)

@@ -125,3 +125,32 @@ def test_road_too_short_for_the_run_is_reported(tmp_path: Path) -> None:
     write_crg(make_road("parallel", length_m=30.0), crg)
     assert_one_line_error(plant("simulate", "--road", str(crg), "--speed", "25", "--duration", "30", "--out",
                                 "x.parquet", cwd=tmp_path), "short", "longer road")
+
+
+def test_steering_series_from_csv(tmp_path: Path) -> None:
+    (tmp_path / "steer.csv").write_text("time_s,angle_deg\n0,0\n1,30\n5,30\n")
+    out = tmp_path / "s.parquet"
+    proc = plant("simulate", "--road", "parallel", "--speed", "20", "--duration", "3", "--out", str(out),
+                 "--steer", "series", "--steer-file", "steer.csv", "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    res = read_parquet(out)
+    assert res["steer_wheel_angle"][-1] == pytest.approx(np.radians(30.0))
+    assert res["steer_wheel_rate"][50] == pytest.approx(np.radians(30.0))
+    assert res["yaw_rate"][-1] > 0.01  # the car turns left
+    (tmp_path / "bad.csv").write_text("t,a\n0,0\n")
+    assert_one_line_error(plant("simulate", "--road", "parallel", "--speed", "20", "--out", "x.parquet",
+                                "--steer", "series", "--steer-file", "bad.csv", cwd=tmp_path), "bad.csv")
+
+
+def test_sigterm_mid_run_leaves_no_partial_file(tmp_path: Path) -> None:
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "plant", "simulate", "--road", "iso8608-C", "--speed", "5",
+                             "--duration", "1500", "--rate", "1000", "--out", "big.parquet"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "terminated" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
