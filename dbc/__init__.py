@@ -3,3 +3,29 @@
 Both nodes import this package and nothing of each other; the DBC file is the
 single source of truth for frame layout, scaling, ranges and cycle times.
 """
+
+from .codec import Decoded, Receiver, Transmitter, Validity, clamp, decode, encode, quantize
+from .contract import DBC_PATH, Contract, MessageSpec, SignalSpec, default_contract, load_contract
+from .errors import CodecError, DbcError, DbcFileError, SignalRangeError, UnknownMessageError
+
+__all__ = [
+    "DBC_PATH",
+    "CodecError",
+    "Contract",
+    "DbcError",
+    "DbcFileError",
+    "Decoded",
+    "MessageSpec",
+    "Receiver",
+    "SignalRangeError",
+    "SignalSpec",
+    "Transmitter",
+    "UnknownMessageError",
+    "Validity",
+    "clamp",
+    "decode",
+    "default_contract",
+    "encode",
+    "load_contract",
+    "quantize",
+]

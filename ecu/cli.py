@@ -1,25 +1,80 @@
 """The ``ecu`` command.
 
-    ecu inputs     the virtual sensor's input contract, in order, with units
+    ecu run [--model PATH] [--controller NAME] [--oracle] --interface remote --channel URL
+    ecu controllers     the registered control laws
+    ecu inputs          the virtual sensor's input contract, in order, with units
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+import tomllib
 from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
 
+from dbc.bus_config import BusConfigError, add_bus_arguments, bus_config_from_args, open_bus
+from dbc.cli_support import OneLineArgumentParser, run_cli
+from dbc.contract import load_contract
+from dbc.errors import DbcError
+from dbc.stop_signal import StopFlag
+from ecu.calibration import EcuCalibration
 from ecu.contract import INPUT_UNITS, VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
+from ecu.controllers import controller_names, describe
+from ecu.core import EcuCore
+from ecu.errors import ControllerError, EcuError
+from ecu.node import EcuNode
+from ecu.virtual_sensor import VirtualSensor
 
 
-class _Parser(argparse.ArgumentParser):
-    """A usage error is one line that points at --help, exit code 2."""
+def _controller_params(path: str | None) -> dict[str, float]:
+    if not path:
+        return {}
+    try:
+        with Path(path).open("rb") as fh:
+            doc = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ControllerError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ControllerError(f"{path}: not valid TOML ({exc})") from None
+    table = doc.get("controller", doc)
+    out = {}
+    for k, v in table.items():
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+            raise ControllerError(f"{path}: controller parameter '{k}' must be a finite number, got {v!r}")
+        out[k] = float(v)
+    return out
 
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    sensor = VirtualSensor.load(args.model) if args.model else None
+    cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
+    core = EcuCore(sensor, args.controller, _controller_params(args.params), cal, oracle=args.oracle)
+    contract = load_contract()
+    stop = StopFlag().install()
+    bus = open_bus(bus_config_from_args(args))
+    node = EcuNode(core, bus, contract)
+    try:
+        print("READY", flush=True)
+        node.serve(should_stop=stop)
+    finally:
+        bus.shutdown()
+        stats = dict(node.stats.__dict__)
+        stats["cycle_time_max_us"] = round(stats.pop("cycle_time_max_s") * 1e6, 1)
+        print("ecu " + json.dumps(stats), file=sys.stderr, flush=True)
+    return 0
 
 
-def _cmd_inputs() -> int:
+def _cmd_controllers(_args: argparse.Namespace) -> int:
+    for name in controller_names():
+        print(f"{name:16s} {describe(name)}")
+    return 0
+
+
+def _cmd_inputs(_args: argparse.Namespace) -> int:
     print("virtual-sensor inputs (ONNX input order):")
     for i, name in enumerate(VIRTUAL_SENSOR_INPUTS):
         print(f"  {i:2d}  {name:18s} [{INPUT_UNITS[name]}]")
@@ -27,14 +82,40 @@ def _cmd_inputs() -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = _Parser(prog="ecu", description="Suspension ECU: virtual sensor and damper control.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    sub.add_parser("inputs", help="print the virtual sensor's input/output contract")
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return v
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    parser = OneLineArgumentParser(prog="ecu", description="Suspension ECU: virtual sensor and damper control.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
+    run = sub.add_parser("run", help="run the ECU as a CAN node",
+                         description="Decode and check every frame, run the ONNX virtual sensor and the control "
+                         "law each cycle, send ECU_DAMPER_CMD, ECU_STATUS and ECU_VS_ESTIMATES. Runs until "
+                         "SIGINT/SIGTERM (exit 0).")
+    run.add_argument("--model", help="ONNX virtual sensor: a file with 4 outputs or a folder of 4 per-corner files "
+                     "(default: none; laws that need it then use the passive-equivalent current)")
+    run.add_argument("--controller", default="passive", choices=controller_names(), help="control law")
+    run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
+    run.add_argument("--oracle", action="store_true",
+                     help="use the plant's bench-only truth of the unsprung velocities instead of the sensor")
+    run.add_argument("--rate", type=_positive, default=100.0, help="control rate [Hz] (default 100)")
+    add_bus_arguments(run)
+    run.set_defaults(func=_cmd_run)
+    sub.add_parser("controllers", help="list the control laws").set_defaults(func=_cmd_controllers)
+    sub.add_parser("inputs", help="print the virtual sensor's input/output contract").set_defaults(func=_cmd_inputs)
     args = parser.parse_args(argv)
-    if args.command == "inputs":
-        return _cmd_inputs()
-    return 2
+    return int(args.func(args))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli(_main, argv, (EcuError, DbcError, BusConfigError), "ecu")
 
 
 if __name__ == "__main__":

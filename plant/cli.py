@@ -14,7 +14,11 @@ import sys
 from collections.abc import Sequence
 from dataclasses import fields
 
-from plant.cli_common import OneLineArgumentParser, run_cli
+from dbc.bus_config import BusConfigError
+from dbc.cli_support import OneLineArgumentParser, run_cli
+from dbc.errors import DbcError
+from plant.can_node import NodeFailure
+from plant.cli_run import add_run_parser
 from plant.driver import Steering, load_steering_csv
 from plant.errors import PlantError
 from plant.roads import ROAD_NAMES, make_road
@@ -178,6 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--to", dest="x_to", type=float, default=None, help="plot window end x [m]")
         p.set_defaults(func=func)
 
+    add_run_parser(sub, _ROAD_HELP, _positive_float, _speed)
+
     pp = sub.add_parser("params", help="print the default vehicle parameters as TOML")
     pp.set_defaults(func=_cmd_params)
     return parser
@@ -189,7 +195,7 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(_main, argv, (PlantError,), "plant")
+    return run_cli(_main, argv, (PlantError, DbcError, BusConfigError), "plant", runtime_errors=(NodeFailure,))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,9 @@
 """The ``rig`` command: the bench.
 
+    rig run --road R --speed V --duration S --controller C --mode lockstep|realtime --log run.log
+    rig up --road R --speed V ...     the same in real time, until Ctrl-C
+    rig bus [--port P]                a CAN hub on 127.0.0.1 for nodes started by hand
+    rig decode run.log [--out F.parquet]
     rig scenarios             the thesis scenario matrix (roads x speeds, Table 2.2 durations)
     rig matrix --out DIR      run it offline with the passive car; Parquet per scenario + summary.csv
 """
@@ -11,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from plant.cli_common import OneLineArgumentParser, run_cli
+from dbc.cli_support import OneLineArgumentParser, run_cli
 from plant.errors import PlantError
 from rig.thesis_matrix import run_matrix, thesis_matrix, write_summary
 
@@ -49,9 +53,81 @@ def _cmd_matrix(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
+    from dbc.stop_signal import StopFlag
+    from rig.bench_run import BenchOptions, run_bench
+
+    stop = StopFlag().install()
+    opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
+                       mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
+                       oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed)
+    if up:
+        print("bench up: hub, logger, ECU and plant running; Ctrl-C stops", flush=True)
+    outcome = run_bench(opt, should_stop=stop)
+    if not args.quiet:
+        print(outcome.plant_summary)
+        print("exit codes: " + ", ".join(f"{k} {v}" for k, v in outcome.exit_codes.items()))
+        if args.log:
+            print(f"wrote {args.log}")
+    return 0 if outcome.ok else 1
+
+
+def _cmd_bus(args: argparse.Namespace) -> int:
+    from rig.hub import serve
+    return serve(args.host, args.port)
+
+
+def _cmd_decode(args: argparse.Namespace) -> int:
+    from rig.log_decode import format_frame, read_log, write_parquet
+
+    frames = read_log(args.log)
+    if args.out:
+        n = write_parquet(frames, args.out)
+        print(f"decoded {n} frames into {args.out}")
+        return 0
+    for f in frames:
+        print(format_frame(f))
+    return 0
+
+
+def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
+    from ecu.controllers import controller_names
+
+    p.add_argument("--road", required=True, help="road name or .crg file (see 'plant roads list')")
+    p.add_argument("--speed", type=float, required=True, help="target speed [km/h]")
+    if not up:
+        p.add_argument("--duration", type=float, default=30.0, help="simulated time [s] (default 30)")
+        p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode")
+    p.add_argument("--controller", default="passive", choices=controller_names(), help="ECU control law")
+    p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder)")
+    p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
+    p.add_argument("--rate", type=float, default=100.0, help="cycle rate [Hz] (default 100)")
+    p.add_argument("--log", help="bus log file (.log = candump -l format, .asc, .blf)")
+    p.add_argument("--record", help="plant truth of every step (Parquet)")
+    p.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+
 def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineArgumentParser(prog="rig", description="The bench: scenarios, datasets, evaluation.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
+    run = sub.add_parser("run", help="run a scenario with hub, logger, ECU and plant as separate processes",
+                         description="Start a CAN hub on 127.0.0.1 (free port), the logger, the ECU and the plant "
+                         "as separate processes, run the scenario, stop everything. Exit code 0 only if every "
+                         "process succeeded.")
+    _add_run_args(run, up=False)
+    run.set_defaults(func=_cmd_run)
+    up = sub.add_parser("up", help="the same bench in real time, until Ctrl-C")
+    _add_run_args(up, up=True)
+    up.set_defaults(func=lambda a: _cmd_run(a, up=True))
+    bus = sub.add_parser("bus", help="serve a CAN hub (python-can-remote) for nodes started by hand")
+    bus.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, this machine only)")
+    bus.add_argument("--port", type=int, default=54701, help="TCP port (default 54701; 0 = any free port)")
+    bus.set_defaults(func=_cmd_bus)
+    dec = sub.add_parser("decode", help="decode a bus log with the DBC (validity of every frame)")
+    dec.add_argument("log", help="log file (.log candump, .asc, .blf, ...)")
+    dec.add_argument("--out", help="write a long-format Parquet table instead of printing")
+    dec.set_defaults(func=_cmd_decode)
     sub.add_parser("scenarios", help="print the thesis scenario matrix").set_defaults(func=_cmd_scenarios)
     m = sub.add_parser("matrix", help="run the thesis scenario matrix offline and write its tables",
                        description="Run the twelve thesis scenarios in-process (no bus) and write one Parquet "
@@ -67,7 +143,12 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli(_main, argv, (PlantError,), "rig")
+    from dbc.errors import DbcError
+    from ecu.errors import EcuError
+    from rig.launcher import LaunchError
+    from rig.log_decode import LogError
+
+    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError), "rig", runtime_errors=(LaunchError,))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,8 @@
 """Command-line plumbing shared by the project's commands: one-line errors, exit codes.
 
+It lives in ``dbc`` because that is the one package both nodes may import
+(the plant and the ECU never import each other).
+
 A user who types a wrong argument or points at a broken file gets one line on
 stderr that says what is wrong and what to do, exit code 2, and no traceback.
 Ctrl-C exits 130 and SIGTERM 143, each with a one-line note; outputs are written atomically, so an
@@ -14,6 +17,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 EXIT_OK = 0
+EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
@@ -35,8 +39,12 @@ class OneLineArgumentParser(argparse.ArgumentParser):
 
 
 def run_cli(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None,
-            user_errors: tuple[type[BaseException], ...], prog: str) -> int:
+            user_errors: tuple[type[BaseException], ...], prog: str,
+            runtime_errors: tuple[type[BaseException], ...] = ()) -> int:
     """Call ``main``; turn the user-facing errors into one line and exit code 2.
+
+    ``runtime_errors`` (a run that started but could not finish, such as a peer
+    that stopped answering) also print one line, with exit code 1.
 
     SIGTERM is turned into an exception so that ``finally`` blocks and the atomic
     writers clean up exactly as on Ctrl-C.
@@ -44,6 +52,9 @@ def run_cli(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | N
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return main(argv)
+    except runtime_errors as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
     except user_errors as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

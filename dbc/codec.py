@@ -1,0 +1,264 @@
+"""Frames from values and values from frames, with AUTOSAR E2E Profile 2 protection.
+
+Pure functions: :func:`encode` (values + counter -> 8 bytes with CRC), :func:`decode`
+(bytes + last counter -> values + explicit validity, never raising on bad frames),
+:func:`clamp` and :func:`quantize`. The only state lives in :class:`Transmitter`
+(one alive counter per message) and :class:`Receiver` (last counter per frame ID and
+invalid-frame statistics), in the spirit of opendbc's packer and parser.
+
+Bit packing is cantools' (on raw integers); scaling, range and rounding are done here
+from the contract so encode, decode and quantize agree exactly. The CRC is cantools'
+``compute_profile2_crc`` / ``check_profile2_crc`` (CRC-8H2F) with the data ID
+``(E2EDataIDBase + counter) & 0xFF`` taken from the DBC.
+
+All values are physical, in the signal's DBC unit (SI: m/s, rad, A ...).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from cantools.autosar.end_to_end import check_profile2_crc, compute_profile2_crc
+from cantools.database.errors import DecodeError
+
+from .contract import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, SignalSpec, default_contract
+from .errors import CodecError, SignalRangeError
+
+__all__ = ["Decoded", "Receiver", "Transmitter", "Validity", "clamp", "decode", "encode", "quantize"]
+
+_CRC = CRC_SIGNAL[0]
+_COUNTER = COUNTER_SIGNAL[0]
+# Range tolerance as a fraction of one raw step, absorbing decimal-scale float noise.
+_RANGE_TOL = 1e-6
+
+FrameData = bytes | bytearray | memoryview
+
+
+class Validity(enum.Flag):
+    """Why a received frame must not be used; ``OK`` (no flag) means usable."""
+
+    OK = 0
+    UNKNOWN_ID = enum.auto()
+    BAD_LENGTH = enum.auto()
+    BAD_CRC = enum.auto()
+    COUNTER_REPEATED = enum.auto()
+    COUNTER_SKIPPED = enum.auto()
+    OUT_OF_RANGE = enum.auto()
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """Names of the set flags, e.g. ``("BAD_CRC",)``; empty for OK."""
+        return tuple(f.name for f in self if f.name)
+
+
+@dataclass(frozen=True)
+class Decoded:
+    """The result of decoding one frame.
+
+    ``values`` are physical floats of the payload signals (empty when the ID is unknown
+    or the length wrong). They are filled even for an invalid frame, for logging only:
+    gate every use on :attr:`ok`. After BAD_CRC no counter or range check is made,
+    since the content is not trustworthy.
+    """
+
+    frame_id: int
+    name: str | None
+    values: dict[str, float] = field(default_factory=dict)
+    counter: int | None = None
+    validity: Validity = Validity.OK
+
+    @property
+    def ok(self) -> bool:
+        return self.validity == Validity.OK
+
+
+def _spec(spec_or_name: MessageSpec | str, contract: Contract | None) -> MessageSpec:
+    if isinstance(spec_or_name, MessageSpec):
+        return spec_or_name
+    return (contract or default_contract()).by_name(spec_or_name)
+
+
+def _check_range(spec: MessageSpec, sig: SignalSpec, value: float) -> None:
+    tol = sig.scale * _RANGE_TOL
+    v = float(value)
+    if not (math.isfinite(v) and sig.minimum - tol <= v <= sig.maximum + tol):
+        raise SignalRangeError(
+            f"{spec.name}.{sig.name} = {value!r} outside [{sig.minimum}, {sig.maximum}] {sig.unit}".rstrip()
+        )
+
+
+def _check_names(spec: MessageSpec, values: Mapping[str, float], *, complete: bool) -> None:
+    unknown = sorted(set(values) - set(spec.signal_names))
+    if unknown:
+        raise CodecError(f"{spec.name}: unknown signal(s) {unknown}")
+    if complete:
+        missing = [n for n in spec.signal_names if n not in values]
+        if missing:
+            raise CodecError(f"{spec.name}: missing signal(s) {missing}")
+
+
+def encode(
+    spec_or_name: MessageSpec | str,
+    values: Mapping[str, float],
+    counter: int,
+    *,
+    strict: bool = True,
+    contract: Contract | None = None,
+) -> bytes:
+    """The 8-byte payload carrying ``values`` with alive ``counter`` and its Profile 2 CRC.
+
+    Every payload signal must be given (crc and counter are written here). With
+    ``strict`` a value outside its DBC range (or NaN/inf) raises :class:`SignalRangeError`;
+    without it, values saturate to the range (NaN still raises: it has no nearest value).
+    """
+    spec = _spec(spec_or_name, contract)
+    if not (isinstance(counter, int) and 0 <= counter < spec.counter_modulus):
+        raise CodecError(f"{spec.name}: counter {counter!r} outside 0..{spec.counter_modulus - 1}")
+    _check_names(spec, values, complete=True)
+    raw: dict[str, int] = {_CRC: 0, _COUNTER: counter}
+    for sig in spec.signals:
+        value = values[sig.name]
+        if strict:
+            _check_range(spec, sig, value)
+        elif math.isnan(float(value)):
+            raise SignalRangeError(f"{spec.name}.{sig.name} is NaN")
+        raw[sig.name] = sig.raw(min(max(float(value), sig.minimum), sig.maximum))
+    payload = bytearray(spec.db_message.encode(raw, scaling=False, strict=False))
+    payload[0] = compute_profile2_crc(bytes(payload), spec.data_id(counter))
+    return bytes(payload)
+
+
+def clamp(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
+          contract: Contract | None = None) -> tuple[dict[str, float], int]:
+    """Saturate ``values`` (any subset of the payload signals) to their DBC ranges.
+
+    Returns the clamped values and how many were changed. NaN becomes the in-range value
+    nearest 0 and counts as clamped, so a node can always transmit and report it.
+    """
+    spec = _spec(spec_or_name, contract)
+    _check_names(spec, values, complete=False)
+    out: dict[str, float] = {}
+    n_clamped = 0
+    for name, value in values.items():
+        sig = spec.signal(name)
+        v = float(value)
+        c = min(max(0.0 if math.isnan(v) else v, sig.minimum), sig.maximum)
+        if c != v:  # NaN != anything, so NaN counts
+            n_clamped += 1
+        out[name] = c
+    return out, n_clamped
+
+
+def quantize(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
+             contract: Contract | None = None) -> dict[str, float]:
+    """The values a receiver would decode: saturated to range and rounded to the DBC grid.
+
+    Equal to ``decode(encode(values)).values`` restricted to the given signals, without
+    E2E, so an in-process loop can apply exactly the CAN quantization.
+    """
+    spec = _spec(spec_or_name, contract)
+    clamped, _ = clamp(spec, values)
+    out: dict[str, float] = {}
+    for name, value in clamped.items():
+        sig = spec.signal(name)
+        out[name] = sig.physical(sig.raw(value))
+    return out
+
+
+def _counter_validity(counter: int, last_counter: int | None, modulus: int) -> Validity:
+    if last_counter is None:
+        return Validity.OK
+    if counter == last_counter:
+        return Validity.COUNTER_REPEATED
+    if counter != (last_counter + 1) % modulus:
+        return Validity.COUNTER_SKIPPED
+    return Validity.OK
+
+
+def decode(frame_id: int, data: FrameData, *, last_counter: int | None, extended: bool = False,
+           contract: Contract | None = None) -> Decoded:
+    """Decode and validate one received frame; never raises on bad frames.
+
+    ``last_counter`` is the counter of the previous accepted frame with this ID, or None
+    for the first one (no counter check). ``extended`` tells a 29-bit ID frame, which
+    is always unknown since the contract has standard IDs only.
+    """
+    spec = None if extended else (contract or default_contract()).find(frame_id)
+    if spec is None:
+        return Decoded(frame_id, None, validity=Validity.UNKNOWN_ID)
+    payload = bytes(data)
+    if len(payload) != spec.length:
+        return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
+    try:
+        raw = spec.db_message.decode(payload, scaling=False, decode_choices=False)
+    except DecodeError:  # cannot happen at the right length; kept so decode never raises
+        return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
+    counter = int(raw[_COUNTER])
+    values = {s.name: s.physical(raw[s.name]) for s in spec.signals}
+    if not check_profile2_crc(payload, spec.data_id(counter)):
+        return Decoded(frame_id, spec.name, values, counter, Validity.BAD_CRC)
+    validity = _counter_validity(counter, last_counter, spec.counter_modulus)
+    if any(not s.raw_min <= raw[s.name] <= s.raw_max for s in spec.signals):
+        validity |= Validity.OUT_OF_RANGE
+    return Decoded(frame_id, spec.name, values, counter, validity)
+
+
+class Transmitter:
+    """Builds frames for one node, holding one alive counter per message (starting at 0)."""
+
+    def __init__(self, contract: Contract | None = None) -> None:
+        self._contract = contract or default_contract()
+        self._counters: dict[str, int] = {}
+
+    def next_counter(self, name: str) -> int:
+        """The counter the next frame of ``name`` will carry."""
+        return self._counters.get(name, 0)
+
+    def frame(self, name: str, values: Mapping[str, float], *, strict: bool = True) -> tuple[int, bytes]:
+        """``(frame_id, payload)`` for ``values``; the counter advances only on success."""
+        spec = self._contract.by_name(name)
+        counter = self.next_counter(name)
+        data = encode(spec, values, counter, strict=strict)
+        self._counters[name] = (counter + 1) % spec.counter_modulus
+        return spec.frame_id, data
+
+
+class Receiver:
+    """Validates received frames for one node, tracking the last counter per frame ID.
+
+    The last counter is updated by every frame whose CRC is good (a skip re-synchronises,
+    as AUTOSAR E2E does after a loss); invalid frames are counted per reason name.
+    """
+
+    def __init__(self, contract: Contract | None = None) -> None:
+        self._contract = contract or default_contract()
+        self._last: dict[int, int] = {}
+        self.frames = 0
+        self.invalid_frames = 0
+        self.invalid_counts: dict[str, int] = {}
+
+    def last_counter(self, frame_id: int) -> int | None:
+        return self._last.get(frame_id)
+
+    def reset(self, frame_id: int | None = None) -> None:
+        """Forget the last counter (of one ID, or all), e.g. after a timeout."""
+        if frame_id is None:
+            self._last.clear()
+        else:
+            self._last.pop(frame_id, None)
+
+    def receive(self, frame_id: int, data: FrameData, *, extended: bool = False) -> Decoded:
+        """Decode one frame against the last counter of its ID, then update the state."""
+        last = None if extended else self._last.get(frame_id)
+        decoded = decode(frame_id, data, last_counter=last, extended=extended, contract=self._contract)
+        self.frames += 1
+        if decoded.counter is not None and Validity.BAD_CRC not in decoded.validity:
+            self._last[frame_id] = decoded.counter
+        if not decoded.ok:
+            self.invalid_frames += 1
+            for reason in decoded.validity.reasons:
+                self.invalid_counts[reason] = self.invalid_counts.get(reason, 0) + 1
+        return decoded

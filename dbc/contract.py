@@ -1,0 +1,335 @@
+"""Typed, read-only view of ``suspension.dbc``: the single source of truth of the bus.
+
+The file is parsed once with cantools (strict checks: no overlapping signals, every
+signal fits its frame) and then checked against the rules every node relies on:
+
+* classic CAN with standard 11-bit IDs, every frame exactly 8 bytes;
+* AUTOSAR E2E Profile 2 layout in every message: ``crc`` 8 bit at start bit 0 and
+  ``counter`` 4 bit at start bit 8 (the low nibble of byte 1), both little-endian;
+* every message has exactly one sender that is a declared node, an explicit
+  ``GenMsgCycleTime`` (ms) and ``E2EDataIDBase``, and may set ``BenchOnly``;
+* the 16 data IDs of one message, ``(E2EDataIDBase + counter) & 0xFF``, never coincide
+  with another message's, so a frame read under the wrong ID fails its CRC;
+* every payload signal has a DBC minimum and maximum inside its representable range.
+
+Anything else raises :class:`~dbc.errors.DbcFileError` with one line naming the file.
+Nothing here restates a message layout: the constants below are the Profile 2 rules
+and the attribute names, which the file must follow.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import cantools
+
+from .errors import DbcFileError, UnknownMessageError
+
+__all__ = [
+    "COUNTER_SIGNAL",
+    "CRC_SIGNAL",
+    "DBC_PATH",
+    "E2E_SIGNALS",
+    "Contract",
+    "MessageSpec",
+    "SignalSpec",
+    "default_contract",
+    "load_contract",
+]
+
+DBC_PATH: Path = Path(__file__).with_name("suspension.dbc")
+
+#: AUTOSAR E2E Profile 2 fields: (signal name, start bit, bit length).
+CRC_SIGNAL = ("crc", 0, 8)
+COUNTER_SIGNAL = ("counter", 8, 4)
+E2E_SIGNALS: tuple[str, str] = (CRC_SIGNAL[0], COUNTER_SIGNAL[0])
+#: Classic CAN payload length every message must have, in bytes.
+FRAME_LENGTH = 8
+#: The data ID of Profile 2 is one byte.
+_DATA_ID_MASK = 0xFF
+
+ATTR_CYCLE_TIME = "GenMsgCycleTime"
+ATTR_DATA_ID_BASE = "E2EDataIDBase"
+ATTR_BENCH_ONLY = "BenchOnly"
+_REQUIRED_DEFINITIONS = (ATTR_CYCLE_TIME, ATTR_DATA_ID_BASE, ATTR_BENCH_ONLY)
+_EXPLICIT_PER_MESSAGE = (ATTR_CYCLE_TIME, ATTR_DATA_ID_BASE)
+
+# Tolerance (in raw steps) when mapping a DBC min/max onto the integer raw grid:
+# DBC files print decimal scales, so 2.046 / 0.002 is 1022.9999999999999.
+_GRID_EPS = 1e-6
+
+
+@dataclass(frozen=True)
+class SignalSpec:
+    """One payload signal as the DBC defines it.
+
+    Physical value = raw * ``scale`` + ``offset``, in ``unit`` (SI). ``minimum`` and
+    ``maximum`` are the DBC's physical limits; ``raw_min``/``raw_max`` are the same
+    limits on the integer raw grid, which encoding never leaves.
+    """
+
+    name: str
+    length: int
+    is_signed: bool
+    scale: float
+    offset: float
+    minimum: float
+    maximum: float
+    raw_min: int
+    raw_max: int
+    unit: str
+    comment: str
+    choices: tuple[tuple[int, str], ...] = ()
+    _steps_per_unit: float | None = field(init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        # Decimal scales (0.002, 1e-05) have integer inverses; dividing the raw integer by
+        # that inverse is correctly rounded, so raw 1023 decodes to exactly 2.046 rather
+        # than 1023 * 0.002 = 2.0460000000000003, and the DBC maximum is met exactly.
+        inv = 1.0 / self.scale
+        if abs(inv - round(inv)) < 1e-9 * inv:
+            object.__setattr__(self, "_steps_per_unit", float(round(inv)))
+
+    @property
+    def resolution(self) -> float:
+        """The smallest physical step of the signal (= ``scale``), in ``unit``."""
+        return abs(self.scale)
+
+    def physical(self, raw: int) -> float:
+        """Physical value (``unit``) of the raw integer ``raw``."""
+        if self._steps_per_unit is not None:
+            return raw / self._steps_per_unit + self.offset
+        return raw * self.scale + self.offset
+
+    def raw(self, value: float) -> int:
+        """Nearest raw integer to the physical ``value``, saturated to ``raw_min..raw_max``."""
+        x = float(value) - self.offset
+        r = round(x * self._steps_per_unit) if self._steps_per_unit is not None else round(x / self.scale)
+        return min(max(r, self.raw_min), self.raw_max)
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """One message of the contract; ``signals`` excludes the E2E ``crc`` and ``counter``."""
+
+    name: str
+    frame_id: int
+    length: int
+    sender: str
+    receivers: tuple[str, ...]
+    cycle_time_s: float
+    bench_only: bool
+    data_id_base: int
+    signals: tuple[SignalSpec, ...]
+    comment: str
+    counter_modulus: int
+    db_message: Any = field(repr=False, compare=False)
+    _by_name: Mapping[str, SignalSpec] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
+
+    @property
+    def signal_names(self) -> tuple[str, ...]:
+        """Payload signal names in start-bit order."""
+        return tuple(s.name for s in self.signals)
+
+    @property
+    def limits(self) -> dict[str, tuple[float, float, float]]:
+        """``{signal: (minimum, maximum, scale)}`` in physical units."""
+        return {s.name: (s.minimum, s.maximum, s.scale) for s in self.signals}
+
+    def signal(self, name: str) -> SignalSpec:
+        """The payload signal called ``name``; :class:`UnknownMessageError` if absent."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownMessageError(f"message {self.name} has no signal {name!r}") from None
+
+    def data_id(self, counter: int) -> int:
+        """The E2E Profile 2 data ID used with alive-counter value ``counter``."""
+        return (self.data_id_base + counter) & _DATA_ID_MASK
+
+
+@dataclass(frozen=True)
+class Contract:
+    """All messages of one DBC file, looked up by name or frame ID."""
+
+    path: Path
+    bitrate: int
+    nodes: tuple[str, ...]
+    messages: tuple[MessageSpec, ...]
+    database: Any = field(repr=False, compare=False)
+    _by_name: Mapping[str, MessageSpec] = field(init=False, repr=False, compare=False)
+    _by_id: Mapping[int, MessageSpec] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_by_name", MappingProxyType({m.name: m for m in self.messages}))
+        object.__setattr__(self, "_by_id", MappingProxyType({m.frame_id: m for m in self.messages}))
+
+    def __iter__(self) -> Iterator[MessageSpec]:
+        return iter(self.messages)
+
+    def __len__(self) -> int:
+        return len(self.messages)
+
+    def by_name(self, name: str) -> MessageSpec:
+        """The message called ``name``; :class:`UnknownMessageError` if the DBC lacks it."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownMessageError(f"{self.path.name}: no message named {name!r}") from None
+
+    def by_frame_id(self, frame_id: int) -> MessageSpec:
+        """The message with ``frame_id``; :class:`UnknownMessageError` if the DBC lacks it."""
+        try:
+            return self._by_id[frame_id]
+        except KeyError:
+            raise UnknownMessageError(f"{self.path.name}: no message with ID 0x{frame_id:03X}") from None
+
+    def find(self, frame_id: int) -> MessageSpec | None:
+        """The message with ``frame_id``, or None (for receivers facing unknown traffic)."""
+        return self._by_id.get(frame_id)
+
+    def messages_from(self, sender: str) -> tuple[MessageSpec, ...]:
+        """Messages the node ``sender`` transmits, in frame-ID order."""
+        return tuple(m for m in self.messages if m.sender == sender)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.messages)
+
+    @property
+    def frame_ids(self) -> tuple[int, ...]:
+        return tuple(m.frame_id for m in self.messages)
+
+    @property
+    def bench_only(self) -> tuple[MessageSpec, ...]:
+        """Messages that exist only on the test bench (sync and truth)."""
+        return tuple(m for m in self.messages if m.bench_only)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def _parse(path: Path) -> Any:
+    if not path.is_file():
+        raise DbcFileError(f"{path}: DBC file not found")
+    try:
+        return cantools.database.load_file(path, database_format="dbc", strict=True)
+    except Exception as exc:  # cantools raises ParseError, ValueError, KeyError, Error...
+        raise DbcFileError(f"{path}: invalid DBC: {_one_line(exc)}") from exc
+
+
+def _attribute(message: Any, name: str) -> Any:
+    attr = (message.dbc.attributes if message.dbc else {}).get(name)
+    return None if attr is None else attr.value
+
+
+def _check_e2e_field(path: Path, message: Any, spec: tuple[str, int, int]) -> None:
+    name, start, length = spec
+    try:
+        sig = message.get_signal_by_name(name)
+    except KeyError:
+        raise DbcFileError(f"{path}: message {message.name} lacks the E2E signal {name!r}") from None
+    if (sig.start, sig.length, sig.byte_order, sig.is_signed) != (start, length, "little_endian", False):
+        raise DbcFileError(
+            f"{path}: message {message.name}: E2E signal {name!r} must be {length} bit unsigned "
+            f"little-endian at start bit {start} (Profile 2), found {sig.length} bit at {sig.start}"
+        )
+
+
+def _signal_spec(path: Path, message: Any, sig: Any) -> SignalSpec:
+    where = f"{path}: signal {message.name}.{sig.name}"
+    if sig.is_float or sig.is_multiplexer or sig.multiplexer_ids:
+        raise DbcFileError(f"{where}: float and multiplexed signals are not supported")
+    if sig.minimum is None or sig.maximum is None:
+        raise DbcFileError(f"{where}: DBC minimum and maximum are required")
+    scale, offset = float(sig.scale), float(sig.offset)
+    if not scale > 0:
+        raise DbcFileError(f"{where}: scale must be positive, found {scale}")
+    lo, hi = (-(1 << (sig.length - 1)), (1 << (sig.length - 1)) - 1) if sig.is_signed else (0, (1 << sig.length) - 1)
+    raw_min = math.ceil((sig.minimum - offset) / scale - _GRID_EPS)
+    raw_max = math.floor((sig.maximum - offset) / scale + _GRID_EPS)
+    if not lo <= raw_min <= raw_max <= hi:
+        raise DbcFileError(
+            f"{where}: range [{sig.minimum}, {sig.maximum}] is empty or not representable in "
+            f"{sig.length} bit {'signed' if sig.is_signed else 'unsigned'} with scale {scale}"
+        )
+    choices = tuple(sorted((int(k), str(v)) for k, v in (sig.choices or {}).items()))
+    return SignalSpec(
+        name=sig.name, length=sig.length, is_signed=sig.is_signed, scale=scale, offset=offset,
+        minimum=float(sig.minimum), maximum=float(sig.maximum), raw_min=raw_min, raw_max=raw_max,
+        unit=sig.unit or "", comment=sig.comment or "", choices=choices,
+    )
+
+
+def _message_spec(path: Path, message: Any, nodes: tuple[str, ...]) -> MessageSpec:
+    where = f"{path}: message {message.name}"
+    if message.is_extended_frame or message.is_fd or message.is_container:
+        raise DbcFileError(f"{where}: only classic CAN frames with standard IDs are allowed")
+    if message.length != FRAME_LENGTH:
+        raise DbcFileError(f"{where}: length {message.length} bytes, every frame must be {FRAME_LENGTH}")
+    if len(message.senders) != 1 or message.senders[0] not in nodes:
+        raise DbcFileError(f"{where}: needs exactly one sender among the nodes {nodes}, found {message.senders}")
+    for attr in _EXPLICIT_PER_MESSAGE:
+        if _attribute(message, attr) is None:
+            raise DbcFileError(f"{where}: attribute {attr} is not set")
+    cycle_ms = int(_attribute(message, ATTR_CYCLE_TIME))
+    if cycle_ms <= 0:
+        raise DbcFileError(f"{where}: {ATTR_CYCLE_TIME} must be positive, found {cycle_ms}")
+    bench = _attribute(message, ATTR_BENCH_ONLY)
+    if bench is None:
+        bench = message.dbc.attribute_definitions[ATTR_BENCH_ONLY].default_value
+    _check_e2e_field(path, message, CRC_SIGNAL)
+    _check_e2e_field(path, message, COUNTER_SIGNAL)
+    signals = tuple(_signal_spec(path, message, s) for s in message.signals if s.name not in E2E_SIGNALS)
+    receivers = sorted({r for s in message.signals for r in s.receivers if r in nodes})
+    return MessageSpec(
+        name=message.name, frame_id=message.frame_id, length=message.length, sender=message.senders[0],
+        receivers=tuple(receivers), cycle_time_s=cycle_ms / 1000.0, bench_only=bool(int(bench or 0)),
+        data_id_base=int(_attribute(message, ATTR_DATA_ID_BASE)), signals=signals,
+        comment=message.comment or "", counter_modulus=1 << COUNTER_SIGNAL[2], db_message=message,
+    )
+
+
+def _check_data_ids(path: Path, messages: tuple[MessageSpec, ...]) -> None:
+    owner: dict[int, str] = {}
+    for m in messages:
+        for c in range(m.counter_modulus):
+            other = owner.setdefault(m.data_id(c), m.name)
+            if other != m.name:
+                raise DbcFileError(f"{path}: E2E data IDs of {other} and {m.name} overlap (check {ATTR_DATA_ID_BASE})")
+
+
+def load_contract(path: str | Path = DBC_PATH) -> Contract:
+    """Parse and check the DBC at ``path``; :class:`DbcFileError` if it breaks a rule."""
+    path = Path(path)
+    db = _parse(path)
+    definitions = db.dbc.attribute_definitions if db.dbc else {}
+    for name in _REQUIRED_DEFINITIONS:
+        if name not in definitions:
+            raise DbcFileError(f"{path}: attribute definition BA_DEF_ BO_ {name!r} is missing")
+    bitrate = db.buses[0].baudrate if db.buses else None
+    if not bitrate:
+        raise DbcFileError(f"{path}: network attribute Baudrate is missing")
+    nodes = tuple(n.name for n in db.nodes)
+    if not db.messages:
+        raise DbcFileError(f"{path}: no messages")
+    messages = tuple(sorted((_message_spec(path, m, nodes) for m in db.messages), key=lambda m: m.frame_id))
+    _check_data_ids(path, messages)
+    return Contract(path=path, bitrate=int(bitrate), nodes=nodes, messages=messages, database=db)
+
+
+@functools.lru_cache(maxsize=1)
+def default_contract() -> Contract:
+    """The project's contract, ``suspension.dbc``, parsed once per process."""
+    return load_contract(DBC_PATH)

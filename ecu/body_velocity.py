@@ -1,0 +1,36 @@
+"""Body vertical velocity above each wheel from the IMU (no wheel sensors needed).
+
+Heave velocity is the vertical acceleration integrated by a leaky integrator
+(a pure integrator would drift on any accelerometer bias); the corner velocity
+adds the rotation: zs_dot_i = v_heave + y_i p - x_i q, the same small-angle
+kinematics as the plant (roll left-up positive, pitch nose-down positive).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecu.calibration import EcuCalibration
+
+
+@dataclass(frozen=True)
+class HeaveState:
+    """Integrator state: heave velocity [m/s]."""
+
+    velocity_mps: float = 0.0
+
+
+def update_heave(state: HeaveState, accel_z_mps2: float, cal: EcuCalibration) -> HeaveState:
+    """One cycle of the leaky integrator v_k = lambda v_(k-1) + a_k dt, lambda = exp(-dt / tau)."""
+    lam = math.exp(-cal.cycle_s / cal.heave_leak_time_s)
+    return HeaveState(lam * state.velocity_mps + accel_z_mps2 * cal.cycle_s)
+
+
+def corner_body_velocity(heave_mps: float, roll_rate: float, pitch_rate: float, cal: EcuCalibration) -> np.ndarray:
+    """Body vertical velocity above FL, FR, RL, RR [m/s]."""
+    x = np.asarray(cal.corner_x_m)
+    y = np.asarray(cal.corner_y_m)
+    return heave_mps + y * roll_rate - x * pitch_rate

@@ -1,0 +1,46 @@
+"""What the ECU knows about the car: its calibration data set.
+
+A real suspension ECU is flashed with the vehicle's geometry and the damper's
+current range; it does not read the plant's parameters. These defaults are the
+documented values of the reference vehicle (sprung-mass CoG 1.066 m behind the
+front axle and 1.596 m ahead of the rear, track 1.62 m, damper 0.3-1.6 A,
+passive-equivalent current 0.815 A), entered here as an ECU calibrator would.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from ecu.errors import ControllerError
+
+
+@dataclass(frozen=True)
+class EcuCalibration:
+    """Geometry and actuator limits as flashed into the ECU (SI units)."""
+
+    corner_x_m: tuple[float, float, float, float] = (1.066, 1.066, -1.596, -1.596)
+    """Longitudinal lever arm of each corner from the IMU (at the sprung CoG), FL FR RL RR."""
+    corner_y_m: tuple[float, float, float, float] = (0.81, -0.81, 0.81, -0.81)
+    """Lateral lever arm of each corner (left positive)."""
+    current_min_a: float = 0.3
+    current_max_a: float = 1.6
+    failsafe_current_a: float = 0.815
+    """The damper current whose damping equals the passive reference (documented by the damper supplier)."""
+    heave_leak_time_s: float = 2.0
+    """Time constant of the leaky integrator from vertical acceleration to heave velocity: long enough to
+    pass the 1-1.5 Hz body modes, short enough that an accelerometer bias cannot wind it up."""
+    cycle_s: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in vals):
+                raise ControllerError(f"ECU calibration '{f.name}' must be finite numbers, got {v!r}")
+        if not 0 < self.current_min_a < self.current_max_a:
+            raise ControllerError("ECU calibration: need 0 < current_min_a < current_max_a")
+        if not self.current_min_a <= self.failsafe_current_a <= self.current_max_a:
+            raise ControllerError("ECU calibration: failsafe_current_a must lie within the current range")
+        if self.heave_leak_time_s <= 0 or self.cycle_s <= 0:
+            raise ControllerError("ECU calibration: heave_leak_time_s and cycle_s must be positive")

@@ -1,0 +1,137 @@
+"""The ONNX virtual sensor: signals already on the bus in, four unsprung velocities out.
+
+The ECU runs models with onnxruntime only (no torch, never an unpickled file).
+Any ONNX model that meets the contract of :mod:`ecu.contract` loads:
+
+- one file whose single input is ``[N, n_features]`` (float32) and whose output is
+  ``[N, 4]`` (FL, FR, RL, RR), or
+- a folder with four per-corner files ``*fl.onnx``, ``*fr.onnx``, ``*rl.onnx``,
+  ``*rr.onnx``, each with output ``[N, 1]`` (the thesis's one network per corner).
+
+The feature order is the model's metadata entry ``input_names`` (a JSON list)
+when present, else the default order of :data:`ecu.contract.VIRTUAL_SENSOR_INPUTS`.
+Loading checks all of this and fails with one line naming the file; at run
+time a NaN input or a non-finite output is reported as an invalid estimate,
+never an exception.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ecu.contract import VIRTUAL_SENSOR_INPUTS
+from ecu.errors import ModelError
+
+CORNER_SUFFIXES = ("fl", "fr", "rl", "rr")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One cycle's output: velocities [m/s] and per-corner validity."""
+
+    zu_dot: np.ndarray
+    valid: np.ndarray
+
+
+def _session(path: Path):  # -> onnxruntime.InferenceSession
+    import onnxruntime as ort
+
+    if not path.is_file():
+        raise ModelError(f"{path}: model file not found")
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = 1  # one ECU cycle is tiny: threads only add latency and jitter
+    opts.inter_op_num_threads = 1
+    opts.log_severity_level = 3
+    try:
+        return ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:  # onnxruntime raises its own exception types for every load failure
+        reason = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+        raise ModelError(f"{path}: not a loadable ONNX model ({reason})") from None
+
+
+def _input_names(session, path: Path) -> tuple[str, ...]:
+    meta = session.get_modelmeta().custom_metadata_map
+    if "input_names" not in meta:
+        return VIRTUAL_SENSOR_INPUTS
+    try:
+        names = tuple(json.loads(meta["input_names"]))
+    except (ValueError, TypeError):
+        raise ModelError(f"{path}: metadata 'input_names' is not a JSON list of signal names") from None
+    if not names or not all(isinstance(n, str) for n in names):
+        raise ModelError(f"{path}: metadata 'input_names' must list the input signals")
+    return names
+
+
+class VirtualSensor:
+    """Loaded model(s) plus the feature order they expect."""
+
+    def __init__(self, sessions: list, input_names: tuple[str, ...], source: Path) -> None:
+        self._sessions = sessions
+        self.input_names = input_names
+        self.source = source
+        self._in = [s.get_inputs()[0].name for s in sessions]
+        self._buf = np.zeros((1, len(input_names)), dtype=np.float32)
+
+    @classmethod
+    def load(cls, path: str | Path) -> VirtualSensor:
+        path = Path(path)
+        if path.is_dir():
+            files = []
+            for suffix in CORNER_SUFFIXES:
+                found = sorted(path.glob(f"*{suffix}.onnx"))
+                if len(found) != 1:
+                    raise ModelError(f"{path}: expected exactly one '*{suffix}.onnx' per corner, found {len(found)}")
+                files.append(found[0])
+            sessions = [_session(f) for f in files]
+            expected_out = 1
+        else:
+            files = [path]
+            sessions = [_session(path)]
+            expected_out = 4
+        names = _input_names(sessions[0], files[0])
+        for f, s in zip(files, sessions, strict=True):
+            ins, outs = s.get_inputs(), s.get_outputs()
+            if len(ins) != 1:
+                raise ModelError(f"{f}: the model must have one input tensor, it has {len(ins)}")
+            width = ins[0].shape[-1] if ins[0].shape else None
+            if isinstance(width, int) and width != len(names):
+                raise ModelError(f"{f}: input has {width} features but the contract lists {len(names)}")
+            if _input_names(s, f) != names:
+                raise ModelError(f"{f}: its input_names differ from the other corners' models")
+            out_width = outs[0].shape[-1] if outs[0].shape else None
+            if isinstance(out_width, int) and out_width != expected_out:
+                raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
+        sensor = cls(sessions, names, path)
+        sensor._probe(files)
+        return sensor
+
+    def _probe(self, files: list[Path]) -> None:
+        """Run once on zeros: catches models whose shapes only fail at run time."""
+        try:
+            outs = [s.run(None, {n: self._buf})[0] for s, n in zip(self._sessions, self._in, strict=True)]
+        except Exception as exc:
+            raise ModelError(f"{files[0]}: the model fails on a [1, {len(self.input_names)}] input "
+                             f"({str(exc).strip().splitlines()[0][:160]})") from None
+        size = sum(int(np.asarray(o).size) for o in outs)
+        if size != 4:
+            raise ModelError(f"{files[0]}: the model returns {size} values for one sample, expected 4")
+
+    def features(self, signals: Mapping[str, float | None]) -> np.ndarray:
+        """The feature vector in model order (NaN where a signal is missing)."""
+        return np.array([np.nan if signals.get(n) is None else float(signals[n]) for n in self.input_names])
+
+    def estimate(self, features: np.ndarray) -> Estimate:
+        """Four unsprung velocities; invalid (NaN, valid False) if any input or output is not finite."""
+        x = np.asarray(features, dtype=np.float64)
+        if x.shape != (len(self.input_names),) or not np.all(np.isfinite(x)):
+            return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
+        self._buf[0, :] = x
+        out = np.concatenate([np.asarray(s.run(None, {n: self._buf})[0], dtype=np.float64).ravel()
+                              for s, n in zip(self._sessions, self._in, strict=True)])
+        valid = np.isfinite(out)
+        return Estimate(np.where(valid, out, np.nan), valid)

@@ -1,0 +1,63 @@
+"""Frames from state, state from frames: the plant's side of the CAN contract (pure functions).
+
+The DBC's signal names are the plant's channel names, so a message's values are
+read straight from an output row; only the bench bookkeeping signals (step
+number, fail-safe flags) come from the node. Nothing here restates a bit
+position or a scale: those live in the DBC.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from dbc.codec import clamp
+from dbc.contract import Contract, MessageSpec
+from plant.layout import CH
+
+SYNC_MESSAGE = "RIG_STEP_SYNC"
+COMMAND_MESSAGE = "ECU_DAMPER_CMD"
+CURRENT_SIGNALS = ("current_fl", "current_fr", "current_rl", "current_rr")
+FAILSAFE_MODES = (1, 2)  # ECU_DAMPER_CMD.mode: failsafe, passive_equivalent
+
+
+@dataclass(frozen=True)
+class NodeFlags:
+    """What the plant node adds to its frames besides the channels."""
+
+    step: int
+    sim_time_s: float
+    damper_failsafe: bool
+    failsafe_events: int
+
+
+def plant_messages(contract: Contract, include_bench: bool = True) -> list[MessageSpec]:
+    """The plant's messages in sending order: sensors, then truth, then the step sync last."""
+    specs = [m for m in contract.messages_from("PLANT") if include_bench or not m.bench_only]
+    return sorted(specs, key=lambda m: (m.name == SYNC_MESSAGE, m.bench_only, m.frame_id))
+
+
+def message_values(spec: MessageSpec, row: np.ndarray, flags: NodeFlags) -> tuple[dict[str, float], int]:
+    """Physical values of one message from an output row, saturated to the DBC ranges.
+
+    Returns the values and how many of them had to be saturated (a sensor at its
+    full-scale limit, as a real one would be).
+    """
+    special = {
+        "step": float(flags.step),
+        "sim_time": float(flags.sim_time_s % 655.35),
+        "damper_failsafe": float(flags.damper_failsafe),
+        "failsafe_events": float(min(flags.failsafe_events, 255)),
+    }
+    values = {}
+    for name in spec.signal_names:
+        values[name] = special[name] if name in special else float(row[CH[name]])
+    return clamp(spec, values)
+
+
+def command_currents(values: Mapping[str, float]) -> tuple[np.ndarray, bool]:
+    """Currents [A] of a decoded damper command and whether it asks for the fail-safe."""
+    currents = np.array([values[s] for s in CURRENT_SIGNALS], dtype=np.float64)
+    return currents, int(values["mode"]) in FAILSAFE_MODES

@@ -1,0 +1,188 @@
+"""The plant as a CAN node: simulate, broadcast the sensor frames, apply damper commands.
+
+Two timing modes (DESIGN.md):
+
+- lock-step: after each 10 ms step the plant sends its frames, the step-sync
+  frame last, and waits for the ECU's command echoing that step before it
+  integrates the next one. Deterministic, as fast as the bus allows.
+- real time: steps are paced by the wall clock; the last valid command holds;
+  no valid command for 3 cycles, or a command asking for it, puts the dampers on
+  their fail-safe (passive-equivalent) current, and each such event is counted.
+
+The node owns the bus and the clock; the physics is :class:`plant.simulator.Simulator`
+and the frame contents are the pure functions of :mod:`plant.can_frames`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+
+from dbc.codec import Receiver, Transmitter
+from dbc.contract import Contract
+from plant import layout as L
+from plant.can_frames import COMMAND_MESSAGE, NodeFlags, command_currents, message_values, plant_messages
+from plant.errors import PlantError
+from plant.sim_result import SimResult
+from plant.simulator import Simulator
+
+MISSING_CYCLES_TO_FAILSAFE = 3
+
+
+class NodeFailure(PlantError):
+    """The run could not continue (no ECU answer in lock-step, bus lost)."""
+
+
+@dataclass
+class NodeStats:
+    """What the node counts while it runs (reported at the end, and in the record)."""
+
+    steps: int = 0
+    frames_sent: int = 0
+    commands_applied: int = 0
+    invalid_frames: int = 0
+    saturated_values: int = 0
+    failsafe_events: int = 0
+    missed_cycles: int = 0
+    latencies_s: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, float]:
+        lat = np.array(self.latencies_s) * 1e6
+        out: dict[str, float] = {k: float(v) for k, v in self.__dict__.items() if k != "latencies_s"}
+        if lat.size:
+            out.update(latency_p50_us=float(np.percentile(lat, 50)), latency_p99_us=float(np.percentile(lat, 99)))
+        return out
+
+
+class PlantNode:
+    """One simulator on one bus."""
+
+    def __init__(self, sim: Simulator, bus: can.BusABC, contract: Contract, answer_timeout_s: float = 5.0) -> None:
+        self.sim = sim
+        self.bus = bus
+        self.contract = contract
+        self.messages = plant_messages(contract)
+        self.own_ids = {m.frame_id for m in self.messages}
+        self.command_id = contract.by_name(COMMAND_MESSAGE).frame_id
+        self.tx = Transmitter(contract)
+        self.rx = Receiver(contract)
+        self.answer_timeout_s = answer_timeout_s
+        self.failsafe_current = np.full(4, sim.fail_safe_current_a)
+        self.applied = self.failsafe_current.copy()
+        self.in_failsafe = True
+        self.stats = NodeStats()
+        self.rows: list[np.ndarray] = []
+        self._last_send_t = 0.0
+
+    # ---------------------------------------------------------------- frames
+    def _publish(self, row: np.ndarray, step: int) -> None:
+        flags = NodeFlags(step=step, sim_time_s=self.sim.time_s, damper_failsafe=self.in_failsafe,
+                          failsafe_events=self.stats.failsafe_events)
+        for spec in self.messages:
+            values, n_sat = message_values(spec, row, flags)
+            self.stats.saturated_values += n_sat
+            frame_id, data = self.tx.frame(spec.name, values)
+            self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            self.stats.frames_sent += 1
+        self._last_send_t = time.perf_counter()
+
+    def _command(self, msg: can.Message) -> tuple[np.ndarray, bool, int] | None:
+        """A valid damper command's (currents, failsafe?, step echo), else None (counted if invalid)."""
+        if msg.arbitration_id in self.own_ids or msg.arbitration_id != self.command_id:
+            return None
+        decoded = self.rx.receive(msg.arbitration_id, bytes(msg.data))
+        if not decoded.ok:
+            self.stats.invalid_frames += 1
+            return None
+        currents, failsafe = command_currents(decoded.values)
+        return currents, failsafe, int(decoded.values["step_echo"])
+
+    def _apply(self, currents: np.ndarray, failsafe: bool) -> None:
+        if failsafe:
+            if not self.in_failsafe:
+                self.stats.failsafe_events += 1
+            self.in_failsafe = True
+            self.applied = self.failsafe_current.copy()
+        else:
+            self.in_failsafe = False
+            self.applied = currents
+        self.stats.commands_applied += 1
+
+    def _step(self) -> np.ndarray:
+        row = self.sim.step(self.applied)
+        self.rows.append(row)
+        self.stats.steps += 1
+        return row
+
+    # ---------------------------------------------------------------- modes
+    def run_lockstep(self, n_steps: int | None, should_stop=lambda: False) -> None:
+        """Step, publish, wait for the command that echoes this step; repeat (``n_steps`` rows in all)."""
+        row = self._step()
+        k = 0
+        while (n_steps is None or k < n_steps - 1) and not should_stop():
+            self._publish(row, k)
+            deadline = time.perf_counter() + self.answer_timeout_s
+            while True:
+                remaining = deadline - time.perf_counter()
+                if remaining <= 0:
+                    raise NodeFailure(f"no valid damper command for step {k} within {self.answer_timeout_s:g} s: "
+                                      "is the ECU running on the same bus?")
+                msg = self.bus.recv(timeout=remaining)
+                cmd = self._command(msg) if msg is not None else None
+                if cmd is not None and cmd[2] == k % 256:
+                    self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
+                    self._apply(cmd[0], cmd[1])
+                    break
+                if should_stop():
+                    return
+            row = self._step()
+            k += 1
+
+    def run_realtime(self, n_steps: int | None, should_stop=lambda: False) -> None:
+        """Wall-clock pacing; ``n_steps`` None runs until ``should_stop()``."""
+        period = self.sim.config.dt_output_s
+        next_t = time.perf_counter()
+        missing = 0
+        k = 0
+        while (n_steps is None or k < n_steps) and not should_stop():
+            row = self._step()
+            self._publish(row, k)
+            next_t += period
+            got = None
+            while True:
+                remaining = next_t - time.perf_counter()
+                if remaining <= 0:
+                    break
+                msg = self.bus.recv(timeout=remaining)
+                if msg is None:
+                    break
+                cmd = self._command(msg)
+                if cmd is not None:
+                    got = cmd
+                    if cmd[2] == k % 256:
+                        self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
+            if got is not None:
+                missing = 0
+                self._apply(got[0], got[1])
+            else:
+                missing += 1
+                if missing >= MISSING_CYCLES_TO_FAILSAFE and not self.in_failsafe:
+                    self.in_failsafe = True
+                    self.applied = self.failsafe_current.copy()
+                    self.stats.failsafe_events += 1
+            late = time.perf_counter() - next_t
+            if late > period:
+                self.stats.missed_cycles += int(late // period)
+                next_t = time.perf_counter()
+            k += 1
+
+    def record(self) -> SimResult:
+        """The truth of everything simulated so far (full precision, not CAN-quantized)."""
+        data = np.array(self.rows) if self.rows else np.empty((0, L.N_CHANNEL))
+        time_s = np.arange(1, len(self.rows) + 1) * self.sim.config.dt_output_s
+        cols = {"time": time_s, **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
+        meta = {**self.sim.describe(), "node": self.stats.summary()}
+        return SimResult(cols, meta)

@@ -1,0 +1,74 @@
+"""``plant run``: the plant as a CAN node, in lock-step or real time.
+
+    plant run --road cleats --speed 20 --duration 30 --mode lockstep \\
+              --interface remote --channel ws://127.0.0.1:54701/ --record plant.parquet
+
+Prints ``READY`` (one line) once it is on the bus, a summary line at the end,
+and writes the record (the full-precision truth of every step) on exit, also
+after SIGINT or SIGTERM, which stop the run cleanly with exit code 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from dbc.bus_config import add_bus_arguments, bus_config_from_args, open_bus
+from dbc.contract import load_contract
+from dbc.stop_signal import StopFlag
+from plant.can_node import PlantNode
+from plant.roads import make_road
+from plant.scenario import Scenario, SimConfig
+from plant.simulator import Simulator
+from plant.vehicle_params import VehicleParams, load_vehicle_params
+
+
+def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_float, speed) -> None:
+    run = sub.add_parser("run", help="run the plant as a CAN node (lock-step or real time)",
+                         description="Simulate the vehicle and exchange CAN frames with an ECU: sensor, truth and "
+                         "step-sync frames out, damper commands in. The dampers are semi-active; until the first "
+                         "valid command, and after 3 cycles without one (real time), they hold the fail-safe "
+                         "current.")
+    run.add_argument("--road", required=True, help=road_help)
+    run.add_argument("--speed", type=speed, required=True, help="target speed [km/h]")
+    run.add_argument("--duration", type=positive_float, default=None,
+                     help="simulated time [s] (default: 30 in lock-step; until SIGINT/SIGTERM in real time)")
+    run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                     help="lockstep: wait for the ECU's answer every step (deterministic); realtime: wall clock")
+    run.add_argument("--rate", type=positive_float, default=100.0, help="cycle rate [Hz] (default 100)")
+    run.add_argument("--record", help="write the truth of every step to this Parquet file at the end")
+    run.add_argument("--params", help="vehicle parameter TOML file")
+    run.add_argument("--answer-timeout", type=positive_float, default=5.0,
+                     help="lock-step: seconds to wait for the ECU's command before failing (default 5)")
+    run.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    add_bus_arguments(run)
+    run.set_defaults(func=cmd_run)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
+    duration = args.duration if args.duration is not None else (30.0 if args.mode == "lockstep" else None)
+    length_s = duration if duration is not None else 3600.0
+    road = make_road(args.road, length_m=1.0 + vehicle.wheelbase_m + args.speed / 3.6 * length_s * 1.02 + 20.0,
+                     seed=args.seed)
+    scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active")
+    sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate))
+    contract = load_contract()
+    stop = StopFlag().install()
+    bus = open_bus(bus_config_from_args(args))
+    node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout)
+    try:
+        print("READY", flush=True)
+        n = None if duration is None else round(duration * args.rate)
+        if args.mode == "lockstep":
+            node.run_lockstep(n, should_stop=stop)
+        else:
+            node.run_realtime(n, should_stop=stop)
+    finally:
+        bus.shutdown()
+        if args.record:
+            node.record().to_parquet(args.record)
+        print("plant " + json.dumps({k: round(v, 1) for k, v in node.stats.summary().items()}), file=sys.stderr,
+              flush=True)
+    return 0

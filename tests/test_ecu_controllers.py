@@ -1,0 +1,70 @@
+"""Control laws against their equations, and the ECU cycle's fallbacks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ecu.body_velocity import HeaveState, corner_body_velocity, update_heave
+from ecu.calibration import EcuCalibration
+from ecu.controllers import ControlInputs, controller_names, make_controller
+from ecu.core import CommandMode, EcuCore, EcuState, Fault
+from ecu.errors import ControllerError
+
+CAL = EcuCalibration()
+vel = st.floats(-3, 3, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(vel, min_size=4, max_size=4), st.lists(vel, min_size=4, max_size=4))
+def test_two_state_skyhook_is_eq_3_4_and_within_limits(zs, zu) -> None:
+    zs, zu = np.array(zs), np.array(zu)
+    out = make_controller("skyhook-2state")(ControlInputs(zs, zu, np.ones(4, dtype=bool)))
+    expected = np.where(zs * (zs - zu) > 0, CAL.current_max_a, CAL.current_min_a)
+    np.testing.assert_array_equal(out, expected)
+    for name in controller_names():
+        cur = make_controller(name)(ControlInputs(zs, zu, np.ones(4, dtype=bool)))
+        assert np.all((cur >= CAL.current_min_a) & (cur <= CAL.current_max_a))
+
+
+def test_invalid_estimate_falls_back_to_passive_equivalent_current() -> None:
+    out = make_controller("skyhook-2state")(ControlInputs(np.ones(4), np.full(4, np.nan),
+                                                          np.array([True, False, True, False])))
+    assert out[1] == out[3] == CAL.failsafe_current_a
+
+
+def test_unknown_controller_and_parameter() -> None:
+    with pytest.raises(ControllerError, match="unknown controller 'sky'"):
+        make_controller("sky")
+    with pytest.raises(ControllerError, match="no parameter 'alpha'"):
+        make_controller("passive", {"alpha": 1.0})
+
+
+def test_leaky_integrator_integrates_and_forgets() -> None:
+    s = HeaveState()
+    for _ in range(10):
+        s = update_heave(s, 1.0, CAL)
+    lam = np.exp(-CAL.cycle_s / CAL.heave_leak_time_s)
+    assert s.velocity_mps == pytest.approx(0.01 * (1 - lam**10) / (1 - lam), rel=1e-12)
+    for _ in range(1000):  # 10 s of no acceleration: decays with tau = 2 s
+        s = update_heave(s, 0.0, CAL)
+    assert abs(s.velocity_mps) < 0.1 * np.exp(-10.0 / CAL.heave_leak_time_s) * 1.01
+
+
+def test_corner_velocity_kinematics() -> None:
+    v = corner_body_velocity(0.0, 0.1, 0.0, CAL)
+    np.testing.assert_allclose(v, [0.081, -0.081, 0.081, -0.081])
+    v = corner_body_velocity(0.0, 0.0, 0.1, CAL)  # nose down: front goes down
+    assert v[0] < 0 < v[2]
+
+
+def test_core_goes_failsafe_on_missing_input_and_active_when_complete() -> None:
+    core = EcuCore(None, "passive")
+    out = core.cycle({"accel_z": 0.1})
+    assert out.mode == CommandMode.FAILSAFE and out.state == EcuState.INIT
+    assert np.all(out.currents_a == CAL.failsafe_current_a) and out.faults & Fault.INPUT_TIMEOUT
+    out = core.cycle({"accel_z": 0.1, "roll_rate": 0.0, "pitch_rate": 0.0})
+    assert out.mode == CommandMode.CURRENT and out.state == EcuState.ACTIVE
+    assert out.faults & Fault.MODEL_MISSING
