@@ -35,6 +35,8 @@ from dataclasses import dataclass
 
 import can
 
+from dbc.errors import DbcError
+
 __all__ = [
     "BusConfig",
     "BusConfigError",
@@ -58,7 +60,7 @@ _VCAN_HINT = ("on Linux create it with 'sudo modprobe vcan && sudo ip link add d
               "sudo ip link set up vcan0', or use the rig's hub (--interface remote --channel URL)")
 
 
-class BusConfigError(Exception):
+class BusConfigError(DbcError):
     """A bus description is malformed or the bus cannot be opened; the message is one line for the user."""
 
 

@@ -67,4 +67,7 @@ def run_cli(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | N
     except BrokenPipeError:
         return EXIT_OK
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        # put back the caller's handler, unless the command installed its own graceful one (a node's
+        # stop flag): a second SIGTERM during shutdown must not turn a clean exit into a kill
+        if signal.getsignal(signal.SIGTERM) is _on_sigterm:
+            signal.signal(signal.SIGTERM, previous)

@@ -108,8 +108,8 @@ class SignalSpec:
         return raw * self.scale + self.offset
 
     def raw(self, value: float) -> int:
-        """Nearest raw integer to the physical ``value``, saturated to ``raw_min..raw_max``."""
-        x = float(value) - self.offset
+        """Nearest raw integer to the physical ``value`` (not NaN), saturated to ``raw_min..raw_max``."""
+        x = min(max(float(value), self.minimum), self.maximum) - self.offset
         r = round(x * self._steps_per_unit) if self._steps_per_unit is not None else round(x / self.scale)
         return min(max(r, self.raw_min), self.raw_max)
 

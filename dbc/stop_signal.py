@@ -30,5 +30,12 @@ class StopFlag:
     def set(self) -> None:
         self._event.set()
 
+    @staticmethod
+    def ignore_further() -> None:
+        """Once a node is stopping, further SIGINT/SIGTERM are ignored: the interpreter's own shutdown
+        resets Python handlers to the default, and a second signal there would turn a clean exit into a kill."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+
     def __call__(self) -> bool:
         return self._event.is_set()

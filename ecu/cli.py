@@ -50,17 +50,18 @@ def _controller_params(path: str | None) -> dict[str, float]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    stop = StopFlag().install()  # first: a stop during start-up is graceful too
     sensor = VirtualSensor.load(args.model) if args.model else None
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
     core = EcuCore(sensor, args.controller, _controller_params(args.params), cal, oracle=args.oracle)
     contract = load_contract()
-    stop = StopFlag().install()
     bus = open_bus(bus_config_from_args(args))
     node = EcuNode(core, bus, contract)
     try:
         print("READY", flush=True)
         node.serve(should_stop=stop)
     finally:
+        stop.ignore_further()
         bus.shutdown()
         stats = dict(node.stats.__dict__)
         stats["cycle_time_max_us"] = round(stats.pop("cycle_time_max_s") * 1e6, 1)

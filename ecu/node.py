@@ -2,8 +2,9 @@
 
 State from frames: the latest valid value of every signal the ECU listens to.
 A cycle runs when the plant's step-sync frame arrives (lock-step, and on the
-bench in real time), or, on a bus without the rig's sync, once a fresh frame of
-every input message has arrived since the last cycle. A bad frame never
+bench in real time), or, on a bus without the rig's sync (after two complete
+input sets have arrived with no sync), once a fresh frame of every input
+message has arrived since the last cycle. A bad frame never
 crashes the node: it is counted (CRC, counter, length, range, unknown ID) and
 reported in ECU_STATUS.
 """
@@ -21,6 +22,7 @@ from ecu.core import CycleOutput, EcuCore, Fault
 from ecu.frames import command_values, estimate_values, status_values
 
 SYNC_MESSAGE = "RIG_STEP_SYNC"
+SETS_BEFORE_SELF_PACING = 2
 _FAULT_OF = {Validity.BAD_CRC: Fault.CRC, Validity.COUNTER_REPEATED: Fault.COUNTER,
              Validity.COUNTER_SKIPPED: Fault.COUNTER, Validity.BAD_LENGTH: Fault.LENGTH,
              Validity.OUT_OF_RANGE: Fault.RANGE}
@@ -51,6 +53,7 @@ class EcuNode:
                                and self.required & set(m.signal_names)}
         self.fresh: set[str] = set()
         self.sync_seen = False
+        self.sets_without_sync = 0
         self.faults = Fault(0)
         self.stats = EcuStats()
         self._cycle_budget_s = core.cal.cycle_s
@@ -74,7 +77,12 @@ class EcuNode:
         if decoded.name in self.input_messages:
             self.fresh.add(decoded.name)
             if not self.sync_seen and self.fresh >= self.input_messages:
-                return self.run_cycle(self.stats.cycles)
+                # no step sync on this bus (so far): after a few complete input sets without one,
+                # the arrival of the set itself paces the ECU
+                self.sets_without_sync += 1
+                if self.sets_without_sync > SETS_BEFORE_SELF_PACING:
+                    return self.run_cycle(self.stats.cycles)
+                self.fresh.clear()
         return None
 
     def run_cycle(self, step: int) -> CycleOutput:

@@ -47,6 +47,7 @@ class NodeStats:
     saturated_values: int = 0
     failsafe_events: int = 0
     missed_cycles: int = 0
+    wall_time_s: float = 0.0
     latencies_s: list[float] = field(default_factory=list)
 
     def summary(self) -> dict[str, float]:
@@ -60,7 +61,8 @@ class NodeStats:
 class PlantNode:
     """One simulator on one bus."""
 
-    def __init__(self, sim: Simulator, bus: can.BusABC, contract: Contract, answer_timeout_s: float = 5.0) -> None:
+    def __init__(self, sim: Simulator, bus: can.BusABC, contract: Contract, answer_timeout_s: float = 5.0,
+                 keep_rows: bool = True) -> None:
         self.sim = sim
         self.bus = bus
         self.contract = contract
@@ -75,6 +77,7 @@ class PlantNode:
         self.in_failsafe = True
         self.stats = NodeStats()
         self.rows: list[np.ndarray] = []
+        self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
         self._last_send_t = 0.0
 
     # ---------------------------------------------------------------- frames
@@ -113,13 +116,15 @@ class PlantNode:
 
     def _step(self) -> np.ndarray:
         row = self.sim.step(self.applied)
-        self.rows.append(row)
+        if self.keep_rows:
+            self.rows.append(row)
         self.stats.steps += 1
         return row
 
     # ---------------------------------------------------------------- modes
     def run_lockstep(self, n_steps: int | None, should_stop=lambda: False) -> None:
         """Step, publish, wait for the command that echoes this step; repeat (``n_steps`` rows in all)."""
+        t_start = time.perf_counter()
         row = self._step()
         k = 0
         while (n_steps is None or k < n_steps - 1) and not should_stop():
@@ -137,14 +142,17 @@ class PlantNode:
                     self._apply(cmd[0], cmd[1])
                     break
                 if should_stop():
-                    return
+                    break
+            if should_stop():
+                break
             row = self._step()
             k += 1
+        self.stats.wall_time_s = time.perf_counter() - t_start
 
     def run_realtime(self, n_steps: int | None, should_stop=lambda: False) -> None:
         """Wall-clock pacing; ``n_steps`` None runs until ``should_stop()``."""
         period = self.sim.config.dt_output_s
-        next_t = time.perf_counter()
+        t_start = next_t = time.perf_counter()
         missing = 0
         k = 0
         while (n_steps is None or k < n_steps) and not should_stop():
@@ -178,6 +186,7 @@ class PlantNode:
                 self.stats.missed_cycles += int(late // period)
                 next_t = time.perf_counter()
             k += 1
+            self.stats.wall_time_s = time.perf_counter() - t_start
 
     def record(self) -> SimResult:
         """The truth of everything simulated so far (full precision, not CAN-quantized)."""

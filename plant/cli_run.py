@@ -3,7 +3,9 @@
     plant run --road cleats --speed 20 --duration 30 --mode lockstep \\
               --interface remote --channel ws://127.0.0.1:54701/ --record plant.parquet
 
-Prints ``READY`` (one line) once it is on the bus, a summary line at the end,
+Without ``--duration`` a real-time run is endless: the car drives the road's
+profile lap after lap (a 60 s lap; the seam between laps is a small step on
+non-periodic roads). Prints ``READY`` (one line) once it is on the bus, a summary line at the end,
 and writes the record (the full-precision truth of every step) on exit, also
 after SIGINT or SIGTERM, which stop the run cleanly with exit code 0.
 """
@@ -22,6 +24,9 @@ from plant.roads import make_road
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams, load_vehicle_params
+
+ENDLESS_LAP_S = 60.0
+"""An endless (real-time, no --duration) run drives a road this long at its speed, lap after lap."""
 
 
 def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_float, speed) -> None:
@@ -47,17 +52,18 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    stop = StopFlag().install()  # first: a stop during start-up is graceful too
     vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
     duration = args.duration if args.duration is not None else (30.0 if args.mode == "lockstep" else None)
-    length_s = duration if duration is not None else 3600.0
+    endless = duration is None
+    length_s = ENDLESS_LAP_S if endless else duration
     road = make_road(args.road, length_m=1.0 + vehicle.wheelbase_m + args.speed / 3.6 * length_s * 1.02 + 20.0,
                      seed=args.seed)
     scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active")
-    sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate))
+    sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate), endless=endless)
     contract = load_contract()
-    stop = StopFlag().install()
     bus = open_bus(bus_config_from_args(args))
-    node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout)
+    node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout, keep_rows=bool(args.record))
     try:
         print("READY", flush=True)
         n = None if duration is None else round(duration * args.rate)
@@ -66,6 +72,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         else:
             node.run_realtime(n, should_stop=stop)
     finally:
+        stop.ignore_further()
         bus.shutdown()
         if args.record:
             node.record().to_parquet(args.record)

@@ -33,7 +33,7 @@ class Simulator:
 
     def __init__(self, road: RoadGrid | PostRigInput, scenario: Scenario | None = None,
                  vehicle: VehicleParams | None = None, config: SimConfig | None = None,
-                 sensor_errors: SensorErrors | None = None) -> None:
+                 sensor_errors: SensorErrors | None = None, endless: bool = False) -> None:
         self.road = road
         self.scenario = scenario or Scenario()
         self.vehicle = vehicle or VehicleParams()
@@ -47,13 +47,21 @@ class Simulator:
             self._road_mode = ROAD_POSTS
             self._zg = np.zeros((2, 2))
             self._sg = np.zeros((2, 2))
-            self._geo = np.array([0.0, 1.0, 0.0, 1.0])
+            self._geo = np.array([0.0, 1.0, 0.0, 1.0, 0.0, 0.0])
         else:
             self._road_mode = ROAD_GRID
-            self._check_road_length(road)
             vp = self.vehicle
             self._zg, self._sg = effective_road(road, vp.cam_half_length_m, vp.wheel_radius_m, vp.cam_spacing_m)
-            self._geo = np.array([road.x0_m, road.dx_m, road.y0_m, road.dy_m])
+            wrap_start, wrap_length = 0.0, 0.0
+            if endless:
+                # laps over the profile after the lead-in, ending a cam's reach before the grid does
+                wrap_start = road.x0_m + road.lead_in_m + vp.wheelbase_m
+                wrap_length = road.x_end_m - 2.0 * vp.cam_half_length_m - 1.0 - wrap_start
+                if wrap_length <= 10.0:
+                    raise ScenarioError(f"road '{road.name}' is too short for an endless run")
+            else:
+                self._check_road_length(road)
+            self._geo = np.array([road.x0_m, road.dx_m, road.y0_m, road.dy_m, wrap_start, wrap_length])
         self._P, self._C = pack_parameters(
             self.vehicle, passive=sc.damper_mode == "passive", target_speed_mps=sc.speed_mps,
             drive_on=sc.speed_kmh > 0, kp_per_s=sc.speed_controller.kp_per_s,

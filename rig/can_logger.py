@@ -190,7 +190,8 @@ def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rig.can_logger``: prints ``logger ready: PATH`` when logging has begun."""
-    parser = argparse.ArgumentParser(prog="rig log", description="Write every frame on the CAN bus to a file; "
+    parser = argparse.ArgumentParser(prog="python -m rig.can_logger",
+                                     description="Write every frame on the CAN bus to a file; "
                                      "the extension picks the format (.log is candump -l).")
     add_bus_arguments(parser)
     parser.add_argument("--out", required=True, help=f"log file ({', '.join(supported_extensions())})")
@@ -210,7 +211,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         n = run_logger(bus_config_from_args(args), args.out, ready=_ready, stop_after_s=args.duration,
                        log_channel=args.log_channel)
     except (BusConfigError, CanLogError) as exc:
-        print(f"rig log: error: {exc}", file=sys.stderr)
+        print(f"can_logger: error: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, BusLostError) else 2
     if not args.quiet:
         print(f"logged {n} frames to {args.out}", flush=True)

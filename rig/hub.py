@@ -11,7 +11,7 @@ one sender arrive at each receiver in the order sent; frames of two concurrent s
 differently at different receivers. Timestamps are the hub's wall clock at the moment it relayed the
 frame. Two hubs never share frames, because each uses its own channel name. On loopback a frame
 travels sender -> hub -> receiver in a fraction of a millisecond (round trip A -> B -> A measured at
-about 0.6 ms p50).
+0.1-0.6 ms p50 depending on how idle the threads are).
 
 When the hub closes, its clients' connections are closed too; a client's ``recv`` then raises
 ``can_remote.websocket.WebsocketClosed`` (not a ``can.CanError``) or an ``OSError``.
@@ -43,6 +43,8 @@ from urllib.parse import urlparse
 import can_remote
 from can_remote.server import RemoteServer
 
+from dbc.bus_config import BusConfigError
+
 DEFAULT_PORT = can_remote.DEFAULT_PORT  # 54701
 READY_PREFIX = "hub listening on "
 
@@ -53,8 +55,12 @@ logging.getLogger("can_remote").addHandler(logging.NullHandler())
 _hub_numbers = itertools.count(1)
 
 
-class HubError(Exception):
-    """The hub cannot listen, or no hub answers; the message is one line for the user."""
+class HubError(BusConfigError):
+    """The hub cannot listen, or no hub answers; one line for the user.
+
+    A bus error like any other, so a command that already reports :class:`BusConfigError` (and the
+    ``dbc`` package's ``DbcError``) in one line reports this one too.
+    """
 
 
 def is_loopback(host: str) -> bool:

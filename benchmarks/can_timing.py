@@ -1,0 +1,102 @@
+"""CAN loop timing: end-to-end latency, lock-step speed, real-time cycle misses.
+
+Latency: from the plant's last frame of a cycle (the step sync) to the plant
+receiving the damper command that answers it, p50 and p99, over the default
+hub (separate processes) and over ``virtual`` (one process, two threads).
+Lock-step speed: simulated time over wall time at 100 Hz. Real time: missed
+cycles of the plant's wall-clock loop at 100 Hz and 500 Hz.
+
+    python benchmarks/can_timing.py [--realtime-s 300] [--fast-s 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+import can
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from dbc.contract import load_contract  # noqa: E402
+from ecu.core import EcuCore  # noqa: E402
+from ecu.node import EcuNode  # noqa: E402
+from ecu.virtual_sensor import VirtualSensor  # noqa: E402
+from plant.can_node import PlantNode  # noqa: E402
+from plant.roads import make_road  # noqa: E402
+from plant.scenario import Scenario  # noqa: E402
+from plant.sim_result import read_parquet  # noqa: E402
+from plant.simulator import Simulator  # noqa: E402
+from rig.bench_run import BenchOptions, run_bench  # noqa: E402
+from tests.onnx_factory import wheel_speed_model  # noqa: E402
+
+
+def over_hub(model: Path, mode: str, duration_s: float, rate_hz: float, tmp: Path) -> dict:
+    rec = tmp / f"{mode}_{rate_hz:g}.parquet"
+    out = run_bench(BenchOptions(road="fatigue", speed_kmh=20.0, duration_s=duration_s, mode=mode,
+                                 controller="skyhook-2state", model=str(model), rate_hz=rate_hz, record=str(rec)))
+    if not out.ok:
+        raise SystemExit(f"bench failed: {out}")
+    return read_parquet(rec).metadata["node"]
+
+
+def over_virtual(model: Path, duration_s: float) -> dict:
+    contract = load_contract()
+    a, b = can.Bus(interface="virtual", channel="bench"), can.Bus(interface="virtual", channel="bench")
+    ecu = EcuNode(EcuCore(VirtualSensor.load(model), "skyhook-2state"), b, contract)
+    stop = threading.Event()
+    t = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.05})
+    t.start()
+    sim = Simulator(make_road("fatigue", length_m=250.0), Scenario(speed_kmh=20.0, duration_s=duration_s,
+                                                                    damper_mode="semi-active"))
+    node = PlantNode(sim, a, contract)
+    node.run_lockstep(round(duration_s * 100))
+    stop.set()
+    t.join()
+    a.shutdown()
+    b.shutdown()
+    return node.stats.summary()
+
+
+def line(name: str, s: dict, simulated_s: float | None = None) -> str:
+    text = f"{name:44s} latency p50 {s['latency_p50_us'] / 1000:6.2f} ms  p99 {s['latency_p99_us'] / 1000:6.2f} ms"
+    if simulated_s:
+        text += f"  {simulated_s / s['wall_time_s']:5.1f}x real time"
+    if "missed_cycles" in s and not simulated_s:
+        text += f"  missed {int(s['missed_cycles'])} of {int(s['steps'])} cycles"
+    return text
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--realtime-s", type=float, default=300.0, help="real-time run at 100 Hz [s] (default 300)")
+    ap.add_argument("--fast-s", type=float, default=60.0, help="real-time run at 500 Hz [s] (default 60)")
+    ap.add_argument("--lockstep-s", type=float, default=30.0, help="lock-step runs [s] (default 30)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        model = wheel_speed_model(tmp / "vs.onnx")
+        results = {}
+        s = over_hub(model, "lockstep", args.lockstep_s, 100.0, tmp)
+        results["lockstep_hub"] = s
+        print(line("lock-step, hub, separate processes, 100 Hz", s, args.lockstep_s), flush=True)
+        s = over_virtual(model, args.lockstep_s)
+        results["lockstep_virtual"] = s
+        print(line("lock-step, virtual, one process, 100 Hz", s, args.lockstep_s), flush=True)
+        s = over_hub(model, "realtime", args.realtime_s, 100.0, tmp)
+        results["realtime_100"] = s
+        print(line(f"real time, hub, 100 Hz, {args.realtime_s:g} s", s), flush=True)
+        s = over_hub(model, "realtime", args.fast_s, 500.0, tmp)
+        results["realtime_500"] = s
+        rate = s["missed_cycles"] / max(s["steps"], 1)
+        print(line(f"real time, hub, 500 Hz, {args.fast_s:g} s", s) + f"  (miss rate {100 * rate:.2f} %)",
+              flush=True)
+        print(json.dumps({k: {kk: round(vv, 1) for kk, vv in v.items()} for k, v in results.items()}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+"""Real time over the real hub with real processes; the assertions are on the candump log."""
+
+from __future__ import annotations
+
+import re
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dbc.contract import load_contract
+from rig.bench_run import BenchOptions, run_bench
+from rig.log_decode import read_log
+
+CANDUMP_LINE = re.compile(r"^\(\d+\.\d{6}\) \S+ [0-9A-F]{3}#[0-9A-F]{16}$")
+
+
+@pytest.fixture(scope="module")
+def realtime_log(tmp_path_factory: pytest.TempPathFactory, vs_model: Path) -> Path:
+    out = tmp_path_factory.mktemp("rt")
+    log = out / "run.log"
+    outcome = run_bench(BenchOptions(road="fatigue", speed_kmh=20.0, duration_s=8.0, mode="realtime",
+                                     controller="skyhook-2state", model=str(vs_model), log=str(log),
+                                     record=str(out / "plant.parquet")))
+    assert outcome.ok, outcome
+    return log
+
+
+def test_log_is_candump_format(realtime_log: Path) -> None:
+    lines = realtime_log.read_text().splitlines()
+    assert len(lines) > 8 * 100 * 10
+    assert all(CANDUMP_LINE.match(line) for line in lines)
+
+
+def test_every_frame_valid_and_counters_continuous(realtime_log: Path) -> None:
+    frames = list(read_log(realtime_log))
+    bad = [f for f in frames if not f.decoded.ok]
+    assert bad == []
+    by_id = defaultdict(list)
+    for f in frames:
+        by_id[f.decoded.name].append(f.decoded.counter)
+    contract = load_contract()
+    assert set(by_id) == set(contract.names)  # every message of the contract was on the bus
+    for name, counters in by_id.items():
+        steps = np.diff(counters) % 16
+        assert np.all(steps == 1), name
+
+
+def test_cycle_times_within_10_percent(realtime_log: Path) -> None:
+    frames = list(read_log(realtime_log))
+    times = defaultdict(list)
+    for f in frames:
+        times[f.decoded.name].append(f.timestamp)
+    for name, t in times.items():
+        dt = np.diff(np.array(t))[10:]  # skip start-up
+        assert abs(np.median(dt) - 0.010) <= 0.001, (name, np.median(dt))
+        assert abs(np.mean(dt) - 0.010) <= 0.001, (name, np.mean(dt))
+
+
+def test_ecu_answers_every_cycle(realtime_log: Path) -> None:
+    frames = list(read_log(realtime_log))
+    syncs = [int(f.decoded.values["step"]) for f in frames if f.decoded.name == "RIG_STEP_SYNC"]
+    echoes = [int(f.decoded.values["step_echo"]) for f in frames if f.decoded.name == "ECU_DAMPER_CMD"]
+    assert len(syncs) >= 790
+    assert len(echoes) >= len(syncs) - 1
+    assert echoes[: len(syncs) - 1] == [s % 256 for s in syncs[: len(echoes)]][: len(syncs) - 1]

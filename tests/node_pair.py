@@ -1,0 +1,58 @@
+"""Plant and ECU nodes in one process on any python-can bus pair, for the interface matrix tests."""
+
+from __future__ import annotations
+
+import sys
+import threading
+from pathlib import Path
+
+import can
+import numpy as np
+
+from dbc.contract import load_contract
+from ecu.core import EcuCore
+from ecu.node import EcuNode
+from ecu.virtual_sensor import VirtualSensor
+from plant.can_node import PlantNode
+from plant.roads import make_road
+from plant.scenario import Scenario
+from plant.simulator import Simulator
+from rig.closed_loop import run_closed_loop
+
+STEPS = 150
+
+
+def _sim() -> Simulator:
+    return Simulator(make_road("cleats", length_m=60.0),
+                     Scenario(speed_kmh=20.0, duration_s=STEPS / 100, damper_mode="semi-active"))
+
+
+def lockstep_difference(plant_bus: can.BusABC, ecu_bus: can.BusABC, model: Path,
+                        controller: str = "skyhook-2state") -> float:
+    """Max |az_cog(bus) - az_cog(in-process)| of a lock-step run over the given buses."""
+    contract = load_contract()
+    ecu = EcuNode(EcuCore(VirtualSensor.load(model), controller), ecu_bus, contract)
+    stop = threading.Event()
+    thread = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.02})
+    thread.start()
+    try:
+        plant = PlantNode(_sim(), plant_bus, contract, answer_timeout_s=10.0)
+        plant.run_lockstep(STEPS)
+    finally:
+        stop.set()
+        thread.join()
+    ref = run_closed_loop(_sim(), EcuCore(VirtualSensor.load(model), controller), contract, STEPS)
+    return float(np.max(np.abs(plant.record()["az_cog"] - ref["az_cog"])))
+
+
+if __name__ == "__main__":  # used inside a private network namespace for udp_multicast
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from can.interfaces.udp_multicast import UdpMulticastBus
+
+    a = can.Bus(interface="udp_multicast", channel=UdpMulticastBus.DEFAULT_GROUP_IPv4)
+    b = can.Bus(interface="udp_multicast", channel=UdpMulticastBus.DEFAULT_GROUP_IPv4)
+    try:
+        print(lockstep_difference(a, b, Path(sys.argv[1])))
+    finally:
+        a.shutdown()
+        b.shutdown()

@@ -1,0 +1,101 @@
+"""Node behaviour on a real (virtual) bus: fail-safe on silence, bad frames counted, never a crash."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from dbc.codec import Transmitter, decode
+from dbc.contract import load_contract
+from ecu.core import EcuCore
+from ecu.node import EcuNode
+from ecu.virtual_sensor import VirtualSensor
+from plant.can_node import NodeFailure, PlantNode
+from plant.roads import make_road
+from plant.scenario import Scenario
+from plant.simulator import Simulator
+from tests.onnx_factory import wheel_speed_model
+
+CONTRACT = load_contract()
+
+
+def _sim(duration_s: float = 5.0) -> Simulator:
+    return Simulator(make_road("parallel", length_m=80.0),
+                     Scenario(speed_kmh=20.0, duration_s=duration_s, damper_mode="semi-active"))
+
+
+def _pair(name: str):
+    return can.Bus(interface="virtual", channel=name), can.Bus(interface="virtual", channel=name)
+
+
+def test_realtime_plant_goes_failsafe_three_cycles_after_the_ecu_stops(tmp_path: Path) -> None:
+    plant_bus, ecu_bus = _pair("failsafe")
+    ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"), ecu_bus,
+                  CONTRACT)
+    stop_ecu = threading.Event()
+    t_ecu = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop_ecu.is_set, "poll_s": 0.01})
+    t_ecu.start()
+    plant = PlantNode(_sim(), plant_bus, CONTRACT)
+    threading.Timer(1.0, stop_ecu.set).start()
+    try:
+        plant.run_realtime(200)
+    finally:
+        stop_ecu.set()
+        t_ecu.join()
+        plant_bus.shutdown()
+        ecu_bus.shutdown()
+    rec = plant.record()
+    cur = rec["damper_current_fl"]
+    assert plant.stats.failsafe_events == 1
+    assert plant.stats.commands_applied > 50
+    assert np.ptp(cur[20:90]) > 0.5  # skyhook was switching while the ECU ran
+    assert cur[-1] == pytest.approx(plant.sim.fail_safe_current_a, abs=1e-3)  # valve settled on the fail-safe
+
+
+def test_lockstep_without_ecu_fails_with_a_clear_message() -> None:
+    plant_bus, other = _pair("noecu")
+    try:
+        plant = PlantNode(_sim(), plant_bus, CONTRACT, answer_timeout_s=0.3)
+        with pytest.raises(NodeFailure, match="no valid damper command for step 0"):
+            plant.run_lockstep(10)
+    finally:
+        plant_bus.shutdown()
+        other.shutdown()
+
+
+def test_ecu_counts_bad_frames_and_reports_them_in_status() -> None:
+    ecu_bus, tester = _pair("badframes")
+    ecu = EcuNode(EcuCore(None, "passive"), ecu_bus, CONTRACT)
+    tx = Transmitter(CONTRACT)
+    fid, good = tx.frame("PLANT_IMU_ACCEL", {"accel_x": 0.0, "accel_y": 0.0, "accel_z": 0.5})
+    corrupted = bytearray(good)
+    corrupted[3] ^= 0x10
+    bad = [can.Message(arbitration_id=fid, data=bytes(corrupted), is_extended_id=False),  # CRC
+           can.Message(arbitration_id=fid, data=good[:5], is_extended_id=False),  # short
+           can.Message(arbitration_id=0x7FF, data=b"\x00" * 8, is_extended_id=False),  # unknown id
+           can.Message(arbitration_id=fid, data=good, is_extended_id=False),  # valid
+           can.Message(arbitration_id=fid, data=good, is_extended_id=False)]  # repeated counter
+    try:
+        for m in bad:
+            assert ecu.handle(m) is None
+        assert ecu.stats.invalid_frames == 4
+        assert ecu.signals["accel_z"] == pytest.approx(0.5)
+        sfid, sync = tx.frame("RIG_STEP_SYNC", {"step": 7, "sim_time": 0.07})
+        out = ecu.handle(can.Message(arbitration_id=sfid, data=sync, is_extended_id=False))
+        assert out is not None and out.mode == 1  # roll/pitch rates never arrived: fail-safe command
+        frames = []
+        while (m := tester.recv(timeout=0.2)) is not None:
+            frames.append(decode(m.arbitration_id, bytes(m.data), last_counter=None))
+        names = {f.name: f for f in frames}
+        assert set(names) == {"ECU_DAMPER_CMD", "ECU_VS_ESTIMATES", "ECU_STATUS"}
+        status = names["ECU_STATUS"].values
+        assert status["rx_invalid"] == 4 and status["state"] == 0
+        assert int(status["fault_flags"]) & 0b1111 == 0b1111  # timeout, CRC, counter, length
+        assert names["ECU_DAMPER_CMD"].values["step_echo"] == 7
+    finally:
+        ecu_bus.shutdown()
+        tester.shutdown()

@@ -1,0 +1,76 @@
+"""The same lock-step check over every bus interface the nodes support (python-can's interface matrix)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import can
+import pytest
+
+from rig.hub import Hub
+from tests.node_pair import lockstep_difference
+from tests.onnx_factory import wheel_speed_model
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return wheel_speed_model(tmp_path_factory.mktemp("m") / "vs.onnx")
+
+
+def test_virtual(model: Path) -> None:
+    a = can.Bus(interface="virtual", channel="nodes-virtual")
+    b = can.Bus(interface="virtual", channel="nodes-virtual")
+    try:
+        assert lockstep_difference(a, b, model) <= 1e-9
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
+def test_remote_hub(model: Path) -> None:
+    with Hub() as hub:
+        a = can.Bus(interface="remote", channel=hub.url)
+        b = can.Bus(interface="remote", channel=hub.url)
+        try:
+            assert lockstep_difference(a, b, model) <= 1e-9
+        finally:
+            a.shutdown()
+            b.shutdown()
+
+
+def _vcan_available() -> bool:
+    return os.path.exists("/sys/class/net/vcan0")
+
+
+@pytest.mark.skipif(not _vcan_available(), reason="no SocketCAN vcan0 on this machine (the vcan kernel module "
+                    "is missing; 'ip link add dev vcan0 type vcan' fails)")
+def test_socketcan_vcan0(model: Path) -> None:
+    a = can.Bus(interface="socketcan", channel="vcan0")
+    b = can.Bus(interface="socketcan", channel="vcan0")
+    try:
+        assert lockstep_difference(a, b, model) <= 1e-9
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
+def _netns_ok() -> bool:
+    try:
+        return subprocess.run(["unshare", "-n", "true"], capture_output=True, timeout=10).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
+@pytest.mark.skipif(not _netns_ok(), reason="cannot create a private network namespace (unshare -n) here")
+def test_udp_multicast_in_private_namespace(model: Path) -> None:
+    """udp_multicast echoes a sender's own frames: the nodes must ignore their own IDs to get this right."""
+    root = Path(__file__).resolve().parent.parent
+    script = ("ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
+              f"exec {sys.executable} -m tests.node_pair {model}")
+    proc = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=300,
+                          cwd=root, env={**os.environ, "PYTHONPATH": str(root)})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert float(proc.stdout.strip().splitlines()[-1]) <= 1e-9
