@@ -22,17 +22,17 @@ import can
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from dbc.contract import load_contract  # noqa: E402
-from ecu.core import EcuCore  # noqa: E402
-from ecu.node import EcuNode  # noqa: E402
-from ecu.virtual_sensor import VirtualSensor  # noqa: E402
-from plant.can_node import PlantNode  # noqa: E402
-from plant.roads import make_road  # noqa: E402
-from plant.scenario import Scenario  # noqa: E402
-from plant.sim_result import read_parquet  # noqa: E402
-from plant.simulator import Simulator  # noqa: E402
-from rig.bench_run import BenchOptions, run_bench  # noqa: E402
-from tests.onnx_factory import wheel_speed_model  # noqa: E402
+from dbc.contract import load_contract
+from ecu.core import EcuCore
+from ecu.node import EcuNode
+from ecu.virtual_sensor import VirtualSensor
+from plant.can_node import PlantNode
+from plant.roads import make_road
+from plant.scenario import Scenario
+from plant.sim_result import read_parquet
+from plant.simulator import Simulator
+from rig.bench_run import BenchOptions, run_bench
+from tests.onnx_factory import wheel_speed_model
 
 
 def over_hub(model: Path, mode: str, duration_s: float, rate_hz: float, tmp: Path) -> dict:

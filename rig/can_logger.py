@@ -38,6 +38,7 @@ import can
 from can.io.logger import MESSAGE_WRITERS
 
 from dbc.bus_config import BusConfig, BusConfigError, add_bus_arguments, bus_config_from_args, close_bus, open_bus
+from dbc.stop_signal import StopFlag
 
 READY_PREFIX = "logger ready: "
 DEFAULT_DEVICE = "vcan0"
@@ -211,8 +212,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         n = run_logger(bus_config_from_args(args), args.out, ready=_ready, stop_after_s=args.duration,
                        log_channel=args.log_channel)
     except (BusConfigError, CanLogError) as exc:
+        StopFlag.ignore_further()
         print(f"can_logger: error: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, BusLostError) else 2
+    StopFlag.ignore_further()  # stopping: a second signal during interpreter shutdown must not kill us
     if not args.quiet:
         print(f"logged {n} frames to {args.out}", flush=True)
     return 0

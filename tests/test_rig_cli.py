@@ -44,6 +44,13 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
     assert {"PLANT_IMU_ACCEL", "ECU_DAMPER_CMD", "RIG_STEP_SYNC"} <= set(table["message"])
     text = rig("decode", "run.log", cwd=tmp_path).stdout.splitlines()
     assert any("ECU_DAMPER_CMD" in ln and "step_echo=" in ln for ln in text)
+    # other tools read both files: cantools decodes the candump log with the DBC
+    dbc = Path(__file__).resolve().parent.parent / "dbc" / "suspension.dbc"
+    with (tmp_path / "run.log").open() as fh:
+        ct = subprocess.run([sys.executable, "-m", "cantools", "decode", str(dbc)], stdin=fh, capture_output=True,
+                            text=True, timeout=120)
+    assert ct.returncode == 0, ct.stderr
+    assert "PLANT_WHEEL_SPEEDS_R(" in ct.stdout and "current_fl:" in ct.stdout
 
 
 def test_rig_run_fails_cleanly_when_a_part_fails(tmp_path: Path) -> None:
@@ -65,7 +72,7 @@ def test_rig_up_stops_everything_on_sigterm(tmp_path: Path) -> None:
     assert len(kids) == 4, kids  # hub, logger, ecu, plant
     time.sleep(1.5)
     p.send_signal(signal.SIGTERM)
-    out, err = p.communicate(timeout=60)
+    _, err = p.communicate(timeout=60)
     assert p.returncode == 0, err
     for pid in kids:
         assert not os.path.exists(f"/proc/{pid}") or "zombie" in Path(f"/proc/{pid}/status").read_text()
