@@ -34,11 +34,14 @@ from plant.simulator import Simulator
 from rig.bench_run import BenchOptions, run_bench
 from tests.onnx_factory import wheel_speed_model
 
+RT_PRIORITY = 0
+
 
 def over_hub(model: Path, mode: str, duration_s: float, rate_hz: float, tmp: Path) -> dict:
     rec = tmp / f"{mode}_{rate_hz:g}.parquet"
     out = run_bench(BenchOptions(road="fatigue", speed_kmh=20.0, duration_s=duration_s, mode=mode,
-                                 controller="skyhook-2state", model=str(model), rate_hz=rate_hz, record=str(rec)))
+                                 controller="skyhook-2state", model=str(model), rate_hz=rate_hz, record=str(rec),
+                                 rt_priority=RT_PRIORITY))
     if not out.ok:
         raise SystemExit(f"bench failed: {out}")
     return read_parquet(rec).metadata["node"]
@@ -76,17 +79,23 @@ def main() -> None:
     ap.add_argument("--realtime-s", type=float, default=300.0, help="real-time run at 100 Hz [s] (default 300)")
     ap.add_argument("--fast-s", type=float, default=60.0, help="real-time run at 500 Hz [s] (default 60)")
     ap.add_argument("--lockstep-s", type=float, default=30.0, help="lock-step runs [s] (default 30)")
+    ap.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the bench processes")
+    ap.add_argument("--skip-lockstep", action="store_true", help="only the real-time runs")
     args = ap.parse_args()
+    global RT_PRIORITY
+    RT_PRIORITY = args.rt_priority
+    print("scheduling: " + (f"SCHED_FIFO priority {args.rt_priority}" if args.rt_priority else "normal"))
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         model = wheel_speed_model(tmp / "vs.onnx")
         results = {}
-        s = over_hub(model, "lockstep", args.lockstep_s, 100.0, tmp)
-        results["lockstep_hub"] = s
-        print(line("lock-step, hub, separate processes, 100 Hz", s, args.lockstep_s), flush=True)
-        s = over_virtual(model, args.lockstep_s)
-        results["lockstep_virtual"] = s
-        print(line("lock-step, virtual, one process, 100 Hz", s, args.lockstep_s), flush=True)
+        if not args.skip_lockstep:
+            s = over_hub(model, "lockstep", args.lockstep_s, 100.0, tmp)
+            results["lockstep_hub"] = s
+            print(line("lock-step, hub, separate processes, 100 Hz", s, args.lockstep_s), flush=True)
+            s = over_virtual(model, args.lockstep_s)
+            results["lockstep_virtual"] = s
+            print(line("lock-step, virtual, one process, 100 Hz", s, args.lockstep_s), flush=True)
         s = over_hub(model, "realtime", args.realtime_s, 100.0, tmp)
         results["realtime_100"] = s
         print(line(f"real time, hub, 100 Hz, {args.realtime_s:g} s", s), flush=True)

@@ -29,6 +29,8 @@ from ecu.errors import ControllerError, EcuError
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
 
+SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "thesis-mlp"
+
 
 def _controller_params(path: str | None) -> dict[str, float]:
     if not path:
@@ -51,7 +53,7 @@ def _controller_params(path: str | None) -> dict[str, float]:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
-    sensor = VirtualSensor.load(args.model) if args.model else None
+    sensor = None if args.model.lower() == "none" else VirtualSensor.load(args.model)
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
     core = EcuCore(sensor, args.controller, _controller_params(args.params), cal, oracle=args.oracle)
     contract = load_contract()
@@ -100,8 +102,10 @@ def _main(argv: Sequence[str] | None) -> int:
                          description="Decode and check every frame, run the ONNX virtual sensor and the control "
                          "law each cycle, send ECU_DAMPER_CMD, ECU_STATUS and ECU_VS_ESTIMATES. Runs until "
                          "SIGINT/SIGTERM (exit 0).")
-    run.add_argument("--model", help="ONNX virtual sensor: a file with 4 outputs or a folder of 4 per-corner files "
-                     "(default: none; laws that need it then use the passive-equivalent current)")
+    run.add_argument("--model", default=str(SHIPPED_MODEL),
+                     help="ONNX virtual sensor: a file with 4 outputs or a folder of 4 per-corner files (default: "
+                     "the shipped thesis network, ecu/models/thesis-mlp); 'none' runs without a sensor (laws that "
+                     "need it then use the passive-equivalent current)")
     run.add_argument("--controller", default="passive", choices=controller_names(), help="control law")
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
     run.add_argument("--oracle", action="store_true",

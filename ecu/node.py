@@ -11,6 +11,7 @@ reported in ECU_STATUS.
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass
 
@@ -109,6 +110,8 @@ class EcuNode:
 
     def serve(self, should_stop=lambda: False, poll_s: float = 0.1) -> None:
         """Receive until ``should_stop()``; every frame goes through :meth:`handle`."""
+        gc.collect()
+        gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
         while not should_stop():
             msg = self.bus.recv(timeout=poll_s)
             if msg is not None:

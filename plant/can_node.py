@@ -15,6 +15,7 @@ and the frame contents are the pure functions of :mod:`plant.can_frames`.
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass, field
 
@@ -152,6 +153,8 @@ class PlantNode:
     def run_realtime(self, n_steps: int | None, should_stop=lambda: False) -> None:
         """Wall-clock pacing; ``n_steps`` None runs until ``should_stop()``."""
         period = self.sim.config.dt_output_s
+        gc.collect()
+        gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
         t_start = next_t = time.perf_counter()
         missing = 0
         k = 0

@@ -35,6 +35,7 @@ class BenchOptions:
     record: str | None = None
     seed: int | None = None
     host: str = "127.0.0.1"
+    rt_priority: int = 0
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ def _bus(url: str) -> list[str]:
 
 def run_bench(opt: BenchOptions, should_stop=lambda: False) -> BenchOutcome:
     """Start everything, run the scenario, stop everything; never leaves a process behind."""
-    with Bench() as bench:
+    with Bench(rt_priority=opt.rt_priority) as bench:
         hub = bench.start("hub", ["-m", "rig.hub", "--host", opt.host, "--port", "0"])
         match = _URL_RE.search(hub.wait_ready("hub listening on", READY_TIMEOUT_S))
         if match is None:

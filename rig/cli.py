@@ -17,6 +17,7 @@ from pathlib import Path
 
 from dbc.cli_support import OneLineArgumentParser, run_cli
 from plant.errors import PlantError
+from rig.cli_sensor import add_sensor_commands
 from rig.thesis_matrix import run_matrix, thesis_matrix, write_summary
 
 
@@ -56,11 +57,16 @@ def _cmd_matrix(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     from dbc.stop_signal import StopFlag
     from rig.bench_run import BenchOptions, run_bench
+    from rig.launcher import rt_priority_allowed
 
     stop = StopFlag().install()
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
-                       oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed)
+                       oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
+                       rt_priority=args.rt_priority)
+    if args.rt_priority and not rt_priority_allowed(args.rt_priority):
+        print(f"rig: warning: SCHED_FIFO priority {args.rt_priority} is not permitted here; normal scheduling",
+              file=sys.stderr)
     if up:
         print("bench up: hub, logger, ECU and plant running; Ctrl-C stops", flush=True)
     outcome = run_bench(opt, should_stop=stop)
@@ -105,6 +111,9 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--log", help="bus log file (.log = candump -l format, .asc, .blf)")
     p.add_argument("--record", help="plant truth of every step (Parquet)")
     p.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run the bench processes under SCHED_FIFO priority N (1-99; needs root or CAP_SYS_NICE); "
+                        "0 = normal scheduling (default)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
 
 
@@ -128,6 +137,7 @@ def _main(argv: Sequence[str] | None) -> int:
     dec.add_argument("log", help="log file (.log candump, .asc, .blf, ...)")
     dec.add_argument("--out", help="write a long-format Parquet table instead of printing")
     dec.set_defaults(func=_cmd_decode)
+    add_sensor_commands(sub)
     sub.add_parser("scenarios", help="print the thesis scenario matrix").set_defaults(func=_cmd_scenarios)
     m = sub.add_parser("matrix", help="run the thesis scenario matrix offline and write its tables",
                        description="Run the twelve thesis scenarios in-process (no bus) and write one Parquet "
@@ -145,10 +155,12 @@ def _main(argv: Sequence[str] | None) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     from dbc.errors import DbcError
     from ecu.errors import EcuError
+    from rig.dataset import DatasetError
     from rig.launcher import LaunchError
     from rig.log_decode import LogError
 
-    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError), "rig", runtime_errors=(LaunchError,))
+    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError, DatasetError), "rig",
+                   runtime_errors=(LaunchError,))
 
 
 if __name__ == "__main__":

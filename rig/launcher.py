@@ -5,7 +5,8 @@ this interpreter. Each prints one ready line; the next starts only after it.
 When the plant finishes (or fails, or the user presses Ctrl-C), the others get
 SIGTERM, flush their outputs and exit; whatever is left after a grace period is
 killed. On Linux every child also gets PR_SET_PDEATHSIG, so even a launcher
-killed with SIGKILL leaves no orphan behind.
+killed with SIGKILL leaves no orphan behind. With ``rt_priority`` the children
+run under SCHED_FIFO (as a HIL rig's real-time tasks do), where permitted.
 """
 
 from __future__ import annotations
@@ -30,6 +31,27 @@ class LaunchError(Exception):
 def _die_with_parent() -> None:  # runs in the child between fork and exec
     with contextlib.suppress(Exception):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+def _child_setup(rt_priority: int):
+    """The pre-exec hook: die with the parent; optionally real-time (SCHED_FIFO) scheduling."""
+
+    def setup() -> None:
+        _die_with_parent()
+        if rt_priority > 0:
+            with contextlib.suppress(OSError, AttributeError):  # no permission: normal scheduling
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+
+    return setup
+
+
+def rt_priority_allowed(priority: int) -> bool:
+    """Whether this process may use SCHED_FIFO at ``priority`` (root, or CAP_SYS_NICE)."""
+    try:
+        limit = os.sched_get_priority_max(os.SCHED_FIFO)
+        return 0 < priority <= limit and os.geteuid() == 0
+    except (OSError, AttributeError):
+        return False
 
 
 @dataclass
@@ -69,7 +91,8 @@ class Child:
 class Bench:
     """The set of processes of one run; a context manager that always cleans up."""
 
-    def __init__(self, workdir: Path | None = None, grace_s: float = 5.0) -> None:
+    def __init__(self, workdir: Path | None = None, grace_s: float = 5.0, rt_priority: int = 0) -> None:
+        self.rt_priority = rt_priority
         self.children: list[Child] = []
         self.grace_s = grace_s
         self.workdir = workdir
@@ -77,7 +100,8 @@ class Bench:
     def start(self, name: str, args: list[str]) -> Child:
         proc = subprocess.Popen([sys.executable, *args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, bufsize=1, cwd=self.workdir, env=pythonpath_env(),
-                                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+                                preexec_fn=_child_setup(self.rt_priority) if sys.platform.startswith("linux")
+                                else None)
         child = Child(name, proc)
         threading.Thread(target=self._pump, args=(proc.stdout, child.lines.put), daemon=True).start()
         threading.Thread(target=self._pump, args=(proc.stderr, self._keep_tail(child)), daemon=True).start()

@@ -1,0 +1,119 @@
+"""The virtual-sensor commands of ``rig``: dataset, train, evaluate-sensor."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ecu.controllers import controller_names
+
+SHIPPED_MODELS = Path(__file__).resolve().parent.parent / "ecu" / "models" / "thesis-mlp"
+
+
+def _hidden(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--hidden takes comma-separated layer sizes, got '{text}'") from None
+    if not sizes or any(s <= 0 for s in sizes):
+        raise argparse.ArgumentTypeError("--hidden layer sizes must be positive")
+    return sizes
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rig.dataset import DatasetSpec, build_dataset, write_dataset
+
+    spec = DatasetSpec(controller=args.controller, seed=args.seed, steering=args.steering)
+    bar = tqdm(total=len(spec.scenarios()), unit="scenario", disable=not sys.stderr.isatty())
+    data = build_dataset(spec, progress=lambda _s: bar.update(1))
+    bar.close()
+    out = write_dataset(data, spec, args.out)
+    n = data["time"].size
+    counts = ", ".join(f"{s} {int((data['split'] == s).sum())}" for s in ("train", "val", "test"))
+    print(f"wrote {out / 'dataset.parquet'}: {n} samples from {len(spec.scenarios())} scenarios ({counts})")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rig.dataset import load_dataset
+    from rig.sensor_pipeline import train_corner_models
+    from rig.sensor_train import TrainConfig
+
+    data, manifest = load_dataset(args.data)
+    cfg = TrainConfig(hidden=args.hidden, epochs=args.epochs, seed=args.seed)
+    bar = tqdm(total=4 * cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
+
+    def on_epoch(corner: str, epoch: int, train_loss: float, val_loss: float) -> None:
+        bar.set_description(f"{corner.upper()} val {val_loss ** 0.5:.4f} m/s")
+        bar.update(1)
+
+    try:
+        rows = train_corner_models(data, manifest, args.out, cfg, on_epoch=on_epoch)
+    finally:
+        bar.close()
+    for m in rows:
+        print(f"{m.corner.upper()}  val RMSE {m.val_rmse:.4f}  test RMSE {m.test_rmse:.4f}  R^2 {m.r2:.4f}  "
+              f"MAE {m.mae:.4f} m/s")
+    print(f"wrote {args.out}/{{fl,fr,rl,rr}}.onnx, MODEL_CARD.md, sensor_metrics.csv")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor_eval import evaluate_on_dataset, evaluate_on_road, write_report
+
+    sensor = VirtualSensor.load(args.models)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.road or args.speed is not None:
+        if not (args.road and args.speed is not None):
+            raise SystemExit("rig evaluate-sensor: error: --road and --speed go together")
+        rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out)
+        title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
+    else:
+        from rig.dataset import DatasetSpec, build_dataset, load_dataset
+        data = load_dataset(args.data)[0] if args.data else build_dataset(DatasetSpec())
+        rows = evaluate_on_dataset(sensor, data)
+        title = "Table 2.4: virtual sensor, random split"
+    md = write_report(rows, out, title, model=str(args.models))
+    print(md.read_text())
+    print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
+    return 0
+
+
+def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
+    ds = sub.add_parser("dataset", help="simulate the thesis's dataset (4 roads x 3 speeds) for the virtual sensor",
+                        description="Table 2.2 scenarios at 100 Hz, first 10 s dropped, concatenated, split "
+                        "0.6/0.2/0.2 at random (seeded). Writes DIR/dataset.parquet and DIR/manifest.json.")
+    ds.add_argument("--out", required=True, help="output folder")
+    ds.add_argument("--controller", choices=controller_names(), default=None,
+                    help="collect under this semi-active law (ECU in oracle mode) instead of the passive car")
+    ds.add_argument("--steering", choices=("straight", "sine"), default="straight",
+                    help="steering during collection (sine: 15 deg, 0.5 Hz, as Table 2.7)")
+    ds.add_argument("--seed", type=int, default=2023, help="seed of the split (default 2023)")
+    ds.set_defaults(func=_cmd_dataset)
+    tr = sub.add_parser("train", help="train the thesis network per corner and export ONNX",
+                        description="One network per corner (Table 2.3), Adam 0.002 halved every 25 epochs, L2 1e-7, "
+                        "100 epochs, best validation epoch kept; writes {fl,fr,rl,rr}.onnx, MODEL_CARD.md, "
+                        "sensor_metrics.csv, metrics.json. Needs the 'train' extra (torch).")
+    tr.add_argument("--data", required=True, help="dataset folder from 'rig dataset'")
+    tr.add_argument("--out", required=True, help="model folder to write")
+    tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "
+                    "the thesis's text says 512,256,128)")
+    tr.add_argument("--epochs", type=int, default=100, help="epochs (default 100)")
+    tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    tr.set_defaults(func=_cmd_train)
+    ev = sub.add_parser("evaluate-sensor", help="Table 2.4 for a model folder, or its accuracy on any road",
+                        description="Evaluate a virtual-sensor model folder through the ECU's ONNX runtime.")
+    ev.add_argument("--out", required=True, help="output folder (sensor_metrics.csv, sensor_metrics.md, plots)")
+    ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped)")
+    ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
+    ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
+    ev.add_argument("--speed", type=float, default=None, help="speed for --road [km/h]")
+    ev.add_argument("--duration", type=float, default=30.0, help="run length for --road [s] (default 30)")
+    ev.set_defaults(func=_cmd_evaluate)
