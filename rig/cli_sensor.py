@@ -86,6 +86,60 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    import csv
+    import dataclasses
+
+    from tqdm import tqdm
+
+    from plant.atomic_io import atomic_path
+    from rig import sensor_studies as S
+    from rig.dataset import DatasetSpec, build_dataset, load_dataset
+    from rig.sensor_train import TrainConfig
+
+    cfg = TrainConfig(epochs=args.epochs)
+    data = load_dataset(args.data)[0] if args.data else build_dataset(DatasetSpec())
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts, rows = [], []
+    jobs = []
+    if "ablations" in args.only:
+        jobs += [("Table 2.5: steering inputs (FL)", "table_2_5", data, S.table_2_5(), S.THESIS_2_5),
+                 ("Table 2.6: pitch, roll and yaw (FL)", "table_2_6", data, S.table_2_6(), S.THESIS_2_6),
+                 ("Thesis inconsistencies: network size and input count (FL)", "extra", data, S.extra_variants(),
+                  None)]
+        sine = build_dataset(DatasetSpec(roads=("parallel",), steering="sine"))
+        jobs.append(("Table 2.7: sine steering on parallel corrugations (FL)", "table_2_7", sine, S.table_2_7(),
+                     S.THESIS_2_7))
+    total = sum(len(j[3]) for j in jobs) + (48 if "scenario" in args.only else 0)
+    bar = tqdm(total=total, unit="net", disable=not sys.stderr.isatty())
+    try:
+        for title, key, d, variants, thesis in jobs:
+            r = S.run_variants(key, d, variants, cfg=cfg, progress=lambda _n: bar.update(1))
+            rows += r
+            parts.append(S.markdown(r, title, thesis))
+        if "scenario" in args.only:
+            r = S.leave_one_scenario_out(data, cfg=cfg, progress=lambda _n: bar.update(1))
+            rows += r
+            parts.append(S.markdown(r, "Split by scenario: thesis network, each scenario left out in turn"))
+            for c in ("fl", "fr", "rl", "rr"):
+                sel = [x.test_rmse for x in r if x.corner == c]
+                parts.append(f"- {c.upper()}: mean test RMSE over the 12 held-out scenarios "
+                             f"{sum(sel) / len(sel):.4f} m/s\n")
+    finally:
+        bar.close()
+    with atomic_path(out / "sensor_studies.md") as tmp:
+        tmp.write_text("\n".join(parts))
+    with atomic_path(out / "sensor_studies.csv") as tmp, tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=[f.name for f in dataclasses.fields(S.StudyRow)])
+        w.writeheader()
+        for r in rows:
+            w.writerow(dataclasses.asdict(r))
+    print("\n".join(parts))
+    print(f"wrote {out / 'sensor_studies.md'} and {out / 'sensor_studies.csv'}")
+    return 0
+
+
 def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ds = sub.add_parser("dataset", help="simulate the thesis's dataset (4 roads x 3 speeds) for the virtual sensor",
                         description="Table 2.2 scenarios at 100 Hz, first 10 s dropped, concatenated, split "
@@ -117,3 +171,13 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--speed", type=float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=float, default=30.0, help="run length for --road [s] (default 30)")
     ev.set_defaults(func=_cmd_evaluate)
+    st = sub.add_parser("sensor-study", help="the thesis's ablations (Tables 2.5-2.7) and the split by scenario",
+                        description="Train the FL network on the ablation input sets (Tables 2.5, 2.6, 2.7, the "
+                        "512-256-128 network, the 11-input set) and the thesis network with each of the 12 "
+                        "scenarios left out in turn. Writes sensor_studies.md and .csv. Takes minutes.")
+    st.add_argument("--out", required=True, help="output folder")
+    st.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
+    st.add_argument("--only", nargs="+", choices=("ablations", "scenario"), default=["ablations", "scenario"],
+                    help="which studies (default both)")
+    st.add_argument("--epochs", type=int, default=100, help="epochs per network (default 100, as the thesis)")
+    st.set_defaults(func=_cmd_study)
