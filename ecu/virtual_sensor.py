@@ -38,17 +38,23 @@ class Estimate:
     valid: np.ndarray
 
 
+def _options():
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = 1  # one ECU cycle is tiny: threads only add latency and jitter
+    opts.inter_op_num_threads = 1
+    opts.log_severity_level = 3
+    return opts
+
+
 def _session(path: Path):  # -> onnxruntime.InferenceSession
     import onnxruntime as ort
 
     if not path.is_file():
         raise ModelError(f"{path}: model file not found")
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = 1  # one ECU cycle is tiny: threads only add latency and jitter
-    opts.inter_op_num_threads = 1
-    opts.log_severity_level = 3
     try:
-        return ort.InferenceSession(str(path), sess_options=opts, providers=["CPUExecutionProvider"])
+        return ort.InferenceSession(str(path), sess_options=_options(), providers=["CPUExecutionProvider"])
     except Exception as exc:  # onnxruntime raises its own exception types for every load failure
         reason = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
         raise ModelError(f"{path}: not a loadable ONNX model ({reason})") from None
@@ -65,6 +71,40 @@ def _input_names(session, path: Path) -> tuple[str, ...]:
     if not names or not all(isinstance(n, str) for n in names):
         raise ModelError(f"{path}: metadata 'input_names' must list the input signals")
     return names
+
+
+def _merged_session(files: list[Path]):
+    """One session running the four per-corner graphs side by side, outputs concatenated [N, 4].
+
+    One onnxruntime call per ECU cycle instead of four: the per-call overhead dominates these small
+    networks. The graphs are the same nodes with prefixed names, so the numbers are identical.
+    None if the models cannot be merged (then the four sessions are used as they are).
+    """
+    try:
+        import onnx
+        import onnxruntime as ort
+        from onnx import compose, helper
+
+        models = [compose.add_prefix(onnx.load(str(f)), f"c{i}_") for i, f in enumerate(files)]
+        input_info = onnx.ValueInfoProto()
+        input_info.CopyFrom(models[0].graph.input[0])
+        input_info.name = "features"
+        nodes, inits, outs = [], [], []
+        for m in models:
+            g = m.graph
+            nodes.append(helper.make_node("Identity", ["features"], [g.input[0].name]))
+            nodes.extend(g.node)
+            inits.extend(g.initializer)
+            outs.append(g.output[0].name)
+        nodes.append(helper.make_node("Concat", outs, ["zu_dot"], axis=1))
+        out_info = helper.make_tensor_value_info("zu_dot", onnx.TensorProto.FLOAT, ["N", 4])
+        merged = helper.make_model(helper.make_graph(nodes, "virtual_sensor_4", [input_info], [out_info], inits),
+                                   opset_imports=models[0].opset_import)
+        merged.ir_version = models[0].ir_version
+        return ort.InferenceSession(merged.SerializeToString(), sess_options=_options(),
+                                    providers=["CPUExecutionProvider"])
+    except Exception:  # any model the merge does not understand still runs, four calls a cycle
+        return None
 
 
 class VirtualSensor:
@@ -108,6 +148,11 @@ class VirtualSensor:
                 raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
         sensor = cls(sessions, names, path)
         sensor._probe(files)
+        if len(sessions) == 4:
+            merged = _merged_session(files)
+            if merged is not None:
+                sensor._sessions = [merged]
+                sensor._in = ["features"]
         return sensor
 
     def _probe(self, files: list[Path]) -> None:

@@ -1,0 +1,71 @@
+"""Virtual-sensor speed: training time of the four thesis networks, and the ECU's inference latency.
+
+    python benchmarks/sensor_speed.py [--skip-training]
+
+Training: the 12-scenario dataset, 100 epochs per corner, on the CPU (2 threads).
+Latency: the four shipped per-corner models through the ECU's own VirtualSensor
+(onnxruntime, one thread), one estimate per cycle as the ECU calls it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from ecu.virtual_sensor import VirtualSensor
+from rig.cli_sensor import SHIPPED_MODELS
+from rig.dataset import DatasetSpec, build_dataset, write_dataset
+
+
+def latency(n: int = 20000) -> None:
+    sensor = VirtualSensor.load(SHIPPED_MODELS)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(n, len(sensor.input_names)))
+    for row in x[:500]:
+        sensor.estimate(row)
+    t = np.empty(n)
+    for i, row in enumerate(x):
+        t0 = time.perf_counter()
+        sensor.estimate(row)
+        t[i] = time.perf_counter() - t0
+    us = t * 1e6
+    print(f"virtual sensor, 4 corners per ECU cycle ({n} cycles): p50 {np.percentile(us, 50):.1f} us, "
+          f"p99 {np.percentile(us, 99):.1f} us, max {us.max():.0f} us")
+
+
+def training() -> None:
+    from rig.dataset import load_dataset
+    from rig.sensor_pipeline import train_corner_models
+
+    with tempfile.TemporaryDirectory() as d:
+        spec = DatasetSpec()
+        t0 = time.perf_counter()
+        write_dataset(build_dataset(spec), spec, Path(d) / "ds")
+        t_data = time.perf_counter() - t0
+        data, manifest = load_dataset(Path(d) / "ds")
+        t0 = time.perf_counter()
+        rows = train_corner_models(data, manifest, Path(d) / "models")
+        t_train = time.perf_counter() - t0
+    print(f"dataset (12 scenarios, {manifest['rows']} samples): {t_data:.1f} s")
+    print(f"training the four thesis networks (100 epochs each, {manifest['rows_per_split']['train']} training "
+          f"samples): {t_train:.1f} s; test RMSE " + ", ".join(f"{m.corner.upper()} {m.test_rmse:.4f}" for m in rows))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip-training", action="store_true")
+    args = ap.parse_args()
+    latency()
+    if not args.skip_training:
+        training()
+
+
+if __name__ == "__main__":
+    main()
