@@ -10,6 +10,9 @@ Any ONNX model that meets the contract of :mod:`ecu.contract` loads:
 
 The feature order is the model's metadata entry ``input_names`` (a JSON list)
 when present, else the default order of :data:`ecu.contract.VIRTUAL_SENSOR_INPUTS`.
+A temporal model declares ``window`` = W in its metadata: its input is the last W
+feature vectors, oldest first ([N, W * n_features]); the sensor keeps that history
+itself and reports the estimate invalid until it is full.
 Loading checks all of this and fails with one line naming the file; at run
 time a NaN input or a non-finite output is reported as an invalid estimate,
 never an exception.
@@ -58,6 +61,17 @@ def _session(path: Path):  # -> onnxruntime.InferenceSession
     except Exception as exc:  # onnxruntime raises its own exception types for every load failure
         reason = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
         raise ModelError(f"{path}: not a loadable ONNX model ({reason})") from None
+
+
+def _window(session, path: Path) -> int:
+    raw = session.get_modelmeta().custom_metadata_map.get("window", "1")
+    try:
+        w = int(raw)
+    except ValueError:
+        raise ModelError(f"{path}: metadata 'window' must be a whole number, got {raw!r}") from None
+    if not 1 <= w <= 1000:
+        raise ModelError(f"{path}: metadata 'window' must be within 1..1000, got {w}")
+    return w
 
 
 def _input_names(session, path: Path) -> tuple[str, ...]:
@@ -110,12 +124,18 @@ def _merged_session(files: list[Path]):
 class VirtualSensor:
     """Loaded model(s) plus the feature order they expect."""
 
-    def __init__(self, sessions: list, input_names: tuple[str, ...], source: Path) -> None:
+    def __init__(self, sessions: list, input_names: tuple[str, ...], source: Path, window: int = 1) -> None:
         self._sessions = sessions
         self.input_names = input_names
         self.source = source
+        self.window = window
         self._in = [s.get_inputs()[0].name for s in sessions]
-        self._buf = np.zeros((1, len(input_names)), dtype=np.float32)
+        self._buf = np.zeros((1, window * len(input_names)), dtype=np.float32)
+        self._hist = np.full((window, len(input_names)), np.nan)
+
+    def reset(self) -> None:
+        """Forget the history of a temporal model (after a gap in the inputs)."""
+        self._hist[:] = np.nan
 
     @classmethod
     def load(cls, path: str | Path) -> VirtualSensor:
@@ -134,19 +154,21 @@ class VirtualSensor:
             sessions = [_session(path)]
             expected_out = 4
         names = _input_names(sessions[0], files[0])
+        window = _window(sessions[0], files[0])
         for f, s in zip(files, sessions, strict=True):
             ins, outs = s.get_inputs(), s.get_outputs()
             if len(ins) != 1:
                 raise ModelError(f"{f}: the model must have one input tensor, it has {len(ins)}")
             width = ins[0].shape[-1] if ins[0].shape else None
-            if isinstance(width, int) and width != len(names):
-                raise ModelError(f"{f}: input has {width} features but the contract lists {len(names)}")
-            if _input_names(s, f) != names:
-                raise ModelError(f"{f}: its input_names differ from the other corners' models")
+            if isinstance(width, int) and width != window * len(names):
+                raise ModelError(f"{f}: input has {width} features but the contract lists "
+                                 f"{window} x {len(names)}")
+            if _input_names(s, f) != names or _window(s, f) != window:
+                raise ModelError(f"{f}: its input_names or window differ from the other corners' models")
             out_width = outs[0].shape[-1] if outs[0].shape else None
             if isinstance(out_width, int) and out_width != expected_out:
                 raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
-        sensor = cls(sessions, names, path)
+        sensor = cls(sessions, names, path, window)
         sensor._probe(files)
         if len(sessions) == 4:
             merged = _merged_session(files)
@@ -160,7 +182,7 @@ class VirtualSensor:
         try:
             outs = [s.run(None, {n: self._buf})[0] for s, n in zip(self._sessions, self._in, strict=True)]
         except Exception as exc:
-            raise ModelError(f"{files[0]}: the model fails on a [1, {len(self.input_names)}] input "
+            raise ModelError(f"{files[0]}: the model fails on a [1, {self._buf.shape[1]}] input "
                              f"({str(exc).strip().splitlines()[0][:160]})") from None
         size = sum(int(np.asarray(o).size) for o in outs)
         if size != 4:
@@ -174,8 +196,16 @@ class VirtualSensor:
         """Four unsprung velocities; invalid (NaN, valid False) if any input or output is not finite."""
         x = np.asarray(features, dtype=np.float64)
         if x.shape != (len(self.input_names),) or not np.all(np.isfinite(x)):
+            self.reset()
             return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
-        self._buf[0, :] = x
+        if self.window > 1:
+            self._hist[:-1] = self._hist[1:]
+            self._hist[-1] = x
+            if np.isnan(self._hist[0, 0]):
+                return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
+            self._buf[0, :] = self._hist.ravel()
+        else:
+            self._buf[0, :] = x
         out = np.concatenate([np.asarray(s.run(None, {n: self._buf})[0], dtype=np.float64).ravel()
                               for s, n in zip(self._sessions, self._in, strict=True)])
         valid = np.isfinite(out)

@@ -98,7 +98,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
     from rig.sensor_train import TrainConfig
 
     cfg = TrainConfig(epochs=args.epochs)
-    data = load_dataset(args.data)[0] if args.data else build_dataset(DatasetSpec())
+    data, manifest = load_dataset(args.data) if args.data else (build_dataset(DatasetSpec()), {})
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     parts, rows = [], []
@@ -111,21 +111,35 @@ def _cmd_study(args: argparse.Namespace) -> int:
         sine = build_dataset(DatasetSpec(roads=("parallel",), steering="sine"))
         jobs.append(("Table 2.7: sine steering on parallel corrugations (FL)", "table_2_7", sine, S.table_2_7(),
                      S.THESIS_2_7))
-    total = sum(len(j[3]) for j in jobs) + (48 if "scenario" in args.only else 0)
+    total = sum(len(j[3]) for j in jobs) + (48 if "scenario" in args.only else 0) + (26 if "models" in args.only else 0)
     bar = tqdm(total=total, unit="net", disable=not sys.stderr.isatty())
     try:
         for title, key, d, variants, thesis in jobs:
             r = S.run_variants(key, d, variants, cfg=cfg, progress=lambda _n: bar.update(1))
             rows += r
             parts.append(S.markdown(r, title, thesis))
+        thesis_loso = None
         if "scenario" in args.only:
             r = S.leave_one_scenario_out(data, cfg=cfg, progress=lambda _n: bar.update(1))
+            thesis_loso = r
             rows += r
             parts.append(S.markdown(r, "Split by scenario: thesis network, each scenario left out in turn"))
             for c in ("fl", "fr", "rl", "rr"):
                 sel = [x.test_rmse for x in r if x.corner == c]
                 parts.append(f"- {c.upper()}: mean test RMSE over the 12 held-out scenarios "
                              f"{sum(sel) / len(sel):.4f} m/s\n")
+        if "models" in args.only:
+            from ecu.virtual_sensor import VirtualSensor
+            from rig.sensor_compare import compare, summary
+            from rig.sensor_eval import evaluate_on_dataset
+
+            r = compare(data, manifest, Path(args.export) if args.export else None, cfg, thesis_loso,
+                        progress=lambda _n: bar.update(1))
+            rows += r
+            thesis_random = [S.StudyRow("random split", "thesis-mlp", m.corner, m.val_rmse, m.test_rmse, m.r2, m.mae)
+                             for m in evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), data)]
+            parts.append(summary(r, thesis_random))
+            parts.append(S.markdown([x for x in r if x.table == "random split"], "Random split, per corner"))
     finally:
         bar.close()
     with atomic_path(out / "sensor_studies.md") as tmp:
@@ -177,7 +191,10 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                         "scenarios left out in turn. Writes sensor_studies.md and .csv. Takes minutes.")
     st.add_argument("--out", required=True, help="output folder")
     st.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
-    st.add_argument("--only", nargs="+", choices=("ablations", "scenario"), default=["ablations", "scenario"],
-                    help="which studies (default both)")
+    st.add_argument("--only", nargs="+", choices=("ablations", "scenario", "models"),
+                    default=["ablations", "scenario", "models"],
+                    help="ablations (Tables 2.5-2.7), scenario (thesis network, split by scenario), models (the "
+                    "four-output, temporal and Kalman baselines on both splits); default all")
+    st.add_argument("--export", help="also write the trained four-output and temporal models here (ONNX)")
     st.add_argument("--epochs", type=int, default=100, help="epochs per network (default 100, as the thesis)")
     st.set_defaults(func=_cmd_study)

@@ -27,7 +27,7 @@ OPSET = 17
 def mlp_to_onnx(weights: MlpWeights, input_names: Sequence[str], output_names: Sequence[str],
                 metadata: Mapping[str, object] | None = None) -> onnx.ModelProto:
     """Build the ONNX model of ``weights`` (float32 inside, [N, n_in] -> [N, n_out])."""
-    n_in = len(input_names)
+    n_in = int(weights.mean.size)  # a temporal model's input is several samples of ``input_names``
     inits = [numpy_helper.from_array(weights.mean.astype(np.float32).reshape(1, n_in), "mean"),
              numpy_helper.from_array(weights.std.astype(np.float32).reshape(1, n_in), "std")]
     nodes = [helper.make_node("Sub", ["features", "mean"], ["centred"]),

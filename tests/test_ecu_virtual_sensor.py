@@ -59,7 +59,7 @@ def test_model_file_errors_are_one_line_and_name_the_file(tmp_path: Path) -> Non
         VirtualSensor.load(bad)
     assert "\n" not in str(err.value)
     wrong_in = linear_model(tmp_path / "wide.onnx", np.ones((13, 4)), np.zeros(4), write_names=False)
-    with pytest.raises(ModelError, match="13 features but the contract lists 12"):
+    with pytest.raises(ModelError, match="13 features but the contract lists 1 x 12"):
         VirtualSensor.load(wrong_in)
     wrong_out = linear_model(tmp_path / "three.onnx", np.ones((12, 3)), np.zeros(3))
     with pytest.raises(ModelError, match="expected 4"):
