@@ -1,20 +1,27 @@
 """Control laws: one signature for all, registered by name.
 
-Every law is a pure function ``law(inputs, params, cal) -> currents`` of the
-per-corner inputs of one cycle; it returns four valve currents [A], which the
-ECU clamps to the damper's range before they reach the bus. Laws that need the
-unsprung velocity fall back to the passive-equivalent current on a corner whose
-estimate is invalid.
+Every law is a pure function ``law(inputs, params) -> coefficients`` of one
+cycle's per-corner inputs; it returns the desired damping coefficient of each
+corner [N s/m] (NaN: "the passive-equivalent current"). The ECU turns
+coefficients into valve currents with its own inverse damper map
+(:mod:`ecu.damper_calibration`), clamps them to 0.3-1.6 A and, where a law needs
+the unsprung velocity and its estimate is invalid, uses the passive-equivalent
+current on that corner.
+
+Sign convention as the thesis: v_rel = zs_dot - zu_dot. Front values of d_min and
+d_max are given; the rear axle's are scaled by ``rear_scale`` (the passive rear/front
+ratio 3000/2500 by default).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ecu.calibration import EcuCalibration
+from ecu.damper_calibration import DamperCalibration
 from ecu.errors import ControllerError
 
 
@@ -28,10 +35,15 @@ class ControlInputs:
     """Unsprung vertical velocity [m/s] (virtual sensor, or the bench truth in oracle mode)."""
     zu_valid: np.ndarray
     """Whether each zu_dot is usable."""
+    zs_ddot: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    """Body vertical acceleration above each wheel [m/s^2]."""
+    zu_ddot: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    """Unsprung vertical acceleration [m/s^2] (difference of successive zu_dot)."""
 
 
-ControlLaw = Callable[[ControlInputs, Mapping[str, float], EcuCalibration], np.ndarray]
+ControlLaw = Callable[[ControlInputs, Mapping[str, float]], np.ndarray]
 _LAWS: dict[str, tuple[ControlLaw, dict[str, float], str]] = {}
+_DAMPING = {"d_min": 1000.0, "d_max": 6000.0, "rear_scale": 1.2}
 
 
 def register(name: str, defaults: Mapping[str, float], doc: str) -> Callable[[ControlLaw], ControlLaw]:
@@ -52,36 +64,90 @@ def describe(name: str) -> str:
     return _LAWS[name][2]
 
 
-def make_controller(name: str, params: Mapping[str, float] | None = None,
-                    cal: EcuCalibration | None = None) -> Callable[[ControlInputs], np.ndarray]:
-    """Bind a law to its parameters and the calibration: ``controller(inputs) -> currents``."""
+def defaults(name: str) -> dict[str, float]:
+    return dict(_LAWS[name][1])
+
+
+def _axle(p: Mapping[str, float], key: str) -> np.ndarray:
+    return p[key] * np.array([1.0, 1.0, p["rear_scale"], p["rear_scale"]])
+
+
+def make_controller(name: str, params: Mapping[str, float] | None = None, cal: EcuCalibration | None = None,
+                    damper: DamperCalibration | None = None) -> Callable[[ControlInputs], np.ndarray]:
+    """Bind a law to its parameters and the calibrations: ``controller(inputs) -> currents [A]``."""
     if name not in _LAWS:
         raise ControllerError(f"unknown controller '{name}'; use one of {', '.join(_LAWS)}")
-    fn, defaults, _ = _LAWS[name]
-    merged = dict(defaults)
+    fn, law_defaults, _ = _LAWS[name]
+    merged = dict(law_defaults)
     for key, value in (params or {}).items():
-        if key not in defaults:
+        if key not in law_defaults:
             raise ControllerError(f"controller '{name}' has no parameter '{key}'; it takes "
-                                  f"{', '.join(defaults) or 'none'}")
+                                  f"{', '.join(law_defaults) or 'none'}")
         merged[key] = float(value)
+    if "d_min" in merged and not 0 < merged["d_min"] <= merged["d_max"]:
+        raise ControllerError(f"controller '{name}': need 0 < d_min <= d_max")
     calib = cal or EcuCalibration()
+    dmap = damper or DamperCalibration()
+    needs_zu = name != "passive"
 
     def controller(inputs: ControlInputs) -> np.ndarray:
-        out = np.asarray(fn(inputs, merged, calib), dtype=np.float64)
-        return np.clip(np.where(np.isfinite(out), out, calib.failsafe_current_a), calib.current_min_a,
-                       calib.current_max_a)
+        coef = np.asarray(fn(inputs, merged), dtype=np.float64)
+        use = np.isfinite(coef) & (inputs.zu_valid if needs_zu else True)
+        currents = np.where(use, dmap.current_for(np.where(use, coef, 0.0)), calib.failsafe_current_a)
+        return np.clip(currents, calib.current_min_a, calib.current_max_a)
 
     return controller
 
 
 @register("passive", {}, "constant passive-equivalent current: the semi-active damper imitates Table 2.1")
-def passive(inputs: ControlInputs, params: Mapping[str, float], cal: EcuCalibration) -> np.ndarray:
-    return np.full(4, cal.failsafe_current_a)
+def passive(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    return np.full(4, np.nan)
 
 
-@register("skyhook-2state", {}, "two-state skyhook (thesis eq. 3.4): hardest current when "
-          "zs_dot (zs_dot - zu_dot) > 0, softest otherwise")
-def skyhook_two_state(inputs: ControlInputs, params: Mapping[str, float], cal: EcuCalibration) -> np.ndarray:
-    hard = inputs.zs_dot * (inputs.zs_dot - inputs.zu_dot) > 0.0
-    out = np.where(hard, cal.current_max_a, cal.current_min_a)
-    return np.where(inputs.zu_valid, out, cal.failsafe_current_a)
+@register("skyhook-2state", _DAMPING, "two-state skyhook (thesis eq. 3.4): d_max when zs_dot (zs_dot - zu_dot) > 0, "
+          "else d_min")
+def skyhook_two_state(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    on = inputs.zs_dot * (inputs.zs_dot - inputs.zu_dot) > 0.0
+    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+
+
+@register("skyhook-linear", {**_DAMPING, "alpha": 0.5}, "linear skyhook (thesis eq. 3.5): saturated "
+          "[alpha d_max v_rel + (1 - alpha) d_max zs_dot] / v_rel when zs_dot v_rel > 0, else d_min; alpha = 1 is "
+          "the two-state law")
+def skyhook_linear(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    v_rel = inputs.zs_dot - inputs.zu_dot
+    d_max, d_min, a = _axle(params, "d_max"), _axle(params, "d_min"), params["alpha"]
+    on = inputs.zs_dot * v_rel > 0.0
+    safe = np.where(np.abs(v_rel) > 1e-9, v_rel, 1e-9)
+    desired = (a * d_max * v_rel + (1.0 - a) * d_max * inputs.zs_dot) / safe
+    return np.where(on, np.clip(desired, d_min, d_max), d_min)
+
+
+@register("add", _DAMPING, "acceleration-driven damper (thesis eq. 3.6): d_max when zs_ddot (zs_ddot - zu_ddot) "
+          "> 0, else d_min")
+def acceleration_driven(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    on = inputs.zs_ddot * (inputs.zs_ddot - inputs.zu_ddot) > 0.0
+    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+
+
+@register("groundhook", _DAMPING, "two-state groundhook: d_max when -zu_dot (zs_dot - zu_dot) > 0 (road holding)")
+def groundhook(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    on = -inputs.zu_dot * (inputs.zs_dot - inputs.zu_dot) > 0.0
+    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+
+
+@register("hybrid", {**_DAMPING, "alpha": 0.7}, "hybrid skyhook-groundhook: alpha x skyhook + (1 - alpha) x "
+          "groundhook coefficient")
+def hybrid(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    a = params["alpha"]
+    return a * skyhook_two_state(inputs, params) + (1.0 - a) * groundhook(inputs, params)
+
+
+@register("mixed-sh-add", {**_DAMPING, "crossover_hz": 2.0}, "mixed skyhook-ADD (Savaresi & Spelta 2007): ADD "
+          "switching where zs_dot^2 <= (zs_ddot / 2 pi f_c)^2, skyhook switching elsewhere")
+def mixed_sh_add(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+    alpha = 1.0 / (2.0 * np.pi * params["crossover_hz"])
+    v_rel = inputs.zs_dot - inputs.zu_dot
+    use_add = inputs.zs_dot**2 - (alpha * inputs.zs_ddot) ** 2 <= 0.0
+    on = np.where(use_add, inputs.zs_ddot * v_rel > 0.0, inputs.zs_dot * v_rel > 0.0)
+    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))

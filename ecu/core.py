@@ -81,6 +81,7 @@ class EcuCore:
         self.oracle = oracle
         self.heave = HeaveState()
         self.state = EcuState.INIT
+        self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
 
     @property
     def required_signals(self) -> tuple[str, ...]:
@@ -95,6 +96,20 @@ class EcuCore:
         self.state = EcuState.FAILSAFE if self.state != EcuState.INIT else EcuState.INIT
         return CycleOutput(np.full(4, self.cal.failsafe_current_a), CommandMode.FAILSAFE, np.full(4, np.nan),
                            np.zeros(4, dtype=bool), self.state, faults | Fault.INPUT_TIMEOUT)
+
+    def _accelerations(self, signals: Mapping[str, float | None], zu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Body acceleration above each wheel (heave plus differentiated rates) and wheel acceleration."""
+        p, q = float(signals["roll_rate"]), float(signals["pitch_rate"])  # type: ignore[arg-type]
+        dt = self.cal.cycle_s
+        if self._prev is None:
+            p_dot = q_dot = 0.0
+            zu_ddot = np.zeros(4)
+        else:
+            p_dot, q_dot = (p - self._prev[0]) / dt, (q - self._prev[1]) / dt
+            zu_ddot = np.where(np.isfinite(zu - self._prev[2]), (zu - self._prev[2]) / dt, 0.0)
+        self._prev = (p, q, zu.copy())
+        x, y = np.asarray(self.cal.corner_x_m), np.asarray(self.cal.corner_y_m)
+        return float(signals["accel_z"]) + y * p_dot - x * q_dot, zu_ddot  # type: ignore[arg-type]
 
     def cycle(self, signals: Mapping[str, float | None], faults: Fault = NO_FAULT) -> CycleOutput:
         """Compute one command from the latest decoded signals (None = missing)."""
@@ -116,6 +131,8 @@ class EcuCore:
             zu, zu_valid = estimates, valid
         if self.sensor is not None and not np.all(valid):
             faults |= Fault.VS_INVALID
-        currents = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid))
+        zs_ddot, zu_ddot = self._accelerations(signals, zu)
+        currents = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
+                                                 zu_ddot=zu_ddot))
         self.state = EcuState.ACTIVE if not (faults & Fault.VS_INVALID) else EcuState.DEGRADED
         return CycleOutput(currents, CommandMode.CURRENT, estimates, valid, self.state, faults)

@@ -29,6 +29,45 @@ def test_two_state_skyhook_is_eq_3_4_and_within_limits(zs, zu) -> None:
         assert np.all((cur >= CAL.current_min_a) & (cur <= CAL.current_max_a))
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.lists(vel, min_size=4, max_size=4), st.lists(vel, min_size=4, max_size=4),
+       st.lists(st.floats(-20, 20, allow_nan=False), min_size=4, max_size=4))
+def test_every_law_only_dissipates_and_stays_in_range(zs, zu, acc) -> None:
+    """Every law commands a damping the damper can give: currents within 0.3-1.6 A, coefficients in range."""
+    from ecu.damper_calibration import DamperCalibration
+    inputs = ControlInputs(np.array(zs), np.array(zu), np.ones(4, dtype=bool), np.array(acc), -np.array(acc))
+    dmap = DamperCalibration()
+    for name in controller_names():
+        cur = make_controller(name)(inputs)
+        assert np.all((cur >= CAL.current_min_a) & (cur <= CAL.current_max_a)), name
+        coef = dmap.coefficient_at(cur)  # what the damper will do: a coefficient of its own range, never < 0
+        (f_lo, f_hi), (r_lo, r_hi) = dmap.range_nspm
+        assert np.all((coef[:2] >= f_lo - 1e-9) & (coef[:2] <= f_hi + 1e-9)), name
+        assert np.all((coef[2:] >= r_lo - 1e-9) & (coef[2:] <= r_hi + 1e-9)), name
+
+
+def test_linear_skyhook_at_alpha_one_is_the_two_state_law() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        inp = ControlInputs(rng.normal(size=4), rng.normal(size=4), np.ones(4, dtype=bool))
+        np.testing.assert_allclose(make_controller("skyhook-linear", {"alpha": 1.0})(inp),
+                                   make_controller("skyhook-2state")(inp))
+
+
+def test_linear_skyhook_matches_eq_3_5() -> None:
+    zs, zu = np.array([0.2, 0.2, -0.3, 0.1]), np.array([0.1, 0.3, -0.1, 0.05])
+    out = make_controller("skyhook-linear", {"alpha": 0.5, "d_min": 1000.0, "d_max": 6000.0})(
+        ControlInputs(zs, zu, np.ones(4, dtype=bool)))
+    from ecu.damper_calibration import DamperCalibration
+    v = zs - zu
+    desired = (0.5 * 6000 * v + 0.5 * 6000 * zs) / v  # FL: on, 9000 -> saturated 6000 (1.6 A)
+    assert out[0] == pytest.approx(1.6)
+    assert out[1] == pytest.approx(0.3)  # FR: zs (zs - zu) < 0 -> d_min
+    rl = np.clip(desired[2], 1200.0, 7200.0)  # RL: on, rear scaled range
+    assert out[2] == pytest.approx(DamperCalibration().current_for(np.array([0, 0, rl, 0]))[2])
+    assert desired[3] == pytest.approx(9000.0) and out[3] == pytest.approx(1.6)
+
+
 def test_invalid_estimate_falls_back_to_passive_equivalent_current() -> None:
     out = make_controller("skyhook-2state")(ControlInputs(np.ones(4), np.full(4, np.nan),
                                                           np.array([True, False, True, False])))
