@@ -120,7 +120,8 @@ def test_comfort_metrics_of_known_signal():
     assert m.az_rms == pytest.approx(math.sqrt(0.5 + 0.01), rel=1e-9)
     assert m.a_w == pytest.approx(a_w, rel=1e-6)
     assert m.mtvv == pytest.approx(a_w, rel=1e-6)
-    assert m.crest_factor == pytest.approx(math.sqrt(2.0), rel=1e-3)
+    # Wk shifts the phase, so a_w's peaks fall up to half a sample (pi/20 rad) off the grid
+    assert math.sqrt(2.0) * math.cos(math.pi / 20.0) <= m.crest_factor <= math.sqrt(2.0)
     # VDV of a sine: (3/8 A^4 T)^(1/4)
     assert m.vdv == pytest.approx((3.0 / 8.0 * w5**4 * 20.0) ** 0.25, rel=1e-6)
     assert m.comfort_label == "fairly uncomfortable"

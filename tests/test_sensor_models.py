@@ -42,7 +42,7 @@ def test_temporal_model_runs_in_the_ecu_with_its_own_history(data: dict, tmp_pat
     path = export(w, spec, tmp_path, {"dataset_hash": "test"})
     sensor = VirtualSensor.load(path)
     assert sensor.window == 4 and len(sensor.input_names) == 12
-    x, ends = windowed(data, sensor.input_names, 4)
+    x, _ = windowed(data, sensor.input_names, 4)
     batch = ort_predict(path, x[:50])
     seq = []
     rows_in_order = np.column_stack([data[n] for n in sensor.input_names])[:53]
