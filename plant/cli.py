@@ -21,13 +21,12 @@ from plant.can_node import NodeFailure
 from plant.cli_run import add_run_parser
 from plant.driver import Steering, load_steering_csv
 from plant.errors import PlantError
-from plant.roads import ROAD_NAMES, make_road
+from plant.roads import ROAD_NAMES, make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams, load_vehicle_params
 
 _ROAD_HELP = f"road name ({', '.join(ROAD_NAMES)}) or a path to an OpenCRG .crg file"
-_ROAD_MARGIN_M = 20.0
 
 
 def _positive_float(text: str) -> float:
@@ -50,11 +49,6 @@ def _speed(text: str) -> float:
     return v
 
 
-def _road_length(speed_kmh: float, duration_s: float, vehicle: VehicleParams) -> float:
-    """Enough road for the run: start, car, distance driven, a margin."""
-    return 1.0 + vehicle.wheelbase_m + speed_kmh / 3.6 * duration_s * 1.02 + _ROAD_MARGIN_M
-
-
 def _steering(args: argparse.Namespace) -> Steering:
     if args.steer != "series":
         if args.steer_file:
@@ -71,7 +65,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = Scenario(speed_kmh=args.speed, duration_s=args.duration, steering=steering,
                         damper_mode=args.damper, initial_current_a=args.current)
     config = SimConfig(output_rate_hz=args.rate)
-    road = make_road(args.road, length_m=_road_length(args.speed, args.duration, vehicle), seed=args.seed)
+    road = make_road(args.road, length_m=road_length_for(args.speed, args.duration, vehicle.wheelbase_m),
+                     seed=args.seed)
     sim = Simulator(road, scenario, vehicle=vehicle, config=config)
     result = sim.run(progress=not args.quiet and sys.stderr.isatty())
     result.to_parquet(args.out)

@@ -20,7 +20,7 @@ from dbc.bus_config import add_bus_arguments, bus_config_from_args, open_bus
 from dbc.contract import load_contract
 from dbc.stop_signal import StopFlag
 from plant.can_node import PlantNode
-from plant.roads import make_road
+from plant.roads import make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams, load_vehicle_params
@@ -57,8 +57,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else (30.0 if args.mode == "lockstep" else None)
     endless = duration is None
     length_s = ENDLESS_LAP_S if endless else duration
-    road = make_road(args.road, length_m=1.0 + vehicle.wheelbase_m + args.speed / 3.6 * length_s * 1.02 + 20.0,
-                     seed=args.seed)
+    road = make_road(args.road, length_m=road_length_for(args.speed, length_s, vehicle.wheelbase_m), seed=args.seed)
     scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active")
     sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate), endless=endless)
     contract = load_contract()

@@ -48,6 +48,18 @@ ROAD_NAMES: tuple[str, ...] = tuple(_BUILDERS)
 _BY_LOWER = {name.lower(): name for name in ROAD_NAMES}
 
 
+ROAD_MARGIN_M = 20.0
+
+
+def road_length_for(speed_kmh: float, duration_s: float, wheelbase_m: float = 2.662) -> float:
+    """Road length a run needs: start position, the car, the distance driven (+2 %), a margin [m].
+
+    Every command sizes its road with this, so the same run gets the same road (random roads
+    depend on their length) whether it is simulated offline, in a closed loop or over the bus.
+    """
+    return 1.0 + wheelbase_m + speed_kmh / 3.6 * duration_s * 1.02 + ROAD_MARGIN_M
+
+
 def make_road(spec: str | os.PathLike[str], *, length_m: float = 250.0, seed: int | None = None) -> RoadGrid:
     """Build the road ``spec`` (a name from :data:`ROAD_NAMES` or an OpenCRG file path).
 

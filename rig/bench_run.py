@@ -36,6 +36,8 @@ class BenchOptions:
     seed: int | None = None
     host: str = "127.0.0.1"
     rt_priority: int = 0
+    params: str | None = None
+    """TOML file with the controller's parameters."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,8 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False) -> BenchOutcome:
             ecu_args += ["--model", opt.model]
         if opt.oracle:
             ecu_args.append("--oracle")
+        if opt.params:
+            ecu_args += ["--params", opt.params]
         ecu = bench.start("ecu", ecu_args)
         ecu.wait_ready("READY", READY_TIMEOUT_S)
         plant_args = ["-m", "plant", "run", "--road", opt.road, "--speed", str(opt.speed_kmh), "--mode", opt.mode,

@@ -15,7 +15,7 @@ import numpy as np
 
 from ecu.virtual_sensor import VirtualSensor
 from plant.atomic_io import atomic_path
-from plant.roads import make_road
+from plant.roads import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
 from rig.sensor_metrics import CORNERS, CornerMetrics, mae, plot_time_series, r2, rmse, table_2_4_markdown
@@ -42,7 +42,7 @@ def evaluate_on_dataset(sensor: VirtualSensor, data: dict[str, np.ndarray]) -> l
 def evaluate_on_road(sensor: VirtualSensor, road_spec: str, speed_kmh: float, duration_s: float,
                      out: Path) -> list[CornerMetrics]:
     """A fresh passive run; every sample after 10 s counts (there is no split: the road is new data)."""
-    road = make_road(road_spec, length_m=1.0 + 2.662 + speed_kmh / 3.6 * duration_s * 1.02 + 20.0)
+    road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s))
     res = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run().window(10.0)
     cols = {n: res[n] for n in res.names}
     est = predict(sensor, cols)

@@ -11,7 +11,7 @@ import pytest
 from dbc.contract import load_contract
 from ecu.core import EcuCore
 from ecu.virtual_sensor import VirtualSensor
-from plant.roads import make_road
+from plant.roads import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.sim_result import read_parquet
 from plant.simulator import Simulator
@@ -23,8 +23,7 @@ SPEED_KMH = 20.0
 
 
 def in_process(controller: str, model: Path) -> np.ndarray:
-    vp_len = 1.0 + 2.662 + SPEED_KMH / 3.6 * DURATION_S * 1.02 + 20.0  # as `plant run` sizes its road
-    road = make_road("cleats", length_m=vp_len)
+    road = make_road("cleats", length_m=road_length_for(SPEED_KMH, DURATION_S))  # as `plant run` sizes it
     sim = Simulator(road, Scenario(speed_kmh=SPEED_KMH, duration_s=DURATION_S, damper_mode="semi-active"))
     res = run_closed_loop(sim, EcuCore(VirtualSensor.load(model), controller), load_contract(),
                           round(DURATION_S * 100))

@@ -1,0 +1,80 @@
+"""The comfort commands of ``rig``: evaluate-comfort (thesis ch. 4 and more)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tomllib
+from pathlib import Path
+
+from plant.atomic_io import atomic_path
+from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+
+
+def _params(path: str | None) -> dict[str, float]:
+    if not path:
+        return {}
+    from ecu.errors import ControllerError
+    try:
+        with Path(path).open("rb") as fh:
+            doc = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ControllerError(f"{path}: cannot read controller parameters ({exc})") from None
+    return {k: float(v) for k, v in doc.get("controller", doc).items()}
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rig.comfort_eval import evaluate_matrix, systems_table, thesis_tables, write_csv
+    from rig.comfort_plots import plot_road
+    from rig.comfort_runs import default_systems, simulate
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    roads = [args.road] if args.road else list(THESIS_ROADS)
+    speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
+    systems = default_systems(_params(args.params))
+    if args.systems:
+        wanted = set(args.systems) | {"passive"}
+        systems = [s for s in systems if s.name in wanted]
+    runner = simulate
+    if args.over_bus:
+        from rig.comfort_bus import simulate_over_bus
+        runner = simulate_over_bus
+    kept: dict[str, dict] = {}
+
+    def keep(road, speed, system, res) -> None:
+        if system in ("passive", "proposed"):
+            kept.setdefault(road, {})[(speed, system)] = res
+
+    bar = tqdm(total=len(roads) * len(speeds) * len(systems), unit="run", disable=not sys.stderr.isatty())
+    try:
+        rows = evaluate_matrix(systems, runner, roads, speeds, progress=lambda _s: bar.update(1), keep=keep)
+    finally:
+        bar.close()
+    write_csv(rows, out / "comfort.csv")
+    md = thesis_tables(rows) + "\n" + systems_table(rows)
+    with atomic_path(out / "comfort.md") as tmp:
+        tmp.write_text(md)
+    for road, runs in kept.items():
+        plot_road(road, runs, out)
+    print(md)
+    print(f"wrote {out / 'comfort.csv'}, {out / 'comfort.md'} and {2 * len(kept)} figures")
+    return 0
+
+
+def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
+    ev = sub.add_parser("evaluate-comfort", help="passive vs proposed vs oracle vs the other laws: Tables 4.2-4.5",
+                        description="Straight line, constant speed, a 20 s window after a 10 s lead; passive (Table "
+                        "2.1) against the proposed system (shipped virtual sensor + linear skyhook), the oracle "
+                        "skyhook (bench truth) and the other control laws. Writes comfort.csv, comfort.md and the "
+                        "time and PSD figures per road.")
+    ev.add_argument("--out", required=True, help="output folder")
+    ev.add_argument("--road", help="only this road (name or .crg); default the four thesis roads")
+    ev.add_argument("--speed", type=float, default=None, help="only this speed [km/h]; default 10, 20, 25")
+    ev.add_argument("--systems", nargs="+", help="only these systems (passive is always included)")
+    ev.add_argument("--params", help="TOML with the linear skyhook's alpha, d_min, d_max ([controller] table)")
+    ev.add_argument("--over-bus", action="store_true",
+                    help="run each closed loop through the plant and ECU processes in lock-step over the hub")
+    ev.set_defaults(func=_cmd_evaluate)
