@@ -31,6 +31,9 @@ class EcuCalibration:
     """Time constant of the leaky integrator from vertical acceleration to heave velocity: long enough to
     pass the 1-1.5 Hz body modes, short enough that an accelerometer bias cannot wind it up."""
     cycle_s: float = 0.01
+    current_rate_limit_a_per_s: float = 60.0
+    """Largest change of a commanded current per second: 0.6 A per 10 ms cycle, about what the 10 ms valve
+    can follow; it keeps a switching law from commanding steps the coil driver would only smear."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -42,5 +45,6 @@ class EcuCalibration:
             raise ControllerError("ECU calibration: need 0 < current_min_a < current_max_a")
         if not self.current_min_a <= self.failsafe_current_a <= self.current_max_a:
             raise ControllerError("ECU calibration: failsafe_current_a must lie within the current range")
-        if self.heave_leak_time_s <= 0 or self.cycle_s <= 0:
-            raise ControllerError("ECU calibration: heave_leak_time_s and cycle_s must be positive")
+        if self.heave_leak_time_s <= 0 or self.cycle_s <= 0 or self.current_rate_limit_a_per_s <= 0:
+            raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s and current_rate_limit_a_per_s "
+                                  "must be positive")

@@ -5,7 +5,8 @@ this module only computes. That keeps a lock-step run exact: the in-process
 closed loop of the rig calls the very same ``EcuCore.cycle`` as the ECU process.
 
 Cycle: features -> virtual sensor (4 unsprung velocities) -> body velocity at
-each corner from the IMU -> control law -> currents clamped to the damper range.
+each corner from the IMU -> control law -> currents clamped to the damper range
+and rate-limited.
 If an input the cycle needs is missing, the ECU commands the fail-safe current.
 """
 
@@ -82,6 +83,7 @@ class EcuCore:
         self.heave = HeaveState()
         self.state = EcuState.INIT
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
+        self._last_currents = np.full(4, self.cal.failsafe_current_a)
 
     @property
     def required_signals(self) -> tuple[str, ...]:
@@ -93,6 +95,7 @@ class EcuCore:
         return tuple(names)
 
     def failsafe(self, faults: Fault) -> CycleOutput:
+        self._last_currents = np.full(4, self.cal.failsafe_current_a)
         self.state = EcuState.FAILSAFE if self.state != EcuState.INIT else EcuState.INIT
         return CycleOutput(np.full(4, self.cal.failsafe_current_a), CommandMode.FAILSAFE, np.full(4, np.nan),
                            np.zeros(4, dtype=bool), self.state, faults | Fault.INPUT_TIMEOUT)
@@ -132,7 +135,10 @@ class EcuCore:
         if self.sensor is not None and not np.all(valid):
             faults |= Fault.VS_INVALID
         zs_ddot, zu_ddot = self._accelerations(signals, zu)
-        currents = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
-                                                 zu_ddot=zu_ddot))
+        wanted = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
+                                               zu_ddot=zu_ddot))
+        step = self.cal.current_rate_limit_a_per_s * self.cal.cycle_s
+        currents = np.clip(wanted, self._last_currents - step, self._last_currents + step)
+        self._last_currents = currents
         self.state = EcuState.ACTIVE if not (faults & Fault.VS_INVALID) else EcuState.DEGRADED
         return CycleOutput(currents, CommandMode.CURRENT, estimates, valid, self.state, faults)

@@ -64,6 +64,53 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'") from None
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rig.tuning import DEFAULT_GRID, grid, summarize, tune
+
+    settings = grid(args.alpha or DEFAULT_GRID["alpha"], args.d_min or DEFAULT_GRID["d_min"],
+                    args.d_max or DEFAULT_GRID["d_max"])
+    roads = [args.road] if args.road else list(THESIS_ROADS)
+    speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
+    out = Path(args.out)
+    bar = tqdm(unit="run", disable=not sys.stderr.isatty())
+
+    def progress(n: int, total: int) -> None:
+        bar.total = total
+        bar.update(1)
+
+    try:
+        rows = tune(settings, out, roads, speeds, scheduler=args.scheduler, workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    per, glob = summarize(rows)
+    lines = ["### Linear skyhook tuned per scenario (an upper bound)", "",
+             "| road | speed [km/h] | alpha | d_min | d_max | % change RMS az |", "|---|---|---|---|---|---|"]
+    lines += [f"| {r['road']} | {r['speed_kmh']:g} | {r['alpha']:g} | {r['d_min']:g} | {r['d_max']:g} | "
+              f"{r['rms_change_pct']:+.1f} |" for r in per]
+    lines += ["", f"Mean over scenarios, tuned per scenario: {sum(r['rms_change_pct'] for r in per) / len(per):+.1f} %",
+              "", "### One setting for all scenarios (the product)", "",
+              f"alpha {glob['alpha']:g}, d_min {glob['d_min']:g} N s/m, d_max {glob['d_max']:g} N s/m: mean "
+              f"{glob['mean_change_pct']:+.1f} %, worst scenario {glob['worst_change_pct']:+.1f} %", ""]
+    text = "\n".join(lines)
+    with atomic_path(out / "tune_summary.md") as tmp:
+        tmp.write_text(text)
+    with atomic_path(out / "tuned_global.toml") as tmp:
+        tmp.write_text("[controller]\n" + "".join(f"{k} = {glob[k]!r}\n" for k in ("alpha", "d_min", "d_max")))
+    print(text)
+    print(f"wrote {out / 'tune_runs.csv'}, {out / 'tune_summary.md'}, {out / 'tuned_global.toml'} "
+          "(use it with: rig evaluate-comfort --params)")
+    return 0
+
+
 def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("evaluate-comfort", help="passive vs proposed vs oracle vs the other laws: Tables 4.2-4.5",
                         description="Straight line, constant speed, a 20 s window after a 10 s lead; passive (Table "
@@ -78,3 +125,16 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--over-bus", action="store_true",
                     help="run each closed loop through the plant and ECU processes in lock-step over the hub")
     ev.set_defaults(func=_cmd_evaluate)
+    tu = sub.add_parser("tune", help="search the linear skyhook's alpha, d_min, d_max on dask.distributed",
+                        description="Grid search per scenario (an upper bound) and for one setting over all "
+                        "scenarios (the product). Runs on a LocalCluster bound to 127.0.0.1, or on --scheduler. "
+                        "Every finished run is appended to DIR/tune_runs.csv: rerun the same command to resume.")
+    tu.add_argument("--out", required=True, help="output folder (resumes if it holds tune_runs.csv)")
+    tu.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://HOST:8786 (default: a local cluster)")
+    tu.add_argument("--workers", type=int, default=2, help="local cluster workers (default 2)")
+    tu.add_argument("--alpha", type=_floats, help="alpha values (default 0.2,0.4,0.6,0.8,1.0)")
+    tu.add_argument("--d-min", type=_floats, help="d_min values [N s/m] (default 1000,1500,2000)")
+    tu.add_argument("--d-max", type=_floats, help="d_max values [N s/m] (default 3000,4500,6000)")
+    tu.add_argument("--road", help="only this road")
+    tu.add_argument("--speed", type=float, default=None, help="only this speed [km/h]")
+    tu.set_defaults(func=_cmd_tune)

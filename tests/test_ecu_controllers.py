@@ -107,3 +107,18 @@ def test_core_goes_failsafe_on_missing_input_and_active_when_complete() -> None:
     out = core.cycle({"accel_z": 0.1, "roll_rate": 0.0, "pitch_rate": 0.0})
     assert out.mode == CommandMode.CURRENT and out.state == EcuState.ACTIVE
     assert out.faults & Fault.MODEL_MISSING
+
+
+def test_core_rate_limits_the_current() -> None:
+    core = EcuCore(None, "passive", oracle=True)
+    core.controller = make_controller("skyhook-2state")
+    sig = {"accel_z": 0.0, "roll_rate": 0.0, "pitch_rate": 0.0, "zu_dot_fl": -1.0, "zu_dot_fr": -1.0,
+           "zu_dot_rl": -1.0, "zu_dot_rr": -1.0}
+    steps = []
+    for _ in range(4):
+        sig["accel_z"] = 5.0  # the body rises: zs_dot (zs_dot - zu_dot) > 0 -> hardest
+        steps.append(core.cycle(sig).currents_a[0])
+    limit = CAL.current_rate_limit_a_per_s * CAL.cycle_s
+    assert steps[0] == pytest.approx(CAL.failsafe_current_a + limit)
+    assert steps[-1] == pytest.approx(CAL.current_max_a)
+    assert np.all(np.diff(steps) <= limit + 1e-12)
