@@ -15,10 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/plant simulate --road cleats --speed 20 --duration 30 --out $(OUT)/demo/cleats_20kmh.parquet \
-		--plot $(OUT)/demo/cleats_20kmh.png
-	$(BIN)/plant roads plot cleats --out $(OUT)/demo/road_cleats.png
-	$(BIN)/rig matrix --out $(OUT)/demo/matrix
+	$(BIN)/rig demo --out $(OUT)/demo
 
 test: $(STAMP)
 	$(BIN)/ruff check .

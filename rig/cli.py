@@ -18,6 +18,7 @@ from pathlib import Path
 from dbc.cli_support import OneLineArgumentParser, run_cli
 from plant.errors import PlantError
 from rig.cli_comfort import add_comfort_commands
+from rig.cli_report import add_report_commands
 from rig.cli_sensor import add_sensor_commands
 from rig.thesis_matrix import run_matrix, thesis_matrix, write_summary
 
@@ -140,6 +141,7 @@ def _main(argv: Sequence[str] | None) -> int:
     dec.set_defaults(func=_cmd_decode)
     add_sensor_commands(sub)
     add_comfort_commands(sub)
+    add_report_commands(sub)
     sub.add_parser("scenarios", help="print the thesis scenario matrix").set_defaults(func=_cmd_scenarios)
     m = sub.add_parser("matrix", help="run the thesis scenario matrix offline and write its tables",
                        description="Run the twelve thesis scenarios in-process (no bus) and write one Parquet "
