@@ -12,6 +12,7 @@ interrupted command leaves no half-written file behind.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -29,6 +30,17 @@ class Terminated(BaseException):
 
 def _on_sigterm(_signum: int, _frame: object) -> None:
     raise Terminated()
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0 (a one-line error otherwise)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
 
 
 class OneLineArgumentParser(argparse.ArgumentParser):

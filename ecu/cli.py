@@ -9,53 +9,32 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-import tomllib
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
 from dbc.bus_config import BusConfigError, add_bus_arguments, bus_config_from_args, open_bus
-from dbc.cli_support import OneLineArgumentParser, run_cli
+from dbc.cli_support import OneLineArgumentParser, positive_float, run_cli
 from dbc.contract import load_contract
 from dbc.errors import DbcError
 from dbc.stop_signal import StopFlag
 from ecu.calibration import EcuCalibration
 from ecu.contract import INPUT_UNITS, VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
-from ecu.controllers import controller_names, describe
+from ecu.controllers import controller_names, describe, load_controller_params
 from ecu.core import EcuCore
-from ecu.errors import ControllerError, EcuError
+from ecu.errors import EcuError
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
 
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "thesis-mlp"
 
 
-def _controller_params(path: str | None) -> dict[str, float]:
-    if not path:
-        return {}
-    try:
-        with Path(path).open("rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ControllerError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ControllerError(f"{path}: not valid TOML ({exc})") from None
-    table = doc.get("controller", doc)
-    out = {}
-    for k, v in table.items():
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-            raise ControllerError(f"{path}: controller parameter '{k}' must be a finite number, got {v!r}")
-        out[k] = float(v)
-    return out
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
     sensor = None if args.model.lower() == "none" else VirtualSensor.load(args.model)
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
-    core = EcuCore(sensor, args.controller, _controller_params(args.params), cal, oracle=args.oracle)
+    core = EcuCore(sensor, args.controller, load_controller_params(args.params), cal, oracle=args.oracle)
     contract = load_contract()
     bus = open_bus(bus_config_from_args(args))
     node = EcuNode(core, bus, contract)
@@ -85,16 +64,6 @@ def _cmd_inputs(_args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return v
-
-
 def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineArgumentParser(prog="ecu", description="Suspension ECU: virtual sensor and damper control.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
@@ -110,7 +79,7 @@ def _main(argv: Sequence[str] | None) -> int:
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
     run.add_argument("--oracle", action="store_true",
                      help="use the plant's bench-only truth of the unsprung velocities instead of the sensor")
-    run.add_argument("--rate", type=_positive, default=100.0, help="control rate [Hz] (default 100)")
+    run.add_argument("--rate", type=positive_float, default=100.0, help="control rate [Hz] (default 100)")
     add_bus_arguments(run)
     run.set_defaults(func=_cmd_run)
     sub.add_parser("controllers", help="list the control laws").set_defaults(func=_cmd_controllers)

@@ -15,8 +15,11 @@ ratio 3000/2500 by default).
 
 from __future__ import annotations
 
+import math
+import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -44,6 +47,26 @@ class ControlInputs:
 ControlLaw = Callable[[ControlInputs, Mapping[str, float]], np.ndarray]
 _LAWS: dict[str, tuple[ControlLaw, dict[str, float], str]] = {}
 _DAMPING = {"d_min": 1000.0, "d_max": 6000.0, "rear_scale": 1.2}
+
+
+def load_controller_params(path: str | None) -> dict[str, float]:
+    """Parameters of a control law from a TOML file (a ``[controller]`` table, or top-level keys)."""
+    if not path:
+        return {}
+    try:
+        with Path(path).open("rb") as fh:
+            doc = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ControllerError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ControllerError(f"{path}: not valid TOML ({exc})") from None
+    table = doc.get("controller", doc)
+    out = {}
+    for k, v in table.items():
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+            raise ControllerError(f"{path}: controller parameter '{k}' must be a finite number, got {v!r}")
+        out[k] = float(v)
+    return out
 
 
 def register(name: str, defaults: Mapping[str, float], doc: str) -> Callable[[ControlLaw], ControlLaw]:

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 from dbc.bus_config import BusConfigError
-from dbc.cli_support import OneLineArgumentParser, run_cli
+from dbc.cli_support import OneLineArgumentParser, positive_float, run_cli
 from dbc.errors import DbcError
 from plant.can_node import NodeFailure
 from plant.cli_run import add_run_parser
@@ -27,16 +27,6 @@ from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams, load_vehicle_params
 
 _ROAD_HELP = f"road name ({', '.join(ROAD_NAMES)}) or a path to an OpenCRG .crg file"
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return v
 
 
 def _speed(text: str) -> float:
@@ -143,19 +133,19 @@ def build_parser() -> argparse.ArgumentParser:
                          "Parquet table: a 'time' column and one column per channel (DESIGN.md names).")
     sim.add_argument("--road", required=True, help=_ROAD_HELP)
     sim.add_argument("--speed", type=_speed, required=True, help="target speed [km/h]; the driver holds it")
-    sim.add_argument("--duration", type=_positive_float, default=30.0, help="simulated time [s] (default 30)")
+    sim.add_argument("--duration", type=positive_float, default=30.0, help="simulated time [s] (default 30)")
     sim.add_argument("--out", required=True, help="output Parquet file")
     sim.add_argument("--params", help="vehicle parameter TOML file (see 'plant params')")
     sim.add_argument("--steer", choices=("straight", "sine", "series"), default="straight",
                      help="steering programme (default straight); series reads --steer-file")
     sim.add_argument("--steer-file", help="CSV of the steering-wheel angle: header time_s,angle_deg")
     sim.add_argument("--steer-amplitude", type=float, default=15.0, help="sine amplitude at the wheel [deg]")
-    sim.add_argument("--steer-frequency", type=_positive_float, default=0.5, help="sine frequency [Hz]")
+    sim.add_argument("--steer-frequency", type=positive_float, default=0.5, help="sine frequency [Hz]")
     sim.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
                      help="passive = Table 2.1 linear damping (default); semi-active = current-controlled map")
-    sim.add_argument("--current", type=_positive_float, default=None,
+    sim.add_argument("--current", type=positive_float, default=None,
                      help="semi-active: constant valve current [A] (default: fail-safe, passive-equivalent)")
-    sim.add_argument("--rate", type=_positive_float, default=100.0, help="sensor output rate [Hz] (default 100)")
+    sim.add_argument("--rate", type=positive_float, default=100.0, help="sensor output rate [Hz] (default 100)")
     sim.add_argument("--seed", type=int, default=None, help="seed of random roads (fatigue, iso8608-*)")
     sim.add_argument("--plot", help="also write a time plot (PNG)")
     sim.add_argument("--quiet", action="store_true", help="print nothing on success")
@@ -170,14 +160,14 @@ def build_parser() -> argparse.ArgumentParser:
         p = rsub.add_parser(name, help=f"write a road as a {what}")
         p.add_argument("road", help=_ROAD_HELP)
         p.add_argument("--out", required=True, help=f"output {what}")
-        p.add_argument("--length", type=_positive_float, default=250.0, help="road length [m] (default 250)")
+        p.add_argument("--length", type=positive_float, default=250.0, help="road length [m] (default 250)")
         p.add_argument("--seed", type=int, default=None, help="seed of random roads")
         if name == "plot":
             p.add_argument("--from", dest="x_from", type=float, default=None, help="plot window start x [m]")
             p.add_argument("--to", dest="x_to", type=float, default=None, help="plot window end x [m]")
         p.set_defaults(func=func)
 
-    add_run_parser(sub, _ROAD_HELP, _positive_float, _speed)
+    add_run_parser(sub, _ROAD_HELP, positive_float, _speed)
 
     pp = sub.add_parser("params", help="print the default vehicle parameters as TOML")
     pp.set_defaults(func=_cmd_params)

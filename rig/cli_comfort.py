@@ -4,28 +4,16 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tomllib
 from pathlib import Path
 
 from plant.atomic_io import atomic_path
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
 
 
-def _params(path: str | None) -> dict[str, float]:
-    if not path:
-        return {}
-    from ecu.errors import ControllerError
-    try:
-        with Path(path).open("rb") as fh:
-            doc = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ControllerError(f"{path}: cannot read controller parameters ({exc})") from None
-    return {k: float(v) for k, v in doc.get("controller", doc).items()}
-
-
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from ecu.controllers import load_controller_params
     from rig.comfort_eval import evaluate_matrix, systems_table, thesis_tables, write_csv
     from rig.comfort_plots import plot_road
     from rig.comfort_runs import default_systems, simulate
@@ -34,7 +22,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     roads = [args.road] if args.road else list(THESIS_ROADS)
     speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
-    systems = default_systems(_params(args.params))
+    systems = default_systems(load_controller_params(args.params))
     if args.systems:
         wanted = set(args.systems) | {"passive"}
         systems = [s for s in systems if s.name in wanted]
