@@ -70,7 +70,9 @@ def test_rig_up_stops_everything_on_sigterm(tmp_path: Path) -> None:
         time.sleep(0.2)
     kids = _children_of(p.pid)
     assert len(kids) == 4, kids  # hub, logger, ecu, plant
-    time.sleep(1.5)
+    log = tmp_path / "up.log"
+    while time.monotonic() < deadline and (not log.exists() or log.stat().st_size < 20_000):
+        time.sleep(0.2)  # the bench is up once frames are being logged
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 0, err
