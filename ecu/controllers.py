@@ -134,7 +134,10 @@ def skyhook_two_state(inputs: ControlInputs, params: Mapping[str, float]) -> np.
     return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
 
 
-@register("skyhook-linear", {**_DAMPING, "alpha": 0.5}, "linear skyhook (thesis eq. 3.5): saturated "
+# The linear skyhook's defaults are the one setting `rig tune` found best over all twelve thesis scenarios
+# (alpha 0.2, d_min 1000, d_max 3000 N s/m front; grid alpha 0.2-1.0, d_min 1000-2000, d_max 3000-6000).
+@register("skyhook-linear", {"d_min": 1000.0, "d_max": 3000.0, "rear_scale": 1.2, "alpha": 0.2},
+          "linear skyhook (thesis eq. 3.5): saturated "
           "[alpha d_max v_rel + (1 - alpha) d_max zs_dot] / v_rel when zs_dot v_rel > 0, else d_min; alpha = 1 is "
           "the two-state law")
 def skyhook_linear(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:

@@ -14,7 +14,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ecu.controllers import load_controller_params
-    from rig.comfort_eval import evaluate_matrix, systems_table, thesis_tables, write_csv
+    from rig.comfort_eval import evaluate_matrix, goals, systems_table, thesis_tables, write_csv
     from rig.comfort_plots import plot_road
     from rig.comfort_runs import default_systems, simulate
 
@@ -42,7 +42,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     write_csv(rows, out / "comfort.csv")
-    md = thesis_tables(rows) + "\n" + systems_table(rows)
+    md = thesis_tables(rows) + "\n" + systems_table(rows) + "\n" + goals(rows)
     with atomic_path(out / "comfort.md") as tmp:
         tmp.write_text(md)
     for road, runs in kept.items():

@@ -126,3 +126,28 @@ def systems_table(rows: Sequence[ComfortRow]) -> str:
                      f"{np.mean([r.vdv for r in sel]):.3f} | {np.mean([r.tyre_load_rms_rel for r in sel]):.3f} | "
                      f"{1000 * np.mean([r.travel_rms_m for r in sel]):.1f} |")
     return "\n".join(lines) + "\n"
+
+
+def goals(rows: Sequence[ComfortRow], proposed: str = "proposed", oracle: str = "oracle-skyhook") -> str:
+    """The issue's goals on this run: mean reduction, no scenario worse, the cost of the virtual sensor."""
+    pro = [r for r in rows if r.system == proposed]
+    if not pro:
+        return ""
+    ch = [r.rms_change_pct for r in pro]
+    lines = ["### Goals", "",
+             f"- proposed system, mean RMS az change over {len(pro)} scenarios: {np.mean(ch):+.1f} % "
+             f"(goal: -15 % or better); worst scenario {max(ch):+.1f} % (goal: no scenario worse than passive)"]
+    gaps = []
+    for r in pro:
+        o = next((x for x in rows if x.system == oracle and x.road == r.road and x.speed_kmh == r.speed_kmh), None)
+        if o is not None:
+            gaps.append(100.0 * (r.az_rms / o.az_rms - 1.0))
+    if gaps:
+        lines.append(f"- virtual sensor against the oracle (truth) skyhook, RMS az: mean {np.mean(gaps):+.1f} %, "
+                     f"worst {max(gaps):+.1f} % (goal: within 5 % on every scenario)")
+    ref = [r for r in rows if r.system == "passive"]
+    lines.append(f"- road-holding cost: mean tyre-load variation {np.mean([r.tyre_load_rms_rel for r in ref]):.3f} "
+                 f"(passive) -> {np.mean([r.tyre_load_rms_rel for r in pro]):.3f}; RMS suspension travel "
+                 f"{1000 * np.mean([r.travel_rms_m for r in ref]):.1f} -> "
+                 f"{1000 * np.mean([r.travel_rms_m for r in pro]):.1f} mm")
+    return "\n".join(lines) + "\n"

@@ -50,7 +50,7 @@ def test_linear_skyhook_at_alpha_one_is_the_two_state_law() -> None:
     rng = np.random.default_rng(3)
     for _ in range(200):
         inp = ControlInputs(rng.normal(size=4), rng.normal(size=4), np.ones(4, dtype=bool))
-        np.testing.assert_allclose(make_controller("skyhook-linear", {"alpha": 1.0})(inp),
+        np.testing.assert_allclose(make_controller("skyhook-linear", {"alpha": 1.0, "d_max": 6000.0})(inp),
                                    make_controller("skyhook-2state")(inp))
 
 
