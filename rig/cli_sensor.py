@@ -86,22 +86,39 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_study(args: argparse.Namespace) -> int:
+def _write_study(out: Path, parts: list[str], rows: list) -> None:
+    """Rewrite both outputs with everything so far: an interrupted study keeps what it finished."""
     import csv
     import dataclasses
 
+    from plant.atomic_io import atomic_path
+    from rig.sensor_studies import StudyRow
+
+    with atomic_path(out / "sensor_studies.md") as tmp:
+        tmp.write_text("\n".join(parts))
+    with atomic_path(out / "sensor_studies.csv") as tmp, tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=[f.name for f in dataclasses.fields(StudyRow)])
+        w.writeheader()
+        for r in rows:
+            w.writerow(dataclasses.asdict(r))
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from plant.atomic_io import atomic_path
+    from ecu.virtual_sensor import VirtualSensor
     from rig import sensor_studies as S
     from rig.dataset import DatasetSpec, build_dataset, load_dataset
+    from rig.sensor_compare import compare, summary
+    from rig.sensor_eval import evaluate_on_dataset
     from rig.sensor_train import TrainConfig
 
     cfg = TrainConfig(epochs=args.epochs)
     data, manifest = load_dataset(args.data) if args.data else (build_dataset(DatasetSpec()), {})
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    parts, rows = [], []
+    parts: list[str] = []
+    rows: list = []
     jobs = []
     if "ablations" in args.only:
         jobs += [("Table 2.5: steering inputs (FL)", "table_2_5", data, S.table_2_5(), S.THESIS_2_5),
@@ -118,37 +135,24 @@ def _cmd_study(args: argparse.Namespace) -> int:
             r = S.run_variants(key, d, variants, cfg=cfg, progress=lambda _n: bar.update(1))
             rows += r
             parts.append(S.markdown(r, title, thesis))
+            _write_study(out, parts, rows)
         thesis_loso = None
         if "scenario" in args.only:
-            r = S.leave_one_scenario_out(data, cfg=cfg, progress=lambda _n: bar.update(1))
-            thesis_loso = r
-            rows += r
-            parts.append(S.markdown(r, "Split by scenario: thesis network, each scenario left out in turn"))
-            for c in ("fl", "fr", "rl", "rr"):
-                sel = [x.test_rmse for x in r if x.corner == c]
-                parts.append(f"- {c.upper()}: mean test RMSE over the 12 held-out scenarios "
-                             f"{sum(sel) / len(sel):.4f} m/s\n")
+            thesis_loso = S.leave_one_scenario_out(data, cfg=cfg, progress=lambda _n: bar.update(1))
+            rows += thesis_loso
+            parts.append(S.markdown(thesis_loso, "Split by scenario: thesis network, each scenario left out in turn"))
+            _write_study(out, parts, rows)
         if "models" in args.only:
-            from ecu.virtual_sensor import VirtualSensor
-            from rig.sensor_compare import compare, summary
-            from rig.sensor_eval import evaluate_on_dataset
-
             r = compare(data, manifest, Path(args.export) if args.export else None, cfg, thesis_loso,
                         progress=lambda _n: bar.update(1))
             rows += r
             thesis_random = [S.StudyRow("random split", "thesis-mlp", m.corner, m.val_rmse, m.test_rmse, m.r2, m.mae)
                              for m in evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), data)]
-            parts.append(summary(r, thesis_random))
+            parts.insert(0, summary(r, thesis_random))
             parts.append(S.markdown([x for x in r if x.table == "random split"], "Random split, per corner"))
+            _write_study(out, parts, rows)
     finally:
         bar.close()
-    with atomic_path(out / "sensor_studies.md") as tmp:
-        tmp.write_text("\n".join(parts))
-    with atomic_path(out / "sensor_studies.csv") as tmp, tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=[f.name for f in dataclasses.fields(S.StudyRow)])
-        w.writeheader()
-        for r in rows:
-            w.writerow(dataclasses.asdict(r))
     print("\n".join(parts))
     print(f"wrote {out / 'sensor_studies.md'} and {out / 'sensor_studies.csv'}")
     return 0

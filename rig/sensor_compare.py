@@ -18,25 +18,28 @@ CORNERS = ("fl", "fr", "rl", "rr")
 
 
 def kalman_rows(data: dict[str, np.ndarray]) -> list[StudyRow]:
-    """Random split: tuned on the training rows' scenarios (all), scored on the test rows.
-    By scenario: tuned on the other 11, scored on the one left out."""
+    """Random split: road noise chosen on the validation rows, scored on the test rows.
+    By scenario: chosen on the other 11 scenarios, scored on the one left out.
+    The filter runs once per candidate noise level; every choice reads from those runs."""
     rows = []
     scen = [int(s) for s in np.unique(data["scenario"])]
-    q = kalman.tune(data, scen)
-    est = kalman.estimate(data, q)
+    truth = np.column_stack([data[f"zu_dot_{c}"] for c in CORNERS])
+    runs = {q: kalman.estimate(data, q) for q in kalman.ROAD_NOISE_GRID}
     val, test = data["split"] == "val", data["split"] == "test"
+    q = min(runs, key=lambda k: rmse(truth[val], runs[k][val]))
+    est = runs[q]
     for i, c in enumerate(CORNERS):
-        y = data[f"zu_dot_{c}"]
+        y = truth[:, i]
         rows.append(StudyRow("random split", "kalman", c, rmse(y[val], est[val, i]), rmse(y[test], est[test, i]),
                              r2(y[test], est[test, i]), mae(y[test], est[test, i])))
     for sid in scen:
-        q = kalman.tune(data, [s for s in scen if s != sid])
-        mask = data["scenario"] == sid
-        est = kalman.estimate(data, q, [sid])
+        held = data["scenario"] == sid
+        q = min(runs, key=lambda k: rmse(truth[~held], runs[k][~held]))
+        est = runs[q]
         for i, c in enumerate(CORNERS):
-            y = data[f"zu_dot_{c}"][mask]
-            rows.append(StudyRow(f"scenario {sid}", "kalman", c, float("nan"), rmse(y, est[mask, i]),
-                                 r2(y, est[mask, i]), mae(y, est[mask, i])))
+            y = truth[held, i]
+            rows.append(StudyRow(f"scenario {sid}", "kalman", c, float("nan"), rmse(y, est[held, i]),
+                                 r2(y, est[held, i]), mae(y, est[held, i])))
     return rows
 
 
@@ -77,7 +80,7 @@ def summary(rows: Sequence[StudyRow], thesis_random: Sequence[StudyRow]) -> str:
         lines.append(f"| {m} | {np.mean([r.test_rmse for r in rnd]):.4f} | {np.mean([r.r2 for r in rnd]):.3f} | "
                      f"{means[m]:.4f} | {np.mean([r.r2 for r in scn]):.3f} |")
     if "thesis-mlp" in means:
-        best = min((m for m in means if m != "thesis-mlp"), key=means.get, default=None)
+        best = min((m for m in means if m not in ("thesis-mlp", "kalman")), key=means.get, default=None)
         rnd_thesis = [r.r2 for r in thesis_random]
         lines += ["", f"- thesis network, random split: R^2 >= 0.95 on every corner: "
                       f"{'yes' if min(rnd_thesis) >= 0.95 else 'no'} (min {min(rnd_thesis):.3f})"]
