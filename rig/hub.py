@@ -63,6 +63,16 @@ class HubError(BusConfigError):
     """
 
 
+def _is_wildcard(host: str) -> bool:
+    """'' or an unspecified address (all interfaces): not an address a client can connect to."""
+    if not host:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_unspecified
+    except ValueError:
+        return False
+
+
 def is_loopback(host: str) -> bool:
     """True for 127.0.0.0/8, ::1 and 'localhost': addresses other machines cannot reach."""
     if host.lower() == "localhost":
@@ -111,8 +121,7 @@ class Hub:
     @property
     def url(self) -> str:
         """What clients pass as ``--channel``; a wildcard host is reached through 127.0.0.1."""
-        host = "127.0.0.1" if self.host in ("", "0.0.0.0") else self.host
-        return f"ws://{host}:{self.port}/"
+        return f"ws://{'127.0.0.1' if _is_wildcard(self.host) else self.host}:{self.port}/"
 
     @property
     def client_count(self) -> int:
