@@ -24,8 +24,8 @@ from rig.cli_sensor import SHIPPED_MODELS
 from rig.dataset import DatasetSpec, build_dataset, write_dataset
 
 
-def latency(n: int = 20000) -> None:
-    sensor = VirtualSensor.load(SHIPPED_MODELS)
+def latency(model: Path = SHIPPED_MODELS, n: int = 20000) -> None:
+    sensor = VirtualSensor.load(model)
     rng = np.random.default_rng(0)
     x = rng.normal(size=(n, len(sensor.input_names)))
     for row in x[:500]:
@@ -36,7 +36,7 @@ def latency(n: int = 20000) -> None:
         sensor.estimate(row)
         t[i] = time.perf_counter() - t0
     us = t * 1e6
-    print(f"virtual sensor, 4 corners per ECU cycle ({n} cycles): p50 {np.percentile(us, 50):.1f} us, "
+    print(f"{model.name}: 4 corners per ECU cycle ({n} cycles): p50 {np.percentile(us, 50):.1f} us, "
           f"p99 {np.percentile(us, 99):.1f} us, max {us.max():.0f} us")
 
 
@@ -63,6 +63,9 @@ def main() -> None:
     ap.add_argument("--skip-training", action="store_true")
     args = ap.parse_args()
     latency()
+    for extra in sorted(SHIPPED_MODELS.parent.glob("*/*.onnx")):
+        if extra.parent != SHIPPED_MODELS:
+            latency(extra)
     if not args.skip_training:
         training()
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from rig import sensor_kalman as kalman
 from rig.sensor_metrics import mae, r2, rmse
-from rig.sensor_models import MODELS, export, train_by_scenario, train_random_split
+from rig.sensor_models import MODELS, export, train_by_scenario, train_random_split, write_card
 from rig.sensor_studies import StudyRow, leave_one_scenario_out
 from rig.sensor_train import TrainConfig
 
@@ -49,12 +49,13 @@ def compare(data: dict[str, np.ndarray], manifest: dict, models_out: Path | None
     rows: list[StudyRow] = []
     for spec in MODELS.values():
         w, r = train_random_split(data, spec, cfg)
+        r += train_by_scenario(data, spec, cfg, progress)
         rows += r
         if models_out is not None:
             (models_out / spec.name).mkdir(parents=True, exist_ok=True)
             export(w, spec, models_out / spec.name, {"dataset_hash": manifest.get("content_hash", ""),
                                                      "split": "random"})
-        rows += train_by_scenario(data, spec, cfg, progress)
+            write_card(models_out / spec.name, spec, r, manifest.get("content_hash", ""))
     if thesis_by_scenario is None:
         thesis_by_scenario = leave_one_scenario_out(data, cfg=cfg, progress=progress)
     rows += [StudyRow(r.variant if r.variant.startswith("scenario") else r.table, "thesis-mlp", r.corner,

@@ -100,3 +100,24 @@ def export(w: MlpWeights, spec: ModelSpec, out: Path, metadata: dict) -> Path:
     """One ONNX file with four outputs; a temporal model carries ``window`` for the ECU."""
     meta = {**metadata, "window": str(spec.window), "model": spec.name}
     return save_onnx(mlp_to_onnx(w, spec.inputs, list(VIRTUAL_SENSOR_TARGETS), meta), out / f"{spec.name}.onnx")
+
+
+def write_card(out: Path, spec: ModelSpec, rows: Sequence[StudyRow], dataset_hash: str) -> Path:
+    """MODEL_CARD.md beside the exported file: what it is, its inputs, both splits' metrics."""
+    rnd = [r for r in rows if r.variant == spec.name and r.table == "random split"]
+    scn = [r for r in rows if r.variant == spec.name and r.table.startswith("scenario")]
+    lines = [f"# Virtual sensor `{spec.name}`", "",
+             f"One network, four outputs (zu_dot FL, FR, RL, RR [m/s]); hidden layers {list(spec.hidden)}, ReLU; "
+             f"input: the last {spec.window} sample(s) at 100 Hz of {', '.join(spec.inputs)} "
+             "(z-score inside the graph; metadata `window` tells the ECU).",
+             "", f"Trained on the random split of the thesis dataset (content hash `{dataset_hash}`).", "",
+             "| corner | random split test RMSE [m/s] | R^2 | split by scenario mean test RMSE [m/s] | mean R^2 |",
+             "|---|---|---|---|---|"]
+    for c in CORNERS:
+        r = next(x for x in rnd if x.corner == c)
+        s = [x for x in scn if x.corner == c]
+        lines.append(f"| {c.upper()} | {r.test_rmse:.4f} | {r.r2:.3f} | {np.mean([x.test_rmse for x in s]):.4f} | "
+                     f"{np.mean([x.r2 for x in s]):.3f} |")
+    path = out / "MODEL_CARD.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

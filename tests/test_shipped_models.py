@@ -34,3 +34,21 @@ def test_shipped_models_reproduce_their_card(thesis_dataset: dict) -> None:
         assert m.val_rmse == pytest.approx(ref["val_rmse"], abs=1e-4)
         assert m.r2 == pytest.approx(ref["r2"], abs=1e-4)
         assert m.mae == pytest.approx(ref["mae"], abs=1e-4)
+
+
+def test_past_the_thesis_models_load_in_the_ecu(thesis_dataset: dict) -> None:
+    import numpy as np
+
+    from rig.sensor_models import windowed
+    from rig.sensor_pipeline import ort_predict
+
+    models = SHIPPED.parent
+    mlp4 = VirtualSensor.load(models / "mlp4" / "mlp4.onnx")
+    tdnn4 = VirtualSensor.load(models / "tdnn4" / "tdnn4.onnx")
+    assert mlp4.window == 1 and tdnn4.window == 10
+    x, ends = windowed(thesis_dataset, tdnn4.input_names, 10)
+    test = thesis_dataset["split"][ends] == "test"
+    est = ort_predict(models / "tdnn4" / "tdnn4.onnx", x[test])
+    y = np.column_stack([thesis_dataset[f"zu_dot_{c}"][ends][test] for c in ("fl", "fr", "rl", "rr")])
+    rmse = np.sqrt(np.mean((est - y) ** 2, axis=0))
+    assert np.all(rmse < 0.06)  # its card: 0.042-0.048 m/s on the random split
