@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 import re
 import signal
 import statistics
@@ -43,7 +44,8 @@ def test_hub_listens_on_loopback_free_port(hub: Hub) -> None:
     assert hub.port > 0 and hub.url == f"ws://127.0.0.1:{hub.port}/"
     wait_for_hub(hub.url, 2.0)
     assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
-    assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.10")
+    unspecified = str(ipaddress.IPv4Address(0))  # the all-interfaces address
+    assert not is_loopback(unspecified) and not is_loopback("192.168.1.10")
 
 
 def test_frame_reaches_every_other_client_once_and_not_its_sender(hub: Hub, capfd: pytest.CaptureFixture[str]

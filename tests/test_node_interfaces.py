@@ -20,25 +20,24 @@ def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return wheel_speed_model(tmp_path_factory.mktemp("m") / "vs.onnx")
 
 
-def test_virtual(model: Path) -> None:
-    a = can.Bus(interface="virtual", channel="nodes-virtual")
-    b = can.Bus(interface="virtual", channel="nodes-virtual")
+def _pair_difference(interface: str, channel: str, model: Path) -> float:
+    """Open two buses on one channel (plant side, ECU side) and run the lock-step check over them."""
+    a = can.Bus(interface=interface, channel=channel)
+    b = can.Bus(interface=interface, channel=channel)
     try:
-        assert lockstep_difference(a, b, model) <= 1e-9
+        return lockstep_difference(a, b, model)
     finally:
         a.shutdown()
         b.shutdown()
 
 
+def test_virtual(model: Path) -> None:
+    assert _pair_difference("virtual", "nodes-virtual", model) <= 1e-9
+
+
 def test_remote_hub(model: Path) -> None:
     with Hub() as hub:
-        a = can.Bus(interface="remote", channel=hub.url)
-        b = can.Bus(interface="remote", channel=hub.url)
-        try:
-            assert lockstep_difference(a, b, model) <= 1e-9
-        finally:
-            a.shutdown()
-            b.shutdown()
+        assert _pair_difference("remote", hub.url, model) <= 1e-9
 
 
 def _vcan_available() -> bool:
@@ -48,13 +47,7 @@ def _vcan_available() -> bool:
 @pytest.mark.skipif(not _vcan_available(), reason="no SocketCAN vcan0 on this machine (the vcan kernel module "
                     "is missing; 'ip link add dev vcan0 type vcan' fails)")
 def test_socketcan_vcan0(model: Path) -> None:
-    a = can.Bus(interface="socketcan", channel="vcan0")
-    b = can.Bus(interface="socketcan", channel="vcan0")
-    try:
-        assert lockstep_difference(a, b, model) <= 1e-9
-    finally:
-        a.shutdown()
-        b.shutdown()
+    assert _pair_difference("socketcan", "vcan0", model) <= 1e-9
 
 
 def _netns_ok() -> bool:
