@@ -27,6 +27,8 @@ class EcuCalibration:
     current_max_a: float = 1.6
     failsafe_current_a: float = 0.815
     """The damper current whose damping equals the passive reference (documented by the damper supplier)."""
+    degraded_current_a: float = 0.7
+    """The fixed comfort current of the DEGRADED state (sensor inputs lost, IMU fine); see ecu/supervisor.py."""
     heave_leak_time_s: float = 2.0
     """Time constant of the leaky integrator from vertical acceleration to heave velocity: long enough to
     pass the 1-1.5 Hz body modes, short enough that an accelerometer bias cannot wind it up."""
@@ -43,8 +45,9 @@ class EcuCalibration:
                 raise ControllerError(f"ECU calibration '{f.name}' must be finite numbers, got {v!r}")
         if not 0 < self.current_min_a < self.current_max_a:
             raise ControllerError("ECU calibration: need 0 < current_min_a < current_max_a")
-        if not self.current_min_a <= self.failsafe_current_a <= self.current_max_a:
-            raise ControllerError("ECU calibration: failsafe_current_a must lie within the current range")
+        for name in ("failsafe_current_a", "degraded_current_a"):
+            if not self.current_min_a <= getattr(self, name) <= self.current_max_a:
+                raise ControllerError(f"ECU calibration: {name} must lie within the current range")
         if self.heave_leak_time_s <= 0 or self.cycle_s <= 0 or self.current_rate_limit_a_per_s <= 0:
             raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s and current_rate_limit_a_per_s "
                                   "must be positive")

@@ -7,12 +7,14 @@ closed loop of the rig calls the very same ``EcuCore.cycle`` as the ECU process.
 Cycle: features -> virtual sensor (4 unsprung velocities) -> body velocity at
 each corner from the IMU -> control law -> currents clamped to the damper range
 and rate-limited.
-If an input the cycle needs is missing, the ECU commands the fail-safe current.
+Inputs are checked for plausibility (ecu/plausibility.py) and the supervisor
+(ecu/supervisor.py) picks the law: the control law (ACTIVE), a fixed comfort
+current (DEGRADED: the virtual sensor's inputs or output are unusable), or the
+fail-safe current (FAILSAFE: the IMU body signals are unusable).
 """
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -21,42 +23,15 @@ import numpy as np
 from ecu.body_velocity import HeaveState, corner_body_velocity, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
+from ecu.faults import NO_FAULT, CommandMode, EcuState, Fault
+from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
+from ecu.supervisor import Supervisor, SupervisorConfig
 from ecu.virtual_sensor import VirtualSensor
+
+__all__ = ["BODY_SIGNALS", "NO_FAULT", "ORACLE_SIGNALS", "CommandMode", "CycleOutput", "EcuCore", "EcuState", "Fault"]
 
 ORACLE_SIGNALS = ("zu_dot_fl", "zu_dot_fr", "zu_dot_rl", "zu_dot_rr")
 BODY_SIGNALS = ("accel_z", "roll_rate", "pitch_rate")
-
-
-class EcuState(enum.IntEnum):
-    """Values of ECU_STATUS.state (see the DBC)."""
-
-    INIT = 0
-    ACTIVE = 1
-    DEGRADED = 2
-    FAILSAFE = 3
-
-
-class Fault(enum.IntFlag):
-    """Bits of ECU_STATUS.fault_flags (see the DBC comment)."""
-
-    INPUT_TIMEOUT = 1 << 0
-    CRC = 1 << 1
-    COUNTER = 1 << 2
-    LENGTH = 1 << 3
-    RANGE = 1 << 4
-    VS_INVALID = 1 << 5
-    MODEL_MISSING = 1 << 6
-    OVERRUN = 1 << 7
-
-
-class CommandMode(enum.IntEnum):
-    """Values of ECU_DAMPER_CMD.mode."""
-
-    CURRENT = 0
-    FAILSAFE = 1
-
-
-NO_FAULT = Fault(0)
 
 
 @dataclass(frozen=True)
@@ -70,20 +45,27 @@ class CycleOutput:
 
 
 class EcuCore:
-    """The ECU's computation with its only state: the heave integrator."""
+    """The ECU's computation and its state: heave integrator, plausibility history, supervisor."""
 
     def __init__(self, sensor: VirtualSensor | None, controller: str = "passive",
                  params: Mapping[str, float] | None = None, cal: EcuCalibration | None = None,
-                 oracle: bool = False) -> None:
+                 oracle: bool = False, supervisor: SupervisorConfig | None = None,
+                 plausibility: PlausibilityConfig | None = None) -> None:
         self.sensor = sensor
         self.cal = cal or EcuCalibration()
         self.controller_name = controller
         self.controller = make_controller(controller, params, self.cal)
         self.oracle = oracle
         self.heave = HeaveState()
-        self.state = EcuState.INIT
+        self.supervisor = Supervisor(supervisor)
+        self.signal_check = SignalPlausibility(self.required_signals, plausibility)
+        self.estimate_check = EstimatePlausibility(plausibility)
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)
+
+    @property
+    def state(self) -> EcuState:
+        return self.supervisor.state
 
     @property
     def required_signals(self) -> tuple[str, ...]:
@@ -93,12 +75,6 @@ class EcuCore:
         if self.oracle:
             names += list(ORACLE_SIGNALS)
         return tuple(names)
-
-    def failsafe(self, faults: Fault) -> CycleOutput:
-        self._last_currents = np.full(4, self.cal.failsafe_current_a)
-        self.state = EcuState.FAILSAFE if self.state != EcuState.INIT else EcuState.INIT
-        return CycleOutput(np.full(4, self.cal.failsafe_current_a), CommandMode.FAILSAFE, np.full(4, np.nan),
-                           np.zeros(4, dtype=bool), self.state, faults | Fault.INPUT_TIMEOUT)
 
     def _accelerations(self, signals: Mapping[str, float | None], zu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body acceleration above each wheel (heave plus differentiated rates) and wheel acceleration."""
@@ -114,31 +90,63 @@ class EcuCore:
         x, y = np.asarray(self.cal.corner_x_m), np.asarray(self.cal.corner_y_m)
         return float(signals["accel_z"]) + y * p_dot - x * q_dot, zu_ddot  # type: ignore[arg-type]
 
-    def cycle(self, signals: Mapping[str, float | None], faults: Fault = NO_FAULT) -> CycleOutput:
-        """Compute one command from the latest decoded signals (None = missing)."""
-        if any(signals.get(n) is None for n in self.required_signals):
-            return self.failsafe(faults)
-        self.heave = update_heave(self.heave, float(signals["accel_z"]), self.cal)  # type: ignore[arg-type]
-        zs_dot = corner_body_velocity(self.heave.velocity_mps, float(signals["roll_rate"]),  # type: ignore[arg-type]
-                                      float(signals["pitch_rate"]), self.cal)  # type: ignore[arg-type]
-        if self.sensor is not None:
-            est = self.sensor.estimate(self.sensor.features(signals))
-            estimates, valid = est.zu_dot, est.valid
-        else:
-            estimates, valid = np.full(4, np.nan), np.zeros(4, dtype=bool)
-            faults |= Fault.MODEL_MISSING
-        if self.oracle:
-            zu = np.array([float(signals[n]) for n in ORACLE_SIGNALS])  # type: ignore[arg-type]
-            zu_valid = np.ones(4, dtype=bool)
-        else:
-            zu, zu_valid = estimates, valid
-        if self.sensor is not None and not np.all(valid):
-            faults |= Fault.VS_INVALID
-        zs_ddot, zu_ddot = self._accelerations(signals, zu)
-        wanted = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
-                                               zu_ddot=zu_ddot))
+    def _rate_limited(self, wanted: np.ndarray) -> np.ndarray:
         step = self.cal.current_rate_limit_a_per_s * self.cal.cycle_s
         currents = np.clip(wanted, self._last_currents - step, self._last_currents + step)
         self._last_currents = currents
-        self.state = EcuState.ACTIVE if not (faults & Fault.VS_INVALID) else EcuState.DEGRADED
-        return CycleOutput(currents, CommandMode.CURRENT, estimates, valid, self.state, faults)
+        return currents
+
+    def cycle(self, signals: Mapping[str, float | None], faults: Fault = NO_FAULT) -> CycleOutput:
+        """Compute one command from the latest usable signals (None = missing or invalid)."""
+        missing = {n for n in self.required_signals if signals.get(n) is None}
+        implausible = self.signal_check.check(signals)
+        if implausible:
+            faults |= Fault.PLAUSIBILITY
+        if missing and not faults & (Fault.INPUT_TIMEOUT | Fault.MESSAGE_INVALID):
+            faults |= Fault.INPUT_TIMEOUT  # in-process callers pass None for an input they lost
+        unusable = missing | implausible
+        body_ok = not unusable & set(BODY_SIGNALS)
+        estimates, valid = np.full(4, np.nan), np.zeros(4, dtype=bool)
+        zs_dot = np.zeros(4)
+        if body_ok:
+            self.heave = update_heave(self.heave, float(signals["accel_z"]), self.cal)  # type: ignore[arg-type]
+            zs_dot = corner_body_velocity(self.heave.velocity_mps, float(signals["roll_rate"]),  # type: ignore[arg-type]
+                                          float(signals["pitch_rate"]), self.cal)  # type: ignore[arg-type]
+        else:
+            self.heave, self._prev = HeaveState(), None  # the integrator restarts when the IMU is back
+        if self.sensor is None:
+            faults |= Fault.MODEL_MISSING
+        elif not unusable & set(self.sensor.input_names):
+            est = self.sensor.estimate(self.sensor.features(signals))
+            estimates = est.zu_dot
+            valid = self.estimate_check.check(est.zu_dot, est.valid)
+        else:
+            self.sensor.reset()
+            self.estimate_check.reset()
+        if self.sensor is not None and not np.all(valid):
+            faults |= Fault.VS_INVALID
+        if self.oracle:
+            oracle_ok = not unusable & set(ORACLE_SIGNALS)
+            zu = np.array([float(signals[n]) if oracle_ok else np.nan for n in ORACLE_SIGNALS])  # type: ignore[arg-type]
+            zu_valid = np.full(4, oracle_ok)
+        else:
+            zu, zu_valid = estimates, valid
+        needs_zu = self.controller_name != "passive"
+        if not body_ok or (needs_zu and self.sensor is None and not self.oracle):
+            candidate = EcuState.FAILSAFE
+        elif not needs_zu or np.all(zu_valid):
+            candidate = EcuState.ACTIVE
+        else:
+            candidate = EcuState.DEGRADED
+        state = self.supervisor.update(candidate)
+        if state in (EcuState.INIT, EcuState.FAILSAFE):
+            self._last_currents = np.full(4, self.cal.failsafe_current_a)
+            return CycleOutput(self._last_currents.copy(), CommandMode.FAILSAFE, estimates, valid, state, faults)
+        if state == EcuState.DEGRADED:
+            wanted = np.full(4, self.cal.degraded_current_a)
+            self._prev = None
+        else:
+            zs_ddot, zu_ddot = self._accelerations(signals, zu)
+            wanted = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
+                                                   zu_ddot=zu_ddot))
+        return CycleOutput(self._rate_limited(wanted), CommandMode.CURRENT, estimates, valid, state, faults)

@@ -7,13 +7,20 @@ input sets have arrived with no sync), once a fresh frame of every input
 message has arrived since the last cycle. A bad frame never
 crashes the node: it is counted (CRC, counter, length, range, unknown ID) and
 reported in ECU_STATUS.
+
+Receiver checks per input message (timeout, E2E with hysteresis) are
+:mod:`ecu.input_monitor`'s; the signals of an invalid message reach the core as
+missing. A frame carrying one of the ECU's own IDs that the ECU did not send
+(its payload is none of the last few it sent: on udp_multicast a node hears its
+own echo) is another node imitating it: counted and flagged, never used.
 """
 
 from __future__ import annotations
 
 import gc
 import time
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 
 import can
 
@@ -21,12 +28,11 @@ from dbc.codec import Receiver, Transmitter, Validity
 from dbc.contract import Contract
 from ecu.core import CycleOutput, EcuCore, Fault
 from ecu.frames import command_values, estimate_values, status_values
+from ecu.input_monitor import InputMonitors, MonitorConfig, frame_faults
 
 SYNC_MESSAGE = "RIG_STEP_SYNC"
 SETS_BEFORE_SELF_PACING = 2
-_FAULT_OF = {Validity.BAD_CRC: Fault.CRC, Validity.COUNTER_REPEATED: Fault.COUNTER,
-             Validity.COUNTER_SKIPPED: Fault.COUNTER, Validity.BAD_LENGTH: Fault.LENGTH,
-             Validity.OUT_OF_RANGE: Fault.RANGE}
+SENT_PAYLOADS_KEPT = 4
 
 
 @dataclass
@@ -36,12 +42,19 @@ class EcuStats:
     invalid_frames: int = 0
     cycle_time_max_s: float = 0.0
     overruns: int = 0
+    spoofed_frames: int = 0
+    unknown_id_frames: int = 0
+    state_cycles: dict[str, int] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, object]:
+        return dict(self.__dict__)
 
 
 class EcuNode:
     """An :class:`EcuCore` on a bus."""
 
-    def __init__(self, core: EcuCore, bus: can.BusABC, contract: Contract) -> None:
+    def __init__(self, core: EcuCore, bus: can.BusABC, contract: Contract,
+                 monitor: MonitorConfig | None = None) -> None:
         self.core = core
         self.bus = bus
         self.contract = contract
@@ -52,6 +65,9 @@ class EcuNode:
         self.required = set(core.required_signals)
         self.input_messages = {m.name for m in contract if m.frame_id not in self.own_ids
                                and self.required & set(m.signal_names)}
+        self.monitors = InputMonitors({m.name: (tuple(m.signal_names), m.counter_modulus) for m in contract
+                                       if m.name in self.input_messages}, monitor)
+        self._sent: dict[int, deque[bytes]] = {i: deque(maxlen=SENT_PAYLOADS_KEPT) for i in self.own_ids}
         self.fresh: set[str] = set()
         self.sync_seen = False
         self.sets_without_sync = 0
@@ -61,15 +77,25 @@ class EcuNode:
 
     def handle(self, msg: can.Message) -> CycleOutput | None:
         """Process one received frame; run and send a cycle when it completes one."""
-        if msg.arbitration_id in self.own_ids or msg.is_error_frame or msg.is_remote_frame:
+        if msg.is_error_frame or msg.is_remote_frame:
+            return None
+        data = bytes(msg.data)
+        if msg.arbitration_id in self.own_ids and not msg.is_extended_id:
+            if data not in self._sent[msg.arbitration_id]:
+                self.stats.spoofed_frames += 1
+                self.faults |= Fault.SPOOFED_FRAME
             return None
         self.stats.frames_received += 1
-        decoded = self.rx.receive(msg.arbitration_id, bytes(msg.data))
+        last = None if msg.is_extended_id else self.rx.last_counter(msg.arbitration_id)
+        decoded = self.rx.receive(msg.arbitration_id, data, extended=msg.is_extended_id)
+        accepted = self.monitors.frame(decoded, last)
         if not decoded.ok:
             self.stats.invalid_frames += 1
-            for flag, fault in _FAULT_OF.items():
-                if decoded.validity & flag:
-                    self.faults |= fault
+            self.faults |= frame_faults(decoded.validity)
+            if decoded.validity & Validity.UNKNOWN_ID:
+                self.stats.unknown_id_frames += 1
+                self.faults |= Fault.UNKNOWN_ID
+        if not accepted:
             return None
         self.signals.update(decoded.values)
         if decoded.name == SYNC_MESSAGE:
@@ -88,7 +114,10 @@ class EcuNode:
 
     def run_cycle(self, step: int) -> CycleOutput:
         t0 = time.perf_counter()
-        out = self.core.cycle(self.signals, self.faults)
+        faults = self.faults | self.monitors.tick()
+        out = self.core.cycle(self.monitors.usable(self.signals), faults)
+        key = out.state.name
+        self.stats.state_cycles[key] = self.stats.state_cycles.get(key, 0) + 1
         elapsed = time.perf_counter() - t0
         self.stats.cycle_time_max_s = max(self.stats.cycle_time_max_s, elapsed)
         if elapsed > self._cycle_budget_s:
@@ -101,6 +130,7 @@ class EcuNode:
 
     def _send(self, name: str, values: dict[str, float]) -> None:
         frame_id, data = self.tx.frame(name, values)
+        self._sent[frame_id].append(data)
         self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
 
     def _send_outputs(self, out: CycleOutput, step: int, elapsed_s: float) -> None:

@@ -6,8 +6,14 @@ Two timing modes (DESIGN.md):
   frame last, and waits for the ECU's command echoing that step before it
   integrates the next one. Deterministic, as fast as the bus allows.
 - real time: steps are paced by the wall clock; the last valid command holds;
-  no valid command for 3 cycles, or a command asking for it, puts the dampers on
-  their fail-safe (passive-equivalent) current, and each such event is counted.
+  3 cycles in a row without a valid command (none arrived, or only invalid ones:
+  bad CRC or data ID, counter, length, range), or a command asking for it, put
+  the dampers on their fail-safe (passive-equivalent) current, and each such
+  event is counted. The record (the truth) carries, per step, whether the
+  dampers were on the fail-safe current and how many events there were so far.
+
+A lock-step run whose bus reconnected (a :class:`dbc.reconnecting_bus.ReconnectingBus`
+after the hub came back) publishes the waiting step again: its frames were lost.
 
 The node owns the bus and the clock; the physics is :class:`plant.simulator.Simulator`
 and the frame contents are the pure functions of :mod:`plant.can_frames`.
@@ -45,6 +51,7 @@ class NodeStats:
     frames_sent: int = 0
     commands_applied: int = 0
     invalid_frames: int = 0
+    invalid_commands: int = 0
     saturated_values: int = 0
     failsafe_events: int = 0
     missed_cycles: int = 0
@@ -78,6 +85,7 @@ class PlantNode:
         self.in_failsafe = True
         self.stats = NodeStats()
         self.rows: list[np.ndarray] = []
+        self.failsafe_rows: list[tuple[bool, int]] = []
         self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
         self._last_send_t = 0.0
 
@@ -100,6 +108,7 @@ class PlantNode:
         decoded = self.rx.receive(msg.arbitration_id, bytes(msg.data))
         if not decoded.ok:
             self.stats.invalid_frames += 1
+            self.stats.invalid_commands += 1
             return None
         currents, failsafe = command_currents(decoded.values)
         return currents, failsafe, int(decoded.values["step_echo"])
@@ -119,6 +128,7 @@ class PlantNode:
         row = self.sim.step(self.applied)
         if self.keep_rows:
             self.rows.append(row)
+            self.failsafe_rows.append((self.in_failsafe, self.stats.failsafe_events))
         self.stats.steps += 1
         return row
 
@@ -131,7 +141,12 @@ class PlantNode:
         while (n_steps is None or k < n_steps - 1) and not should_stop():
             self._publish(row, k)
             deadline = time.perf_counter() + self.answer_timeout_s
+            generation = getattr(self.bus, "generation", 0)
             while True:
+                if getattr(self.bus, "generation", 0) != generation:  # reconnected: the step's frames were lost
+                    generation = getattr(self.bus, "generation", 0)
+                    self._publish(row, k)
+                    deadline = time.perf_counter() + self.answer_timeout_s
                 remaining = deadline - time.perf_counter()
                 if remaining <= 0:
                     raise NodeFailure(f"no valid damper command for step {k} within {self.answer_timeout_s:g} s: "
@@ -196,5 +211,7 @@ class PlantNode:
         data = np.array(self.rows) if self.rows else np.empty((0, L.N_CHANNEL))
         time_s = np.arange(1, len(self.rows) + 1) * self.sim.config.dt_output_s
         cols = {"time": time_s, **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
+        flags = np.array(self.failsafe_rows, dtype=np.float64).reshape(-1, 2)
+        cols["damper_failsafe"], cols["failsafe_events"] = flags[:, 0], flags[:, 1]
         meta = {**self.sim.describe(), "node": self.stats.summary()}
         return SimResult(cols, meta)

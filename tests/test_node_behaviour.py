@@ -99,3 +99,46 @@ def test_ecu_counts_bad_frames_and_reports_them_in_status() -> None:
     finally:
         ecu_bus.shutdown()
         tester.shutdown()
+
+
+class _CorruptingBus:
+    """The ECU's bus, but from a moment on every damper command goes out with one bit flipped."""
+
+    def __init__(self, bus: can.BusABC, command_id: int) -> None:
+        self.bus, self.command_id, self.corrupt = bus, command_id, threading.Event()
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        if self.corrupt.is_set() and msg.arbitration_id == self.command_id:
+            data = bytearray(msg.data)
+            data[4] ^= 0x01
+            msg = can.Message(arbitration_id=msg.arbitration_id, data=bytes(data), is_extended_id=False)
+        self.bus.send(msg, timeout)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        return self.bus.recv(timeout)
+
+
+def test_realtime_plant_goes_failsafe_on_invalid_commands_and_records_it(tmp_path: Path) -> None:
+    plant_bus, ecu_bus = _pair("invalidcmd")
+    corrupting = _CorruptingBus(ecu_bus, CONTRACT.by_name("ECU_DAMPER_CMD").frame_id)
+    ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"),
+                  corrupting, CONTRACT)  # type: ignore[arg-type]
+    stop_ecu = threading.Event()
+    t_ecu = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop_ecu.is_set, "poll_s": 0.01})
+    t_ecu.start()
+    plant = PlantNode(_sim(), plant_bus, CONTRACT)
+    threading.Timer(1.0, corrupting.corrupt.set).start()
+    try:
+        plant.run_realtime(200)
+    finally:
+        stop_ecu.set()
+        t_ecu.join()
+        plant_bus.shutdown()
+        ecu_bus.shutdown()
+    rec = plant.record()
+    assert plant.stats.failsafe_events == 1 and plant.stats.invalid_commands > 50
+    flag, events = rec["damper_failsafe"], rec["failsafe_events"]
+    assert flag[0] == 1 and flag[60] == 0 and flag[-1] == 1  # fail-safe until the first command, then again
+    entered = int(np.argmax((flag == 1) & (np.arange(len(flag)) > 60)))
+    first_bad = entered - 3  # three cycles of invalid commands, then the switch
+    assert np.all(flag[60:entered] == 0) and np.all(events[entered:] == 1) and 90 <= first_bad <= 115

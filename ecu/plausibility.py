@@ -1,0 +1,124 @@
+"""Plausibility of decoded input values and of the virtual sensor's output.
+
+A frame can be intact (CRC, counter and DBC range all fine) and still carry nonsense: a sensor that
+is stuck, a value no car reaches, a jump faster than the body can move. These checks turn such
+values into missing inputs, so the supervisor degrades instead of controlling on them.
+
+The limits are physical bounds, set well outside what the plant produces on the twelve thesis
+scenarios (measured maxima on the passive car: |accel_z| 7.1 m/s^2 and 2.9 m/s^2 per 10 ms cycle,
+roll/pitch rate 0.36 rad/s and 0.06 rad/s per cycle, wheel speed steps 5.2 rad/s per cycle,
+unsprung velocity 1.3 m/s and 0.84 m/s per cycle), so that a fault-free run never trips them.
+
+Stuck signals cannot be seen in one value. ``accel_z`` and ``pitch_rate`` are both excited by any
+road input the car drives over (front and rear wheels meet it at different times), so one of them
+bit-for-bit constant for ``stuck_cycles`` while the other moves means the constant one is stuck. The
+same holds for the two wheel speeds of one axle (front and rear wheels are not partners: at 10 km/h
+the rear wheels meet a bump almost a second after the front ones). Roll rate has no such partner:
+on a road with equal left and right profiles it is legitimately constant.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PLAUSIBLE_RANGE: dict[str, tuple[float, float]] = {
+    "accel_z": (-20.0, 20.0), "accel_x": (-15.0, 15.0), "accel_y": (-15.0, 15.0),
+    "roll_rate": (-1.5, 1.5), "pitch_rate": (-1.5, 1.5), "yaw_rate": (-2.0, 2.0),
+    "roll_angle": (-0.25, 0.25), "pitch_angle": (-0.25, 0.25),
+    "steer_wheel_angle": (-12.0, 12.0), "steer_wheel_rate": (-20.0, 20.0),
+    **{f"wheel_speed_{c}": (-5.0, 160.0) for c in ("fl", "fr", "rl", "rr")},
+}
+"""Physical bounds per signal (SI units); outside them a value is implausible."""
+
+MAX_STEP_PER_CYCLE: dict[str, float] = {
+    "accel_z": 15.0, "roll_rate": 0.5, "pitch_rate": 0.5, "yaw_rate": 0.3,
+    "roll_angle": 0.05, "pitch_angle": 0.05, "steer_wheel_angle": 1.0, "steer_wheel_rate": 10.0,
+    **{f"wheel_speed_{c}": 25.0 for c in ("fl", "fr", "rl", "rr")},
+}
+"""Largest plausible change between two consecutive cycles (10 ms)."""
+
+STUCK_PARTNERS: dict[str, tuple[str, ...]] = {
+    "accel_z": ("pitch_rate",), "pitch_rate": ("accel_z",),
+    "wheel_speed_fl": ("wheel_speed_fr",), "wheel_speed_fr": ("wheel_speed_fl",),
+    "wheel_speed_rl": ("wheel_speed_rr",), "wheel_speed_rr": ("wheel_speed_rl",),
+}
+MOVING_SPAN: dict[str, float] = {"accel_z": 0.05, "pitch_rate": 0.005, **{f"wheel_speed_{c}": 0.05
+                                                                         for c in ("fl", "fr", "rl", "rr")}}
+"""How far a partner must move within the window for a constant signal to count as stuck."""
+
+
+@dataclass(frozen=True)
+class PlausibilityConfig:
+    stuck_cycles: int = 100
+    """Window of the stuck-signal check (1 s at 100 Hz): long enough that the onset of a road input,
+    which reaches the two partners a few cycles apart, never looks like a stuck signal."""
+    vs_limit_mps: float = 3.0
+    """Largest plausible unsprung vertical velocity."""
+    vs_step_mps: float = 2.0
+    """Largest plausible change of an estimate between two cycles."""
+    ranges: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(PLAUSIBLE_RANGE))
+    steps: Mapping[str, float] = field(default_factory=lambda: dict(MAX_STEP_PER_CYCLE))
+
+
+class SignalPlausibility:
+    """Range, rate-of-change and stuck checks over the signals of successive cycles."""
+
+    def __init__(self, names: tuple[str, ...], cfg: PlausibilityConfig | None = None) -> None:
+        self.cfg = cfg or PlausibilityConfig()
+        self.names = names
+        self._last: dict[str, float] = {}
+        watched = [n for n in names if n in STUCK_PARTNERS and all(p in names for p in STUCK_PARTNERS[n])]
+        self._hist = {n: deque(maxlen=self.cfg.stuck_cycles) for n in watched}
+        self.stuck: set[str] = set()
+
+    def _span(self, name: str) -> float:
+        h = self._hist[name]
+        return max(h) - min(h) if len(h) == h.maxlen and all(v is not None for v in h) else -1.0
+
+    def check(self, signals: Mapping[str, float | None]) -> set[str]:
+        """The names among ``self.names`` whose present value is implausible this cycle."""
+        bad: set[str] = set()
+        for n in self.names:
+            v = signals.get(n)
+            if v is None:
+                self._last.pop(n, None)  # a gap: the next value starts a new reference
+                continue
+            lo, hi = self.cfg.ranges.get(n, (-np.inf, np.inf))
+            step = self.cfg.steps.get(n, np.inf)
+            last = self._last.get(n)
+            if not lo <= v <= hi or (last is not None and abs(v - last) > step):
+                bad.add(n)
+                self._last.pop(n, None)  # one implausible cycle; the next value is judged on its own
+                continue
+            self._last[n] = v
+        for n, h in self._hist.items():
+            h.append(None if n in bad else signals.get(n))
+        self.stuck = {n for n in self._hist
+                      if self._span(n) == 0.0
+                      and any(self._span(p) >= MOVING_SPAN.get(p, 0.0) for p in STUCK_PARTNERS[n])}
+        return bad | self.stuck
+
+
+class EstimatePlausibility:
+    """The virtual sensor's output: finite, within range, not jumping."""
+
+    def __init__(self, cfg: PlausibilityConfig | None = None) -> None:
+        self.cfg = cfg or PlausibilityConfig()
+        self._last: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._last = None
+
+    def check(self, zu_dot: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Per corner: True where the estimate may be used."""
+        z = np.asarray(zu_dot, dtype=np.float64)
+        ok = np.asarray(valid, dtype=bool) & np.isfinite(z) & (np.abs(np.nan_to_num(z)) <= self.cfg.vs_limit_mps)
+        if self._last is not None:
+            with np.errstate(invalid="ignore"):
+                ok &= ~(np.isfinite(self._last) & (np.abs(z - self._last) > self.cfg.vs_step_mps))
+        self._last = np.where(ok, z, np.nan)  # after a rejected cycle the next estimate is judged on its own
+        return ok
