@@ -21,6 +21,10 @@ run on it filters with :class:`OwnFrameFilter` (cheap enough to use everywhere).
 
 Every failure to open a bus becomes one :class:`BusConfigError` line naming the interface and
 channel, the reason, and what to try.
+
+A bus lost while running (the hub stopped) is the node's concern only if it asks for it: with
+``open_bus(cfg, reconnect=True)`` the node gets a :class:`ReconnectingBus` that reports the loss and
+reconnects when the bus is back, as the node CLIs do on the hub.
 """
 
 from __future__ import annotations
@@ -36,11 +40,13 @@ from dataclasses import dataclass
 import can
 
 from dbc.errors import DbcError
+from dbc.reconnecting_bus import ReconnectingBus
 
 __all__ = [
     "BusConfig",
     "BusConfigError",
     "OwnFrameFilter",
+    "ReconnectingBus",
     "add_bus_arguments",
     "bus_config_from_args",
     "close_bus",
@@ -197,13 +203,19 @@ def _explain(cfg: BusConfig, exc: BaseException) -> str:
     return f"{reason}; check --interface, --channel and --bus-arg"
 
 
-def open_bus(cfg: BusConfig, *, receive_own_messages: bool | None = None) -> can.BusABC:
+def open_bus(cfg: BusConfig, *, receive_own_messages: bool | None = None, reconnect: bool = False) -> can.BusABC:
     """Open the bus described by ``cfg``; any failure is a one-line :class:`BusConfigError`.
 
     ``receive_own_messages`` overrides the config when given (udp_multicast refuses True). For the
     ``remote`` interface Nagle's algorithm is switched off on the client socket: a control cycle sends
     several small frames back to back and they should not wait for each other's ACKs.
+
+    ``reconnect=True`` returns a :class:`ReconnectingBus`: the first open must still succeed (a wrong URL
+    at start is this same immediate error), but a bus lost later (the hub stopped) is reported on stderr
+    and reopened with this same configuration when it is back, instead of raising from ``send``/``recv``.
     """
+    if reconnect:
+        return ReconnectingBus(lambda: open_bus(cfg, receive_own_messages=receive_own_messages), cfg.describe())
     where = cfg.describe()
     if cfg.interface is not None and cfg.interface not in can.VALID_INTERFACES:
         raise BusConfigError(f"cannot open CAN bus {where}: unknown interface '{cfg.interface}'; "

@@ -61,7 +61,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active")
     sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate), endless=endless)
     contract = load_contract()
-    bus = open_bus(bus_config_from_args(args))
+    bus_cfg = bus_config_from_args(args)
+    bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
     node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout, keep_rows=bool(args.record))
     try:
         print("READY", flush=True)

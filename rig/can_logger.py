@@ -15,6 +15,11 @@ the bus channel when it looks like a device name (``can0``), else ``vcan0``. ``c
 ``.csv``, ``.db``, ``.trc``, ``.txt``, and ``.gz`` of the text ones) uses python-can's writer via
 ``can.Logger``.
 
+Hub restarts: the command line opens the ``remote`` bus with ``reconnect=True``, so a hub that stops
+is reported on stderr (``bus lost: ...``), the log stays open, and logging resumes when a hub listens
+on the same URL again (``bus back after ...``); frames sent while no hub ran are on no bus and so in no
+log. Elsewhere (and in :func:`run_logger` by default) a lost bus ends the run with :class:`BusLostError`.
+
 Stopping: SIGINT and SIGTERM only set a flag. The loop then drains what the bus still holds (frames
 already received are never lost), and stops the writer, which flushes and closes the file (and
 writes the BLF trailer), so the file is complete when the process exits with code 0.
@@ -139,11 +144,13 @@ def open_writer(path: str | Path, device: str = DEFAULT_DEVICE) -> can.Listener:
 
 
 def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | None = None,
-               stop_after_s: float | None = None, log_channel: str | None = None) -> int:
+               stop_after_s: float | None = None, log_channel: str | None = None, reconnect: bool = False) -> int:
     """Log every frame on the bus to ``path`` until SIGINT/SIGTERM or ``stop_after_s``; return frames written.
 
     ``ready()`` is called once the bus and the file are both open. Signal handlers are installed only
     when called from the main thread (Python allows no other), and the previous ones are restored.
+    ``reconnect=True``: a lost bus is reported and reopened (see the module docstring) instead of ending
+    the run with :class:`BusLostError`.
     """
     stop = threading.Event()
     previous: dict[int, Any] = {}
@@ -156,7 +163,7 @@ def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | 
     lost: BaseException | None = None
     try:
         check_log_path(path)  # a bad extension fails before anything is opened
-        bus = open_bus(cfg)
+        bus = open_bus(cfg, reconnect=reconnect)
         writer = open_writer(path, log_device_name(cfg, log_channel))  # after the bus: no empty file on failure
         if ready is not None:
             ready()
@@ -209,8 +216,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{READY_PREFIX}{args.out}", flush=True)
 
     try:
-        n = run_logger(bus_config_from_args(args), args.out, ready=_ready, stop_after_s=args.duration,
-                       log_channel=args.log_channel)
+        cfg = bus_config_from_args(args)
+        n = run_logger(cfg, args.out, ready=_ready, stop_after_s=args.duration, log_channel=args.log_channel,
+                       reconnect=cfg.interface == "remote")
     except (BusConfigError, CanLogError) as exc:
         StopFlag.ignore_further()
         print(f"can_logger: error: {exc}", file=sys.stderr)

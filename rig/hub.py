@@ -14,7 +14,10 @@ travels sender -> hub -> receiver in a fraction of a millisecond (round trip A -
 0.1-0.6 ms p50 depending on how idle the threads are).
 
 When the hub closes, its clients' connections are closed too; a client's ``recv`` then raises
-``can_remote.websocket.WebsocketClosed`` (not a ``can.CanError``) or an ``OSError``.
+``can_remote.websocket.WebsocketClosed`` (not a ``can.CanError``) or an ``OSError``. The nodes open
+the bus with ``open_bus(cfg, reconnect=True)`` (:class:`dbc.reconnecting_bus.ReconnectingBus`), so they
+report that and reconnect once a hub listens on the same port again, which a restarted hub can do at
+once (SO_REUSEADDR).
 
 can_remote logs at INFO/DEBUG and can print tracebacks of dropped connections; this module keeps all
 of that off stderr unless the application configures logging itself.
@@ -84,7 +87,16 @@ def is_loopback(host: str) -> bool:
 
 
 class _QuietServer(RemoteServer):
-    """can_remote's server, but a connection that dies mid-frame is logged, not printed as a traceback."""
+    """can_remote's server, but a connection that dies mid-frame is logged, not printed as a traceback.
+
+    SO_REUSEADDR (``allow_reuse_address``, inherited from ``HTTPServer`` and stated here so it stays): a
+    hub restarted on the same port right after the old one stopped must bind although the old one's
+    connections are still in TIME_WAIT, so its clients can reconnect to the URL they know. It does not
+    let two live hubs share a port (that would be SO_REUSEPORT, left off).
+    """
+
+    allow_reuse_address = True
+    allow_reuse_port = False
 
     def handle_error(self, request: object, client_address: object) -> None:
         _log.debug("hub connection from %s ended with an error", client_address, exc_info=True)
