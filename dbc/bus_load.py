@@ -19,9 +19,12 @@ Load = sum over messages of C(n) * rate / bitrate: 1.0 means the bus is saturate
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterable
+import sys
+from collections.abc import Iterable, Sequence
 
+from .cli_support import OneLineArgumentParser, positive_float, run_cli
 from .contract import Contract, MessageSpec, default_contract, load_contract
+from .errors import DbcError
 
 __all__ = ["bus_load", "frame_bits", "frame_time_s", "main", "max_rate_hz"]
 
@@ -89,16 +92,31 @@ def _table(contract: Contract, bitrate: int, rates: tuple[float, ...]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m dbc.bus_load", description=__doc__.splitlines()[0])
+def _bitrate(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number of bit/s") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number of bit/s, got {text}")
+    return value
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    parser = OneLineArgumentParser(prog="python -m dbc.bus_load", description=__doc__.splitlines()[0])
     parser.add_argument("--dbc", help="DBC file (default: the project's suspension.dbc)")
-    parser.add_argument("--bitrate", type=int, help="bit/s (default: the DBC's Baudrate)")
-    parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 200.0, 500.0], help="Hz")
+    parser.add_argument("--bitrate", type=_bitrate, help="bit/s (default: the DBC's Baudrate)")
+    parser.add_argument("--rates", type=positive_float, nargs="+", default=[100.0, 200.0, 500.0], help="Hz")
     args = parser.parse_args(argv)
     contract = load_contract(args.dbc) if args.dbc else default_contract()
     print(_table(contract, args.bitrate or contract.bitrate, tuple(args.rates)))
     return 0
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m dbc.bus_load``: a bad DBC or argument is one line on stderr and exit code 2."""
+    return run_cli(_main, argv, (DbcError,), "python -m dbc.bus_load")
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -215,14 +215,18 @@ class Contract:
         return tuple(m for m in self.messages if m.bench_only)
 
 
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
+def _one_line(exc: BaseException, max_len: int = 300) -> str:
+    """The reason of ``exc`` as printable text on one line (a garbage file's bytes must not reach the terminal)."""
+    text = " ".join("".join(c if c.isprintable() else " " for c in str(exc)).split())
+    text = text if len(text) <= max_len else text[: max_len - 3] + "..."
     return text or type(exc).__name__
 
 
 def _parse(path: Path) -> Any:
     if not path.is_file():
         raise DbcFileError(f"{path}: DBC file not found")
+    if path.stat().st_size == 0:
+        raise DbcFileError(f"{path}: DBC file is empty")
     try:
         return cantools.database.load_file(path, database_format="dbc", strict=True)
     except Exception as exc:  # cantools raises ParseError, ValueError, KeyError, Error...

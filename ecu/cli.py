@@ -34,9 +34,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
     sensor = None if args.model.lower() == "none" else VirtualSensor.load(args.model)
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
-    core = EcuCore(sensor, args.controller, load_controller_params(args.params), cal, oracle=args.oracle)
+    core = EcuCore(sensor, args.controller, load_controller_params(args.params, args.controller), cal,
+                   oracle=args.oracle)
     contract = load_contract()
-    bus = open_bus(bus_config_from_args(args))
+    bus_cfg = bus_config_from_args(args)
+    bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
     node = EcuNode(core, bus, contract)
     try:
         print("READY", flush=True)

@@ -49,8 +49,23 @@ _LAWS: dict[str, tuple[ControlLaw, dict[str, float], str]] = {}
 _DAMPING = {"d_min": 1000.0, "d_max": 6000.0, "rear_scale": 1.2}
 
 
-def load_controller_params(path: str | None) -> dict[str, float]:
-    """Parameters of a control law from a TOML file (a ``[controller]`` table, or top-level keys)."""
+# the range of each parameter any law takes (a file is checked against these before the law sees it)
+_PARAM_RANGES: dict[str, tuple[float, float, bool]] = {
+    # name: (low, high, low allowed)
+    "d_min": (0.0, math.inf, False),
+    "d_max": (0.0, math.inf, False),
+    "rear_scale": (0.0, math.inf, False),
+    "crossover_hz": (0.0, math.inf, False),
+    "alpha": (0.0, 1.0, True),
+}
+
+
+def load_controller_params(path: str | None, controller: str | None = None) -> dict[str, float]:
+    """Parameters of a control law from a TOML file (a ``[controller]`` table, or top-level keys).
+
+    Strict: a key no law takes (or, with ``controller``, that this law does not take), a value that
+    is not a finite number or is out of range is a one-line :class:`ControllerError` naming the file.
+    """
     if not path:
         return {}
     try:
@@ -60,12 +75,35 @@ def load_controller_params(path: str | None) -> dict[str, float]:
         raise ControllerError(f"{path}: file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise ControllerError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ControllerError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if "controller" in doc:
+        others = sorted(set(doc) - {"controller"})
+        if others:
+            raise ControllerError(f"{path}: unknown key(s) {', '.join(others)} outside the [controller] table")
     table = doc.get("controller", doc)
+    if not isinstance(table, dict):
+        raise ControllerError(f"{path}: [controller] must be a table of parameters")
+    known = set(_LAWS[controller][1]) if controller in _LAWS else {k for law in _LAWS.values() for k in law[1]}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        takes = (f"controller '{controller}' takes {', '.join(_LAWS[controller][1]) or 'none'}"
+                 if controller in _LAWS else f"known: {', '.join(sorted(known))}")
+        raise ControllerError(f"{path}: unknown controller parameter(s) {', '.join(unknown)}; {takes}")
     out = {}
     for k, v in table.items():
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
             raise ControllerError(f"{path}: controller parameter '{k}' must be a finite number, got {v!r}")
+        lo, hi, lo_ok = _PARAM_RANGES.get(k, (-math.inf, math.inf, True))
+        if not ((lo <= v if lo_ok else lo < v) and v <= hi):
+            bound = f"within {lo:g}..{hi:g}" if math.isfinite(hi) else f"{'>=' if lo_ok else '>'} {lo:g}"
+            raise ControllerError(f"{path}: controller parameter '{k}' must be {bound}, got {v!r}")
         out[k] = float(v)
+    if controller in _LAWS:
+        try:
+            make_controller(controller, out)
+        except ControllerError as exc:
+            raise ControllerError(f"{path}: {exc}") from None
     return out
 
 

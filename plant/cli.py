@@ -1,6 +1,7 @@
 """The ``plant`` command: simulate the vehicle on a road, export and plot roads.
 
     plant simulate --road cleats --speed 20 --duration 30 --out run.parquet
+    plant simulate --scenario run.toml --out run.parquet     (road, speed, duration, seed, steering from a file)
     plant roads export parallel --out parallel.crg
     plant roads plot fatigue --out fatigue.png
     plant params > vehicle.toml
@@ -23,10 +24,21 @@ from plant.driver import Steering, load_steering_csv
 from plant.errors import PlantError
 from plant.roads import ROAD_NAMES, make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
+from plant.scenario_file import ScenarioFile, load_scenario_file
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams, load_vehicle_params
 
 _ROAD_HELP = f"road name ({', '.join(ROAD_NAMES)}) or a path to an OpenCRG .crg file"
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return v
 
 
 def _speed(text: str) -> float:
@@ -39,24 +51,46 @@ def _speed(text: str) -> float:
     return v
 
 
+_SCENARIO_OPTIONS = (("road", "--road"), ("speed", "--speed"), ("duration", "--duration"), ("seed", "--seed"),
+                     ("steer", "--steer"), ("steer_file", "--steer-file"), ("steer_amplitude", "--steer-amplitude"),
+                     ("steer_frequency", "--steer-frequency"))
+
+
 def _steering(args: argparse.Namespace) -> Steering:
-    if args.steer != "series":
+    kind = args.steer or "straight"
+    if kind != "series":
         if args.steer_file:
             raise PlantError("--steer-file goes with --steer series")
-        return Steering(kind=args.steer, amplitude_deg=args.steer_amplitude, frequency_hz=args.steer_frequency)
+        return Steering(kind=kind, amplitude_deg=15.0 if args.steer_amplitude is None else args.steer_amplitude,
+                        frequency_hz=0.5 if args.steer_frequency is None else args.steer_frequency)
     if not args.steer_file:
         raise PlantError("--steer series needs --steer-file FILE.csv (columns: time_s, angle_deg)")
     return load_steering_csv(args.steer_file)
 
 
+def _run_spec(args: argparse.Namespace) -> ScenarioFile:
+    """Road, speed, duration, seed and steering: from --scenario FILE, or from the options (never both)."""
+    given = [flag for dest, flag in _SCENARIO_OPTIONS if getattr(args, dest) is not None]
+    if args.scenario:
+        if given:
+            args.parser.error(f"--scenario sets road, speed, duration, seed and steering; drop {', '.join(given)}")
+        return load_scenario_file(args.scenario)
+    missing = [flag for dest, flag in (("road", "--road"), ("speed", "--speed")) if getattr(args, dest) is None]
+    if missing:
+        args.parser.error(f"the following arguments are required: {', '.join(missing)} (or --scenario FILE)")
+    return ScenarioFile(path=None, road=args.road, speed_kmh=args.speed,
+                        duration_s=30.0 if args.duration is None else args.duration, seed=args.seed,
+                        steering=_steering(args))
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    spec = _run_spec(args)
     vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
-    steering = _steering(args)
-    scenario = Scenario(speed_kmh=args.speed, duration_s=args.duration, steering=steering,
+    scenario = Scenario(speed_kmh=spec.speed_kmh, duration_s=spec.duration_s, steering=spec.steering,
                         damper_mode=args.damper, initial_current_a=args.current)
     config = SimConfig(output_rate_hz=args.rate)
-    road = make_road(args.road, length_m=road_length_for(args.speed, args.duration, vehicle.wheelbase_m),
-                     seed=args.seed)
+    road = make_road(spec.road, length_m=road_length_for(spec.speed_kmh, spec.duration_s, vehicle.wheelbase_m),
+                     seed=spec.seed)
     sim = Simulator(road, scenario, vehicle=vehicle, config=config)
     result = sim.run(progress=not args.quiet and sys.stderr.isatty())
     result.to_parquet(args.out)
@@ -64,14 +98,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         from plant.sim_plot import plot_run
         plot_run(result, args.plot)
     if not args.quiet:
-        _print_summary(result.summary(), road.name, args)
+        _print_summary(result.summary(), road.name, spec, args.damper)
         print(f"wrote {args.out} ({len(result)} rows x {len(result.names)} columns)"
               + (f" and {args.plot}" if args.plot else ""))
     return 0
 
 
-def _print_summary(summary: dict[str, float], road_name: str, args: argparse.Namespace) -> None:
-    print(f"{road_name} at {args.speed:g} km/h for {args.duration:g} s, {args.damper} dampers")
+def _print_summary(summary: dict[str, float], road_name: str, spec: ScenarioFile, damper: str) -> None:
+    print(f"{road_name} at {spec.speed_kmh:g} km/h for {spec.duration_s:g} s, {damper} dampers")
     print(f"  az_cog   RMS {summary['az_cog_rms_mps2']:.3f} m/s^2   min {summary['az_cog_min_mps2']:.2f}   "
           f"max {summary['az_cog_max_mps2']:.2f}")
     print(f"  speed    mean {summary['mean_speed_kmh']:.2f} km/h")
@@ -131,25 +165,31 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="run one scenario and write its channels to Parquet",
                          description="Run one scenario offline (1 kHz RK4 inside, sensors at --rate) and write a "
                          "Parquet table: a 'time' column and one column per channel (DESIGN.md names).")
-    sim.add_argument("--road", required=True, help=_ROAD_HELP)
-    sim.add_argument("--speed", type=_speed, required=True, help="target speed [km/h]; the driver holds it")
-    sim.add_argument("--duration", type=positive_float, default=30.0, help="simulated time [s] (default 30)")
+    sim.add_argument("--road", help=_ROAD_HELP + " (required unless --scenario)")
+    sim.add_argument("--speed", type=_speed, help="target speed [km/h]; the driver holds it (required unless "
+                     "--scenario)")
+    sim.add_argument("--duration", type=positive_float, default=None, help="simulated time [s] (default 30)")
+    sim.add_argument("--scenario", metavar="FILE",
+                     help="TOML file with a [scenario] table (road, speed_kmh, duration_s, optional seed and "
+                     "steering; see plant/scenario_file.py); replaces --road, --speed, --duration, --seed and "
+                     "--steer*, which may then not be given")
     sim.add_argument("--out", required=True, help="output Parquet file")
     sim.add_argument("--params", help="vehicle parameter TOML file (see 'plant params')")
-    sim.add_argument("--steer", choices=("straight", "sine", "series"), default="straight",
+    sim.add_argument("--steer", choices=("straight", "sine", "series"), default=None,
                      help="steering programme (default straight); series reads --steer-file")
     sim.add_argument("--steer-file", help="CSV of the steering-wheel angle: header time_s,angle_deg")
-    sim.add_argument("--steer-amplitude", type=float, default=15.0, help="sine amplitude at the wheel [deg]")
-    sim.add_argument("--steer-frequency", type=positive_float, default=0.5, help="sine frequency [Hz]")
+    sim.add_argument("--steer-amplitude", type=float, default=None,
+                     help="sine amplitude at the wheel [deg] (default 15)")
+    sim.add_argument("--steer-frequency", type=positive_float, default=None, help="sine frequency [Hz] (default 0.5)")
     sim.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
                      help="passive = Table 2.1 linear damping (default); semi-active = current-controlled map")
     sim.add_argument("--current", type=positive_float, default=None,
                      help="semi-active: constant valve current [A] (default: fail-safe, passive-equivalent)")
     sim.add_argument("--rate", type=positive_float, default=100.0, help="sensor output rate [Hz] (default 100)")
-    sim.add_argument("--seed", type=int, default=None, help="seed of random roads (fatigue, iso8608-*)")
+    sim.add_argument("--seed", type=_seed, default=None, help="seed of random roads (fatigue, iso8608-*)")
     sim.add_argument("--plot", help="also write a time plot (PNG)")
     sim.add_argument("--quiet", action="store_true", help="print nothing on success")
-    sim.set_defaults(func=_cmd_simulate)
+    sim.set_defaults(func=_cmd_simulate, parser=sim)
 
     roads = sub.add_parser("roads", help="list, export (OpenCRG) or plot the roads")
     rsub = roads.add_subparsers(dest="roads_command", required=True, parser_class=OneLineArgumentParser)
@@ -161,7 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("road", help=_ROAD_HELP)
         p.add_argument("--out", required=True, help=f"output {what}")
         p.add_argument("--length", type=positive_float, default=250.0, help="road length [m] (default 250)")
-        p.add_argument("--seed", type=int, default=None, help="seed of random roads")
+        p.add_argument("--seed", type=_seed, default=None, help="seed of random roads")
         if name == "plot":
             p.add_argument("--from", dest="x_from", type=float, default=None, help="plot window start x [m]")
             p.add_argument("--to", dest="x_to", type=float, default=None, help="plot window end x [m]")

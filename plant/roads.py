@@ -9,6 +9,7 @@ as OpenCRG. Names are matched case-insensitively.
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -74,6 +75,8 @@ def make_road(spec: str | os.PathLike[str], *, length_m: float = 250.0, seed: in
         length = math.nan
     if not (math.isfinite(length) and length > 0):
         raise RoadError(f"road '{spec}': length_m must be a positive number of metres, got {length_m!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0):
+        raise RoadError(f"road '{spec}': seed must be a whole number >= 0, got {seed!r}")
     text = os.fspath(spec)
     name = _BY_LOWER.get(text.strip().lower())
     if name is None and (text.lower().endswith(".crg") or Path(text).is_file()):

@@ -14,8 +14,9 @@ the file's modifiers (slope, banking and reference elevation included). The
 reference line's curvature is ignored: u is taken as x and v as y, which is the
 road as the tyres see it when the driver follows the reference line. NaN at
 the borders of a cross section (roads of varying width) is replaced by the
-nearest valid value in that cross section; irregularly spaced long sections
-are resampled linearly onto a regular v grid. The road name, description and
+nearest valid value in that cross section; NaN between valid values is an
+error, as OpenCRG allows NaN only at the borders. Irregularly spaced long
+sections are resampled linearly onto a regular v grid. The road name, description and
 lead-in written by :func:`write_crg` are kept in the file's ``$CT`` comment;
 files without them get the file stem and ``lead_in_m = 0``.
 
@@ -149,6 +150,13 @@ def _fill_nan_borders(z: np.ndarray, where: str) -> np.ndarray:
         bad = int(np.argmin(valid.any(axis=1)))
         raise RoadError(f"road file '{where}': cross section {bad} has no valid elevation; repair the file")
     idx = np.arange(z.shape[1])[None, :]
+    first = np.argmax(valid, axis=1)[:, None]
+    last = z.shape[1] - 1 - np.argmax(valid[:, ::-1], axis=1)[:, None]
+    inside = ~valid & (idx > first) & (idx < last)
+    if inside.any():
+        row, col = (int(k[0]) for k in np.nonzero(inside))
+        raise RoadError(f"road file '{where}': elevation {row}, {col} is NaN between valid values (OpenCRG allows "
+                        "NaN only at the borders of a cross section); repair the file")
     forward = np.maximum.accumulate(np.where(valid, idx, -1), axis=1)
     backward = np.minimum.accumulate(np.where(valid, idx, z.shape[1])[:, ::-1], axis=1)[:, ::-1]
     # nearest valid neighbour on either side; ties and borders fall back to whichever exists

@@ -204,13 +204,18 @@ def load_vehicle_params(path: str | Path) -> VehicleParams:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise ParameterError(f"{path}: cannot read ({exc.strerror})") from None
+    if "vehicle" in doc:
+        others = sorted(set(doc) - {"vehicle"})
+        if others:
+            raise ParameterError(f"{path}: unknown key(s) {', '.join(others)} outside the [vehicle] table")
     table = doc.get("vehicle", doc)
     if not isinstance(table, dict):
         raise ParameterError(f"{path}: [vehicle] must be a table")
     known = {f.name for f in fields(VehicleParams)}
     unknown = sorted(set(table) - known)
     if unknown:
-        raise ParameterError(f"{path}: unknown vehicle parameter(s) {', '.join(unknown)}; see plant/data/vehicle.toml")
+        raise ParameterError(f"{path}: unknown vehicle parameter(s) {', '.join(unknown)}; "
+                             "'plant params' prints them all")
     values = dict(table)
     if "damper" in values:
         if not isinstance(values["damper"], dict):

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from dbc.cli_support import positive_float
 from plant.atomic_io import atomic_path
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
 
@@ -18,11 +19,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rig.comfort_plots import plot_road
     from rig.comfort_runs import default_systems, simulate
 
+    systems = default_systems(load_controller_params(args.params, "skyhook-linear"))  # a bad file fails first
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     roads = [args.road] if args.road else list(THESIS_ROADS)
     speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
-    systems = default_systems(load_controller_params(args.params))
     if args.systems:
         wanted = set(args.systems) | {"passive"}
         systems = [s for s in systems if s.name in wanted]
@@ -107,7 +108,8 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
                         "time and PSD figures per road.")
     ev.add_argument("--out", required=True, help="output folder")
     ev.add_argument("--road", help="only this road (name or .crg); default the four thesis roads")
-    ev.add_argument("--speed", type=float, default=None, help="only this speed [km/h]; default 10, 20, 25")
+    ev.add_argument("--speed", type=positive_float, default=None,
+                    help="only this speed [km/h]; default 10, 20, 25")
     ev.add_argument("--systems", nargs="+", help="only these systems (passive is always included)")
     ev.add_argument("--params", help="TOML with the linear skyhook's alpha, d_min, d_max ([controller] table)")
     ev.add_argument("--over-bus", action="store_true",
@@ -124,5 +126,5 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     tu.add_argument("--d-min", type=_floats, help="d_min values [N s/m] (default 1000,1500,2000)")
     tu.add_argument("--d-max", type=_floats, help="d_max values [N s/m] (default 3000,4500,6000)")
     tu.add_argument("--road", help="only this road")
-    tu.add_argument("--speed", type=float, default=None, help="only this speed [km/h]")
+    tu.add_argument("--speed", type=positive_float, default=None, help="only this speed [km/h]")
     tu.set_defaults(func=_cmd_tune)

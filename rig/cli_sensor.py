@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from dbc.cli_support import positive_float
 from ecu.controllers import controller_names
 
 SHIPPED_MODELS = Path(__file__).resolve().parent.parent / "ecu" / "models" / "thesis-mlp"
@@ -67,12 +68,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ecu.virtual_sensor import VirtualSensor
     from rig.sensor_eval import evaluate_on_dataset, evaluate_on_road, write_report
 
+    if bool(args.road) != (args.speed is not None):
+        print("rig evaluate-sensor: error: --road and --speed go together (see 'rig evaluate-sensor --help')",
+              file=sys.stderr)
+        return 2
     sensor = VirtualSensor.load(args.models)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.road or args.speed is not None:
-        if not (args.road and args.speed is not None):
-            raise SystemExit("rig evaluate-sensor: error: --road and --speed go together")
+    if args.road:
         rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out)
         title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
     else:
@@ -186,8 +189,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped)")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
     ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
-    ev.add_argument("--speed", type=float, default=None, help="speed for --road [km/h]")
-    ev.add_argument("--duration", type=float, default=30.0, help="run length for --road [s] (default 30)")
+    ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
+    ev.add_argument("--duration", type=positive_float, default=30.0,
+                    help="run length for --road [s] (default 30)")
     ev.set_defaults(func=_cmd_evaluate)
     st = sub.add_parser("sensor-study", help="the thesis's ablations (Tables 2.5-2.7) and the split by scenario",
                         description="Train the FL network on the ablation input sets (Tables 2.5, 2.6, 2.7, the "
