@@ -17,7 +17,9 @@ from pathlib import Path
 
 from dbc.cli_support import OneLineArgumentParser, run_cli
 from plant.errors import PlantError
+from rig.cli_campaign import add_campaign_commands
 from rig.cli_comfort import add_comfort_commands
+from rig.cli_inject import add_inject_commands
 from rig.cli_report import add_report_commands
 from rig.cli_sensor import add_sensor_commands
 from rig.thesis_matrix import run_matrix, thesis_matrix, write_summary
@@ -141,6 +143,8 @@ def _main(argv: Sequence[str] | None) -> int:
     dec.set_defaults(func=_cmd_decode)
     add_sensor_commands(sub)
     add_comfort_commands(sub)
+    add_inject_commands(sub)
+    add_campaign_commands(sub)
     add_report_commands(sub)
     sub.add_parser("scenarios", help="print the thesis scenario matrix").set_defaults(func=_cmd_scenarios)
     m = sub.add_parser("matrix", help="run the thesis scenario matrix offline and write its tables",

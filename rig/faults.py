@@ -1,0 +1,364 @@
+"""Fault injection, the pure part: what a fault is (:class:`FaultSpec`), how the CLI spells it
+(:func:`parse_fault`), and how one frame becomes zero or more frames (:class:`FaultStage`).
+
+Why pure: the proxy and the flood node own the sockets, threads and clocks; everything that decides
+what happens to a frame takes the frame, the wall time and the simulated time as arguments and
+draws from a seeded :class:`random.Random`, so a test can prove each transform exactly.
+
+Spec format (one ``--fault``): ``KIND[:MESSAGE[.SIGNAL]][,KEY=VALUE ...]``, e.g.::
+
+    drop:PLANT_IMU_ACCEL,p=0.5,start=3,stop=6       delay:PLANT_WHEEL_SPEEDS_F,delay=0.05
+    stuck-signal:PLANT_IMU_ACCEL.accel_z,start=3      flood-unknown,rate=2000
+    spoof-command,rate=100,mode=data-id
+
+Windows (``start``/``stop``) are in *simulated* seconds, so a fault hits the same part of a
+scenario whatever the wall-clock pace of the run.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
+
+from dbc.codec import Validity, decode, encode
+from dbc.contract import Contract, default_contract
+from dbc.errors import DbcError
+
+__all__ = ["KINDS", "NODE_KINDS", "PROXY_KINDS", "SPOOF_MODES", "FaultSpec", "FaultSpecError", "FaultStage",
+           "FaultWindow", "Output", "check_fault", "parse_fault"]
+
+PROXY_KINDS = ("drop", "delay", "duplicate", "reorder", "bitflip", "freeze-counter", "stuck-signal")
+NODE_KINDS = ("flood-unknown", "spoof-command")  # sent by a third node, not applied to passing frames
+KINDS = PROXY_KINDS + NODE_KINDS
+SPOOF_MODES = ("crc", "data-id")
+#: The counter each kind increments when it acts on a frame.
+VERBS = {"drop": "dropped", "delay": "delayed", "duplicate": "duplicated", "reorder": "reordered",
+         "bitflip": "corrupted", "freeze-counter": "frozen", "stuck-signal": "stuck",
+         "flood-unknown": "sent", "spoof-command": "sent"}
+_FIELDS = {"p": "probability", "delay": "delay_s", "value": "value", "rate": "rate_hz", "start": "start_s",
+           "stop": "stop_s", "seed": "seed", "mode": "mode"}
+_COMMON = ("start", "stop", "seed")
+OPTIONS = {kind: ("p", *_COMMON) for kind in PROXY_KINDS} | {
+    "delay": ("delay", "p", *_COMMON), "stuck-signal": ("value", "p", *_COMMON),
+    "flood-unknown": ("rate", *_COMMON), "spoof-command": ("rate", "mode", *_COMMON)}
+
+
+class FaultSpecError(DbcError, ValueError):
+    """A fault spec is malformed or names what the DBC lacks; one line for the user.
+
+    A ``DbcError`` (like the rig's ``HubError``), because a fault is stated in the contract's terms and
+    every command already reports that family in one line with exit code 2.
+    """
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One fault: what it does, to which message, how often and when (simulated seconds)."""
+
+    kind: str
+    message: str | None = None  # None: every message (proxy kinds); always None for flood/spoof
+    signal: str | None = None  # stuck-signal only
+    probability: float = 1.0  # per frame
+    delay_s: float = 0.0
+    value: float | None = None  # stuck-signal: None = the value at fault start
+    rate_hz: float = 100.0  # flood-unknown / spoof-command
+    start_s: float = 0.0
+    stop_s: float | None = None  # None: until the end
+    seed: int = 0
+    mode: str = "crc"  # spoof-command: wrong "crc" or CRC with a wrong "data-id"
+
+    def __post_init__(self) -> None:
+        bad = self._problem()
+        if bad:
+            raise FaultSpecError(f"fault '{self.to_text()}': {bad}")
+
+    def _problem(self) -> str | None:
+        if self.kind not in KINDS:
+            return f"unknown kind '{self.kind}'; valid kinds: {', '.join(KINDS)}"
+        if self.kind in NODE_KINDS and (self.message or self.signal):
+            return f"{self.kind} takes no message (it sends its own frames)"
+        if (self.kind == "stuck-signal") != (self.signal is not None) or (self.signal and not self.message):
+            return ("stuck-signal needs MESSAGE.SIGNAL" if self.kind == "stuck-signal"
+                    else f"{self.kind} takes a message, not a signal")
+        finite = (self.probability, self.delay_s, self.rate_hz, self.start_s, self.stop_s or 0.0, self.value or 0.0)
+        if not all(math.isfinite(v) for v in finite):
+            return "numbers must be finite"
+        if not 0.0 <= self.probability <= 1.0:
+            return f"p={self.probability:g} outside 0..1"
+        if self.delay_s < 0 or (self.kind == "delay" and self.delay_s <= 0):
+            return "delay needs delay=SECONDS > 0"
+        if self.rate_hz <= 0:
+            return f"rate={self.rate_hz:g} must be > 0 frames per second"
+        if self.start_s < 0 or (self.stop_s is not None and self.stop_s <= self.start_s):
+            return f"window start={self.start_s:g} stop={self.stop_s:g} must satisfy 0 <= start < stop"
+        if self.mode not in SPOOF_MODES:
+            return f"mode={self.mode} is not one of {', '.join(SPOOF_MODES)}"
+        return None
+
+    @property
+    def target(self) -> str | None:
+        """``MESSAGE`` or ``MESSAGE.SIGNAL`` as written in the spec."""
+        return f"{self.message}.{self.signal}" if self.signal else self.message
+
+    def active(self, sim_t: float) -> bool:
+        """Whether the window holds simulated time ``sim_t`` (start inclusive, stop exclusive)."""
+        return self.start_s <= sim_t and (self.stop_s is None or sim_t < self.stop_s)
+
+    def to_text(self) -> str:
+        """The spec in CLI form, only options that differ from the defaults (parse_fault reads it back)."""
+        head = self.kind + (f":{self.target}" if self.target else "")
+        defaults = FaultSpec.__dataclass_fields__
+        opts = [f"{key}={_short(getattr(self, name))}" for key, name in _FIELDS.items()
+                if getattr(self, name) != defaults[name].default]
+        return ",".join([head, *opts])
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+def _short(v: object) -> str:
+    """``3`` for 3.0 and ``0.05`` for 0.05, but every digit when ``:g`` would round."""
+    if isinstance(v, float):
+        return f"{v:g}" if float(f"{v:g}") == v else repr(v)
+    return str(v)
+
+
+def check_fault(spec: FaultSpec, contract: Contract | None = None, text: str | None = None) -> FaultSpec:
+    """``spec`` if its message, signal and stuck value exist in the contract, else :class:`FaultSpecError`.
+
+    ``text`` is the spec as the user wrote it, for the error line (default: :meth:`FaultSpec.to_text`).
+    """
+    c = contract or default_contract()
+    where = f"fault '{spec.to_text() if text is None else text}'"
+    if spec.message is not None and spec.message not in c.names:
+        raise FaultSpecError(f"{where}: no message '{spec.message}' in {c.path.name}; "
+                             f"valid messages: {', '.join(c.names)}")
+    if spec.signal is not None:
+        msg = c.by_name(spec.message or "")
+        if spec.signal not in msg.signal_names:
+            raise FaultSpecError(f"{where}: message {msg.name} has no signal '{spec.signal}'; "
+                                 f"its signals: {', '.join(msg.signal_names)}")
+        sig = msg.signal(spec.signal)
+        if spec.value is not None and not sig.minimum <= spec.value <= sig.maximum:
+            raise FaultSpecError(f"{where}: value={spec.value:g} outside [{sig.minimum:g}, {sig.maximum:g}] "
+                                 f"{sig.unit}".rstrip())
+    return spec
+
+
+def _number(where: str, key: str, text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise FaultSpecError(f"{where}: {key}={text} is not a number") from None
+    if not math.isfinite(v):
+        raise FaultSpecError(f"{where}: {key}={text} is not finite")
+    return v
+
+
+def parse_fault(text: str, contract: Contract | None = None) -> FaultSpec:
+    """The :class:`FaultSpec` of one ``--fault`` argument, checked against the contract."""
+    where = f"fault '{text}'"
+    head, *parts = [p.strip() for p in text.strip().split(",")]
+    kind, _, target = (s.strip() for s in head.partition(":"))
+    if kind not in KINDS:
+        raise FaultSpecError(f"{where}: unknown kind '{kind}'; valid kinds: {', '.join(KINDS)}")
+    message, _, signal = target.partition(".")
+    fields: dict[str, object] = {"kind": kind, "message": message or None, "signal": signal or None}
+    if kind == "stuck-signal" and not signal:
+        raise FaultSpecError(f"{where}: stuck-signal needs MESSAGE.SIGNAL, e.g. stuck-signal:PLANT_IMU_ACCEL.accel_z")
+    for part in parts:
+        key, eq, value = (s.strip() for s in part.partition("="))
+        if not eq or not key:
+            raise FaultSpecError(f"{where}: '{part}' is not KEY=VALUE")
+        if key not in OPTIONS[kind]:
+            raise FaultSpecError(f"{where}: option '{key}' does not apply to {kind} "
+                                 f"({kind} takes {', '.join(OPTIONS[kind])})")
+        if key == "mode":
+            fields["mode"] = value
+        elif key == "seed":
+            try:
+                fields["seed"] = int(value, 0)
+            except ValueError:
+                raise FaultSpecError(f"{where}: seed={value} is not an integer") from None
+        else:
+            fields[_FIELDS[key]] = _number(where, key, value)
+    try:
+        spec = FaultSpec(**fields)  # type: ignore[arg-type]
+    except FaultSpecError as exc:  # say it about the text as written
+        problem = str(exc).split("': ", 1)[-1]
+        raise FaultSpecError(f"{where}: {problem}") from None
+    return check_fault(spec, contract, text)
+
+
+class Output(NamedTuple):
+    """One frame a stage emits: send it at ``due_time`` (on the clock of the ``t`` given to the stage)."""
+
+    due_time: float
+    frame_id: int
+    data: bytes
+
+
+@dataclass
+class FaultWindow:
+    """When one fault was on, in wall and simulated time, for the events file.
+
+    Each entry of :attr:`windows` has ``on_wall_time``, ``on_sim_time``, ``off_wall_time`` and
+    ``off_sim_time``; the off times stay None while the fault is still on.
+    """
+
+    spec: FaultSpec
+    active: bool = False
+    windows: list[dict[str, float | None]] = field(default_factory=list)
+
+    def update(self, sim_t: float, wall_t: float) -> bool:
+        """Move to simulated time ``sim_t``; True if the fault just switched on (its state restarts)."""
+        now = self.spec.active(sim_t)
+        if now and not self.active:
+            self.windows.append({"on_wall_time": wall_t, "on_sim_time": sim_t,
+                                 "off_wall_time": None, "off_sim_time": None})
+        elif self.active and not now:
+            self.windows[-1].update(off_wall_time=wall_t, off_sim_time=sim_t)
+        switched_on = now and not self.active
+        self.active = now
+        return switched_on
+
+
+def fault_rng(spec: FaultSpec) -> random.Random:
+    """The fault's own generator: its seed plus what it is, so two faults left at seed 0 draw differently."""
+    return random.Random(f"{spec.seed}/{spec.kind}/{spec.target}")
+
+
+def fault_report(spec: FaultSpec, window: FaultWindow, counters: dict[str, int]) -> dict[str, object]:
+    """One fault's entry of the events file."""
+    return {"text": spec.to_text(), "spec": spec.as_dict(), "windows": [dict(w) for w in window.windows],
+            "counters": dict(counters)}
+
+
+@dataclass
+class _Fault:
+    """One proxy fault and the little state it needs while it runs."""
+
+    spec: FaultSpec
+    frame_id: int | None  # None: every frame
+    window: FaultWindow
+    rng: random.Random
+    counters: dict[str, int]
+    frozen: dict[int, int] = field(default_factory=dict)  # freeze-counter: the counter held, per frame ID
+    stuck_value: float | None = None
+    held: dict[int, Output] = field(default_factory=dict)  # reorder: one frame held back, per frame ID
+
+
+class FaultStage:
+    """Applies proxy faults, chained in the given order, to the frames of one direction.
+
+    ``process(frame_id, data, t)`` returns what to send instead of the frame: nothing (dropped,
+    held back), the frame unchanged or altered, later (``due_time > t``) or twice. Simulated time,
+    which opens and closes the fault windows, is set with :meth:`set_time`. Not thread-safe: the
+    proxy serialises its calls.
+    """
+
+    def __init__(self, faults: tuple[FaultSpec, ...] | list[FaultSpec], contract: Contract | None = None, *,
+                 sim_t: float = 0.0, wall_t: float = 0.0) -> None:
+        self.contract = contract or default_contract()
+        self._faults: list[_Fault] = []
+        for spec in faults:
+            if spec.kind not in PROXY_KINDS:
+                raise FaultSpecError(f"fault '{spec.to_text()}': {spec.kind} is sent by a flood node, "
+                                     "not applied to passing frames")
+            check_fault(spec, self.contract)
+            frame_id = None if spec.message is None else self.contract.by_name(spec.message).frame_id
+            counters = {"seen": 0, "in_window": 0, VERBS[spec.kind]: 0}
+            self._faults.append(_Fault(spec, frame_id, FaultWindow(spec), fault_rng(spec), counters))
+        self.frames_in = 0
+        self.frames_out = 0
+        self.sim_time = sim_t
+        self.set_time(sim_t, wall_t)
+
+    @property
+    def faults(self) -> tuple[FaultSpec, ...]:
+        return tuple(f.spec for f in self._faults)
+
+    def set_time(self, sim_t: float, wall_t: float) -> None:
+        """Advance simulated time; a fault that switches on starts afresh (new frozen counter, stuck value)."""
+        self.sim_time = sim_t
+        for f in self._faults:
+            if f.window.update(sim_t, wall_t):
+                f.frozen.clear()
+                f.stuck_value = f.spec.value
+
+    def process(self, frame_id: int, data: bytes | bytearray, t: float) -> list[Output]:
+        """The frames to send for one received frame (received at time ``t``)."""
+        self.frames_in += 1
+        items = [Output(t, frame_id, bytes(data))]
+        for f in self._faults:
+            items = [out for item in items for out in self._apply(f, item)]
+        self.frames_out += len(items)
+        return items
+
+    def flush(self) -> list[Output]:
+        """Frames still held back (reorder), to send when the stage stops, so none is lost."""
+        out = [held for f in self._faults for held in f.held.values()]
+        for f in self._faults:
+            f.held.clear()
+        self.frames_out += len(out)
+        return sorted(out, key=lambda o: o.due_time)
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Frames in and out, and the sum over faults of what each kind did."""
+        out = {"frames_in": self.frames_in, "frames_out": self.frames_out}
+        for f in self._faults:
+            verb = VERBS[f.spec.kind]
+            out[verb] = out.get(verb, 0) + f.counters[verb]
+        return out
+
+    def report(self) -> list[dict[str, object]]:
+        """Per fault: spec, on/off windows and counters (the events file's entries)."""
+        return [fault_report(f.spec, f.window, f.counters) for f in self._faults]
+
+    def _apply(self, f: _Fault, item: Output) -> list[Output]:
+        spec = f.spec
+        if f.frame_id is not None and item.frame_id != f.frame_id:
+            return [item]
+        f.counters["seen"] += 1
+        held = f.held.pop(item.frame_id, None)
+        if held is not None:  # reorder: the held frame goes right after the next one of its ID
+            return [item, held._replace(due_time=max(item.due_time, held.due_time))]
+        if not f.window.active or (spec.kind == "bitflip" and not item.data):
+            return [item]
+        f.counters["in_window"] += 1
+        values: dict[str, float] = {}
+        counter = 0
+        if spec.kind in ("freeze-counter", "stuck-signal"):
+            d = decode(item.frame_id, item.data, last_counter=None, contract=self.contract)
+            if d.counter is None or Validity.BAD_CRC in d.validity:
+                return [item]  # not a contract frame, or corrupt already: a sender's fault cannot repair it
+            values, counter = dict(d.values), d.counter
+            f.frozen.setdefault(item.frame_id, counter)  # the first frame in the window sets them
+            if f.stuck_value is None and spec.signal is not None:
+                f.stuck_value = values[spec.signal]
+        if f.rng.random() >= spec.probability:
+            return [item]
+        f.counters[VERBS[spec.kind]] += 1
+        kind = spec.kind
+        if kind == "drop":
+            return []
+        if kind == "delay":
+            return [item._replace(due_time=item.due_time + spec.delay_s)]
+        if kind == "duplicate":
+            return [item, item]
+        if kind == "reorder":
+            f.held[item.frame_id] = item
+            return []
+        if kind == "bitflip":
+            bit = f.rng.randrange(8 * len(item.data))
+            data = bytearray(item.data)
+            data[bit // 8] ^= 1 << (bit % 8)
+            return [item._replace(data=bytes(data))]
+        msg = self.contract.by_frame_id(item.frame_id)
+        if kind == "freeze-counter":  # a sender whose counter is stuck still computes a valid CRC
+            return [item._replace(data=encode(msg, values, f.frozen[item.frame_id], strict=False))]
+        values[spec.signal or ""] = float(f.stuck_value or 0.0)  # stuck-signal: original counter, valid CRC
+        return [item._replace(data=encode(msg, values, counter, strict=False))]
