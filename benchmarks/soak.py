@@ -1,0 +1,442 @@
+"""Soak: a long real-time run over the default hub; missed cycles, lost frames, memory growth, log completeness.
+
+Hub, logger, ECU and plant run as separate processes (as ``rig run`` starts
+them), the plant in real time for ``--duration``. Every ``--sample-s`` the
+resident memory (VmRSS) of each process is read from /proc. At the end the
+plant's summary line, the ECU's summary line and the candump log (decoded with
+the DBC, every E2E counter checked) give the figures, each target with
+PASS/FAIL: no missed cycle, no frame lost, no counter gap, no invalid frame,
+RSS growth under 10 MB per process from the warm-up sample (at 30 s, or 10 %
+of a shorter run) to the end, and a complete log (its last plant frame is the
+step sync of the plant's last step, and the ECU's answer to it follows).
+
+A benchmark reports; it does not fail on a target: the exit code is 0 when the
+run itself worked, 1 with a one-line error when a process failed, 130 after
+Ctrl-C (the processes are stopped in order and the partial run's figures are
+printed). A progress line goes to stderr every minute.
+
+    python benchmarks/soak.py [--duration 600] [--rate 100] [--road fatigue] [--speed 20]
+                              [--controller skyhook-linear] [--model PATH] [--rt-priority N]
+                              [--out DIR] [--sample-s 10] [--no-record]
+
+``--out`` keeps the log (bus.log), the plant record (plant.parquet), the RSS
+samples (rss.csv) and the figures (soak.json); without it they go to a
+temporary folder that is removed at the end. The plant holds every step of its
+record in memory until it writes it, so its RSS grows by design with the
+record on; ``--no-record`` measures the plant without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import re
+import signal
+import sys
+import tempfile
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from dbc.codec import Validity, decode
+from dbc.contract import Contract, load_contract
+from dbc.stop_signal import StopFlag
+from rig.launcher import Bench, Child, LaunchError, rt_priority_allowed
+from rig.log_decode import LogError, read_log
+
+READY_TIMEOUT_S = 120.0  # a long road takes a while to build
+GRACE_S = 60.0  # the plant writes its record after SIGTERM
+RSS_GROWTH_LIMIT_MB = 10.0
+WARMUP_S = 30.0
+WARMUP_FRACTION = 0.1
+PROGRESS_S = 60.0
+SYNC = "RIG_STEP_SYNC"
+COMMAND = "ECU_DAMPER_CMD"
+PROCESSES = ("hub", "logger", "ecu", "plant")
+_URL_RE = re.compile(r"(ws://\S+)")
+_GAPS = Validity.COUNTER_SKIPPED | Validity.COUNTER_REPEATED
+
+
+class SoakError(Exception):
+    """A process of the bench failed; one line for the user."""
+
+
+# ------------------------------------------------------------------ memory
+def proc_memory_kb(pid: int) -> tuple[int, int] | None:
+    """(VmRSS, VmHWM) of a process in kB, or None once it is gone."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
+    try:
+        return int(fields["VmRSS"].split()[0]), int(fields["VmHWM"].split()[0])
+    except (KeyError, ValueError, IndexError):  # a zombie has no Vm lines
+        return None
+
+
+@dataclass
+class RssLog:
+    """RSS samples of every process: (seconds since the plant began, {name: kB})."""
+
+    pids: dict[str, int]
+    samples: list[tuple[float, dict[str, int]]] = field(default_factory=list)
+    peak_kb: dict[str, int] = field(default_factory=dict)
+
+    def sample(self, t: float) -> dict[str, int]:
+        row: dict[str, int] = {}
+        for name, pid in self.pids.items():
+            mem = proc_memory_kb(pid)
+            if mem is not None:
+                row[name] = mem[0]
+                self.peak_kb[name] = max(self.peak_kb.get(name, 0), mem[1])
+        if row:
+            self.samples.append((t, row))
+        return row
+
+    def write_csv(self, path: Path) -> None:
+        lines = ["t_s," + ",".join(f"{n}_rss_kb" for n in self.pids)]
+        lines += [f"{t:.1f}," + ",".join(str(row.get(n, "")) for n in self.pids) for t, row in self.samples]
+        path.write_text("\n".join(lines) + "\n")
+
+    def figures(self, warmup_s: float) -> dict[str, dict[str, float]]:
+        """Per process: the first sample at or after warm-up, the last one, growth, max (MB)."""
+        out: dict[str, dict[str, float]] = {}
+        for name in self.pids:
+            series = [(t, row[name]) for t, row in self.samples if name in row]
+            if not series:
+                continue
+            after = [(t, kb) for t, kb in series if t >= warmup_s - 1e-6] or series[-1:]
+            (t0, kb0), (t1, kb1) = after[0], series[-1]
+            out[name] = {"warmup_t_s": t0, "warmup_mb": kb0 / 1024, "end_t_s": t1, "end_mb": kb1 / 1024,
+                         "growth_mb": (kb1 - kb0) / 1024, "max_mb": max(kb for _, kb in series) / 1024,
+                         "peak_mb": self.peak_kb.get(name, 0) / 1024}
+        return out
+
+
+# ------------------------------------------------------------------ log
+@dataclass
+class LogFigures:
+    frames: int = 0
+    per_id: Counter = field(default_factory=Counter)
+    gaps_per_id: Counter = field(default_factory=Counter)
+    invalid: int = 0
+    invalid_reasons: Counter = field(default_factory=Counter)
+    last_sync_step: int | None = None
+    last_plant_frame: str | None = None
+    last_echo: int | None = None
+    """step_echo of the last damper command logged after the last step sync (None if none)."""
+
+
+def analyse_log(path: Path, contract: Contract) -> LogFigures:
+    """Count every frame per ID, check every E2E counter and CRC, find the last step and its answer."""
+    plant_ids = {m.frame_id for m in contract.messages_from("PLANT")}
+    sync_id = contract.by_name(SYNC).frame_id
+    cmd_id = contract.by_name(COMMAND).frame_id
+    fig = LogFigures()
+    for f in read_log(path, contract):
+        d = f.decoded
+        fig.frames += 1
+        fig.per_id[d.frame_id] += 1
+        if d.validity & _GAPS:
+            fig.gaps_per_id[d.frame_id] += 1
+        if not d.ok:
+            fig.invalid += 1
+            fig.invalid_reasons.update(d.validity.reasons)
+        if d.frame_id in plant_ids:
+            fig.last_plant_frame = d.name
+            if d.frame_id == sync_id and d.values:
+                fig.last_sync_step = int(d.values["step"])
+                fig.last_echo = None
+        elif d.frame_id == cmd_id and d.values:
+            fig.last_echo = int(d.values["step_echo"])
+    return fig
+
+
+def logged_cycles(path: Path, contract: Contract) -> int | None:
+    """Steps the plant has completed so far, from the last step sync in the log's tail (for progress)."""
+    sync = contract.by_name(SYNC)
+    try:
+        with path.open("rb") as fh:
+            fh.seek(max(0, path.stat().st_size - 8192))
+            tail = fh.read().decode("ascii", "replace").splitlines()
+    except OSError:
+        return None
+    for line in reversed(tail):
+        parts = line.split()
+        if len(parts) == 3 and "#" in parts[2]:
+            can_id, _, data = parts[2].partition("#")
+            with contextlib.suppress(ValueError):
+                if int(can_id, 16) == sync.frame_id:
+                    d = decode(sync.frame_id, bytes.fromhex(data), last_counter=None, contract=contract)
+                    if d.values:
+                        return int(d.values["step"]) + 1
+    return None
+
+
+# ------------------------------------------------------------------ bench
+@dataclass(frozen=True)
+class SoakOptions:
+    duration_s: float
+    rate_hz: float
+    road: str
+    speed_kmh: float
+    controller: str
+    model: str | None
+    rt_priority: int
+    sample_s: float
+    record: bool
+
+
+def _bus(url: str) -> list[str]:
+    return ["--interface", "remote", "--channel", url]
+
+
+def _start(bench: Bench, name: str, args: list[str]) -> Child:
+    """Start a child with SIGINT blocked (the mask is inherited), so the terminal's Ctrl-C reaches only
+    this script, which then stops the children in order (plant, ECU, logger, hub) and the log stays whole."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return bench.start(name, args)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def start_processes(bench: Bench, opt: SoakOptions, out: Path) -> dict[str, Child]:
+    """Hub -> logger -> ECU -> plant, each ready before the next, called as ``rig run`` calls them."""
+    hub = _start(bench, "hub", ["-m", "rig.hub", "--host", "127.0.0.1", "--port", "0"])
+    match = _URL_RE.search(hub.wait_ready("hub listening on", READY_TIMEOUT_S))
+    if match is None:
+        raise LaunchError("the hub did not say where it listens")
+    url = match.group(1)
+    logger = _start(bench, "logger", ["-m", "rig.can_logger", *_bus(url), "--out", str(out / "bus.log")])
+    logger.wait_ready("logger ready", READY_TIMEOUT_S)
+    ecu_args = ["-m", "ecu", "run", "--controller", opt.controller, "--rate", str(opt.rate_hz), *_bus(url)]
+    if opt.model:
+        ecu_args += ["--model", opt.model]
+    ecu = _start(bench, "ecu", ecu_args)
+    ecu.wait_ready("READY", READY_TIMEOUT_S)
+    plant_args = ["-m", "plant", "run", "--road", opt.road, "--speed", str(opt.speed_kmh), "--mode", "realtime",
+                  "--rate", str(opt.rate_hz), "--duration", str(opt.duration_s), *_bus(url)]
+    if opt.record:
+        plant_args += ["--record", str(out / "plant.parquet")]
+    plant = _start(bench, "plant", plant_args)
+    plant.wait_ready("READY", READY_TIMEOUT_S)
+    return {"hub": hub, "logger": logger, "ecu": ecu, "plant": plant}
+
+
+def summary_of(child: Child, prefix: str) -> dict[str, float] | None:
+    """The JSON summary line a node prints on stderr at exit (``plant {...}``, ``ecu {...}``)."""
+    for line in reversed(child.stderr_tail):
+        if line.startswith(prefix + " {"):
+            with contextlib.suppress(json.JSONDecodeError):
+                return json.loads(line[len(prefix) + 1:])
+    return None
+
+
+def last_error(child: Child) -> str:
+    tail = [ln.strip() for ln in child.stderr_tail if ln.strip()]
+    return tail[-1] if tail else "no message"
+
+
+def _mb(row: dict[str, int]) -> str:
+    return "  ".join(f"{n} {kb / 1024:.1f}" for n, kb in row.items())
+
+
+def run_soak(opt: SoakOptions, out: Path, stop: StopFlag) -> dict:
+    """Run, sample, stop; the raw material of the figures (no analysis of the log yet)."""
+    contract = load_contract()
+    warmup_s = min(WARMUP_S, WARMUP_FRACTION * opt.duration_s)
+    with Bench(grace_s=GRACE_S, rt_priority=opt.rt_priority) as bench:
+        children = start_processes(bench, opt, out)
+        t0 = time.monotonic()
+        rss = RssLog({n: children[n].proc.pid for n in PROCESSES})
+        end_sample_t = opt.duration_s - min(1.0, 0.05 * opt.duration_s)  # the last one just before the plant ends
+        next_sample, next_progress = warmup_s, PROGRESS_S
+        failed: str | None = None
+        plant = children["plant"]
+        while plant.proc.poll() is None and not stop():
+            for name in ("hub", "logger", "ecu"):
+                if children[name].proc.poll() is not None:
+                    failed = f"{name} exited with code {children[name].proc.returncode} during the run: " \
+                             f"{last_error(children[name])}"
+            if failed:
+                break
+            t = time.monotonic() - t0
+            if t >= next_sample:
+                rss.sample(t)
+                next_sample = (end_sample_t if next_sample < end_sample_t <= next_sample + opt.sample_s
+                               else next_sample + opt.sample_s)
+            if t >= next_progress:
+                cycles = logged_cycles(out / "bus.log", contract)
+                last = rss.samples[-1][1] if rss.samples else {}
+                print(f"soak: {t:5.0f} s  cycles {cycles if cycles is not None else '?'} of "
+                      f"{round(opt.duration_s * opt.rate_hz)}  RSS [MB] {_mb(last)}", file=sys.stderr, flush=True)
+                next_progress += PROGRESS_S
+            with contextlib.suppress(Exception):
+                plant.proc.wait(max(0.01, min(0.2, next_sample - t, next_progress - t)))
+        if not rss.samples or plant.proc.poll() is None:  # stopped early: the end is now
+            rss.sample(time.monotonic() - t0)
+        run_s = time.monotonic() - t0
+        interrupted = stop() and not failed
+        codes = bench.stop_all()
+    if failed is None:
+        bad = {n: c for n, c in codes.items() if c != 0}
+        if bad:
+            name = next(n for n in PROCESSES if n in bad)
+            failed = f"{name} exited with code {bad[name]}: {last_error(children[name])}"
+    return {"codes": codes, "failed": failed, "interrupted": interrupted, "run_s": run_s, "rss": rss,
+            "warmup_s": warmup_s, "plant": summary_of(children["plant"], "plant"),
+            "ecu": summary_of(children["ecu"], "ecu")}
+
+
+# ------------------------------------------------------------------ figures
+def _verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def report(opt: SoakOptions, raw: dict, log: LogFigures, contract: Contract, out: Path, keep: bool) -> dict:
+    plant, ecu = raw["plant"], raw["ecu"] or {}
+    steps = int(plant["steps"])
+    planned = round(opt.duration_s * opt.rate_hz)
+    expected = planned if not raw["interrupted"] else round(plant["wall_time_s"] * opt.rate_hz)
+    plant_specs = sorted(contract.messages_from("PLANT"), key=lambda m: m.frame_id)
+    ecu_specs = sorted(contract.messages_from("ECU"), key=lambda m: m.frame_id)
+    sent_ok = int(plant["frames_sent"]) == steps * len(plant_specs)
+    rows, lost, extra = [], 0, 0
+    for spec in sorted(plant_specs + ecu_specs, key=lambda m: m.frame_id):
+        want = steps  # the plant sends each of its messages every step; the ECU answers every step sync
+        got = log.per_id.get(spec.frame_id, 0)
+        lost += max(0, want - got)
+        extra += max(0, got - want)
+        rows.append((spec, got, want, log.gaps_per_id.get(spec.frame_id, 0)))
+    unknown = sum(n for i, n in log.per_id.items() if contract.find(i) is None)
+    gaps = sum(log.gaps_per_id.values())
+    last_step = steps - 1
+    complete = (log.last_sync_step == last_step and log.last_plant_frame == SYNC
+                and log.last_echo == last_step % 256)
+    rss = raw["rss"].figures(raw["warmup_s"])
+    record_note = ""
+    if opt.record and "plant" in rss:
+        record_note = "  (the plant's growth includes its record, held in memory until written; --no-record " \
+                      "excludes it)"
+
+    p = print
+
+    def target(label: str, value: str, ok: bool) -> None:
+        p(f"  {label:20s}{value:52s} {_verdict(ok)}")
+
+    title = "soak (interrupted: partial run)" if raw["interrupted"] else "soak"
+    sched = (f"SCHED_FIFO priority {opt.rt_priority}" + ("" if rt_priority_allowed(opt.rt_priority)
+                                                         else " (not permitted here: normal)")
+             if opt.rt_priority else "normal")
+    p(f"{title}: real time {opt.rate_hz:g} Hz over the hub, road {opt.road} at {opt.speed_kmh:g} km/h, "
+      f"{opt.controller}, model {opt.model or 'shipped'}, scheduling {sched}")
+    p(f"  duration            {opt.duration_s:g} s planned, plant loop {plant['wall_time_s']:.1f} s wall, "
+      f"run {raw['run_s']:.1f} s")
+    p(f"  cycles              {steps} stepped of {expected} expected")
+    target("missed cycles", str(int(plant["missed_cycles"])), plant["missed_cycles"] == 0)
+    lat = (f", latency p50 {plant['latency_p50_us'] / 1000:.2f} ms p99 {plant['latency_p99_us'] / 1000:.2f} ms"
+           if "latency_p50_us" in plant else "")
+    p(f"  commands applied    {int(plant['commands_applied'])} of {steps}, failsafe events "
+      f"{int(plant['failsafe_events'])}, plant invalid frames {int(plant['invalid_frames'])}{lat}")
+    if ecu:
+        p(f"  ecu                 {int(ecu['cycles'])} cycles, {int(ecu['frames_received'])} frames received, "
+          f"{int(ecu['invalid_frames'])} invalid, {int(ecu['overruns'])} overruns, cycle max "
+          f"{ecu['cycle_time_max_us'] / 1000:.2f} ms")
+    p(f"  frames sent (plant) {int(plant['frames_sent'])} = {steps} steps x {len(plant_specs)} IDs: "
+      f"{'yes' if sent_ok else 'NO'}")
+    p(f"  frames in log       {log.frames} ({unknown} of unknown ID)")
+    p("    ID   message                logged  expected  lost  counter gaps")
+    for spec, got, want, g in rows:
+        p(f"    {spec.frame_id:03X}  {spec.name:22s} {got:7d}  {want:8d}  {max(0, want - got):4d}  {g:12d}")
+    target("frames lost", f"{lost}" + (f" (and {extra} more than expected)" if extra else ""), lost == 0)
+    target("counter gaps", str(gaps), gaps == 0)
+    reasons = ", ".join(f"{k} {v}" for k, v in sorted(log.invalid_reasons.items()))
+    target("invalid frames", f"{log.invalid}" + (f" ({reasons})" if reasons else ""), log.invalid == 0)
+    target("log complete", f"last step {log.last_sync_step} of {last_step}, last plant frame "
+           f"{'its sync' if log.last_plant_frame == SYNC else log.last_plant_frame}, answer "
+           f"{'logged' if log.last_echo == last_step % 256 else 'missing'}", complete)
+    p("  RSS [MB]            after warm-up      end              growth    max   peak (VmHWM)")
+    rss_ok = {}
+    for name, r in rss.items():
+        rss_ok[name] = r["growth_mb"] < RSS_GROWTH_LIMIT_MB
+        p(f"    {name:8s}  {r['warmup_mb']:8.1f} at {r['warmup_t_s']:4.0f} s  {r['end_mb']:8.1f} at "
+          f"{r['end_t_s']:4.0f} s  {r['growth_mb']:+7.2f}  {r['max_mb']:7.1f}  {r['peak_mb']:7.1f}  "
+          f"{_verdict(rss_ok[name])}")
+    target(f"RSS growth < {RSS_GROWTH_LIMIT_MB:g} MB", ", ".join(f"{n} {_verdict(ok)}" for n, ok in rss_ok.items()),
+                 all(rss_ok.values()) and len(rss_ok) == len(PROCESSES))
+    if record_note:
+        p(record_note)
+    figures = {"options": opt.__dict__, "interrupted": raw["interrupted"], "run_s": raw["run_s"], "plant": plant,
+               "ecu": ecu, "expected_cycles": expected, "frames_in_log": log.frames,
+               "per_id": {f"{s.frame_id:03X}": {"name": s.name, "logged": got, "expected": want, "gaps": g}
+                          for s, got, want, g in rows},
+               "frames_lost": lost, "frames_extra": extra, "counter_gaps": gaps, "invalid_frames": log.invalid,
+               "log_complete": complete, "rss": rss,
+               "targets": {"missed_cycles": plant["missed_cycles"] == 0, "frames_lost": lost == 0,
+                           "counter_gaps": gaps == 0, "invalid_frames": log.invalid == 0, "log_complete": complete,
+                           "rss_growth": all(rss_ok.values())}}
+    if keep:
+        (out / "soak.json").write_text(json.dumps(figures, indent=1) + "\n")
+        raw["rss"].write_csv(out / "rss.csv")
+        p(f"  kept in {out}: bus.log" + (", plant.parquet" if opt.record else "") + ", rss.csv, soak.json")
+    return figures
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=600.0, help="real-time run [s] (default 600)")
+    ap.add_argument("--rate", type=float, default=100.0, help="cycle rate [Hz] (default 100)")
+    ap.add_argument("--road", default="fatigue", help="road (python -m plant roads list; default fatigue)")
+    ap.add_argument("--speed", type=float, default=20.0, help="speed [km/h] (default 20)")
+    ap.add_argument("--controller", default="skyhook-linear", help="ECU control law (default skyhook-linear)")
+    ap.add_argument("--model", default=None, help="ONNX virtual sensor (default: the ECU's shipped model)")
+    ap.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the bench processes")
+    ap.add_argument("--out", default=None, help="keep the log, the plant record, RSS samples and figures here "
+                    "(default: a temporary folder, removed)")
+    ap.add_argument("--sample-s", type=float, default=10.0, help="RSS sampling period [s] (default 10)")
+    ap.add_argument("--no-record", action="store_true", help="the plant keeps and writes no record")
+    args = ap.parse_args()
+    if args.duration <= 0 or args.rate <= 0 or args.sample_s <= 0:
+        ap.error("--duration, --rate and --sample-s must be positive")
+    opt = SoakOptions(args.duration, args.rate, args.road, args.speed, args.controller, args.model,
+                      args.rt_priority, args.sample_s, not args.no_record)
+    stop = StopFlag().install()
+    with contextlib.ExitStack() as stack:
+        if args.out:
+            out = Path(args.out)
+            out.mkdir(parents=True, exist_ok=True)
+        else:
+            out = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="soak-")))
+        try:
+            raw = run_soak(opt, out, stop)
+        except LaunchError as exc:
+            if stop():
+                print("soak: interrupted before the run began", file=sys.stderr)
+                return 130
+            print(f"soak: error: {exc}", file=sys.stderr)
+            return 1
+        stop.ignore_further()
+        if raw["failed"] and not raw["interrupted"]:
+            print(f"soak: error: {raw['failed']}", file=sys.stderr)
+            return 1
+        if raw["plant"] is None:
+            print("soak: error: the plant printed no summary line", file=sys.stderr)
+            return 1
+        contract = load_contract()
+        try:
+            log = analyse_log(out / "bus.log", contract)
+        except LogError as exc:
+            print(f"soak: error: {exc}", file=sys.stderr)
+            return 1
+        report(opt, raw, log, contract, out, keep=bool(args.out))
+    return 130 if raw["interrupted"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
