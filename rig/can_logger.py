@@ -27,7 +27,6 @@ writes the BLF trailer), so the file is complete when the process exits with cod
 
 from __future__ import annotations
 
-import argparse
 import gzip
 import importlib.util
 import re
@@ -43,6 +42,7 @@ import can
 from can.io.logger import MESSAGE_WRITERS
 
 from dbc.bus_config import BusConfig, BusConfigError, add_bus_arguments, bus_config_from_args, close_bus, open_bus
+from dbc.cli_support import OneLineArgumentParser, positive_float
 from dbc.stop_signal import StopFlag
 
 READY_PREFIX = "logger ready: "
@@ -198,7 +198,7 @@ def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rig.can_logger``: prints ``logger ready: PATH`` when logging has begun."""
-    parser = argparse.ArgumentParser(prog="python -m rig.can_logger",
+    parser = OneLineArgumentParser(prog="python -m rig.can_logger",
                                      description="Write every frame on the CAN bus to a file; "
                                      "the extension picks the format (.log is candump -l).")
     add_bus_arguments(parser)
@@ -206,7 +206,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--log-channel", default=None, metavar="NAME",
                         help="device name on .log lines (default: the bus channel if it is a device name, "
                              "else vcan0)")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
+    parser.add_argument("--duration", type=positive_float, default=None, metavar="S",
                         help="stop after S seconds (default: run until SIGINT/SIGTERM)")
     parser.add_argument("--quiet", action="store_true", help="print no ready or summary line")
     args = parser.parse_args(argv)

@@ -22,6 +22,7 @@ from rig.cli_comfort import add_comfort_commands
 from rig.cli_inject import add_inject_commands
 from rig.cli_report import add_report_commands
 from rig.cli_sensor import add_sensor_commands
+from rig.hub import tcp_port
 from rig.thesis_matrix import run_matrix, thesis_matrix, write_summary
 
 
@@ -135,7 +136,7 @@ def _main(argv: Sequence[str] | None) -> int:
     up.set_defaults(func=lambda a: _cmd_run(a, up=True))
     bus = sub.add_parser("bus", help="serve a CAN hub (python-can-remote) for nodes started by hand")
     bus.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, this machine only)")
-    bus.add_argument("--port", type=int, default=54701, help="TCP port (default 54701; 0 = any free port)")
+    bus.add_argument("--port", type=tcp_port, default=54701, help="TCP port (default 54701; 0 = any free port)")
     bus.set_defaults(func=_cmd_bus)
     dec = sub.add_parser("decode", help="decode a bus log with the DBC (validity of every frame)")
     dec.add_argument("log", help="log file (.log candump, .asc, .blf, ...)")
@@ -164,10 +165,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from dbc.errors import DbcError
     from ecu.errors import EcuError
     from rig.dataset import DatasetError
-    from rig.launcher import LaunchError
+    from rig.launcher import ChildUsageError, LaunchError
     from rig.log_decode import LogError
 
-    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError, DatasetError), "rig",
+    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError, DatasetError, ChildUsageError), "rig",
                    runtime_errors=(LaunchError,))
 
 

@@ -47,6 +47,7 @@ import can_remote
 from can_remote.server import RemoteServer
 
 from dbc.bus_config import BusConfigError
+from dbc.cli_support import OneLineArgumentParser
 
 DEFAULT_PORT = can_remote.DEFAULT_PORT  # 54701
 READY_PREFIX = "hub listening on "
@@ -64,6 +65,17 @@ class HubError(BusConfigError):
     A bus error like any other, so a command that already reports :class:`BusConfigError` (and the
     ``dbc`` package's ``DbcError``) in one line reports this one too.
     """
+
+
+def tcp_port(text: str) -> int:
+    """argparse type: a TCP port number 0-65535 (0 = any free port)."""
+    try:
+        port = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a port number") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be within 0-65535, got {port}")
+    return port
 
 
 def _is_wildcard(host: str) -> bool:
@@ -213,12 +225,12 @@ def serve(host: str = "127.0.0.1", port: int = DEFAULT_PORT, ready_line: bool = 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rig.hub``: the blocking hub behind ``rig bus``."""
-    parser = argparse.ArgumentParser(prog="rig bus", description="Serve the CAN hub that the plant, the ECU "
+    parser = OneLineArgumentParser(prog="rig bus", description="Serve the CAN hub that the plant, the ECU "
                                      "and the logger join with --interface remote --channel URL.")
     parser.add_argument("--host", default="127.0.0.1",
                         help="address to listen on (default 127.0.0.1; anything else is reachable from other "
                              "machines)")
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+    parser.add_argument("--port", type=tcp_port, default=DEFAULT_PORT,
                         help=f"TCP port (default {DEFAULT_PORT}; 0 picks a free one, read it from the ready line)")
     args = parser.parse_args(argv)
     try:

@@ -28,6 +28,14 @@ class LaunchError(Exception):
     """A process of the bench failed to start or to become ready."""
 
 
+class ChildUsageError(Exception):
+    """A bench process refused its arguments or input files (exit code 2) before it was ready.
+
+    The bench passes the user's road, model and parameter files through to its processes, so this is
+    the user's bad input, reported with the child's one-line message and exit code 2.
+    """
+
+
 def _die_with_parent() -> None:  # runs in the child between fork and exec
     with contextlib.suppress(Exception):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
@@ -74,8 +82,9 @@ class Child:
                 line = self.lines.get(timeout=min(remaining, 0.1))
             except queue.Empty:
                 if self.proc.poll() is not None:
-                    raise LaunchError(f"{self.name} exited with code {self.proc.returncode} before it was "
-                                      f"ready{self._why()}") from None
+                    error = ChildUsageError if self.proc.returncode == 2 else LaunchError
+                    raise error(f"{self.name} exited with code {self.proc.returncode} before it was "
+                                f"ready{self._why()}") from None
                 continue
             if line is None:
                 continue

@@ -254,11 +254,20 @@ CASES = [
     case("rig", "frobnicate", says=("invalid choice", "frobnicate"), id="args-rig-unknown-command"),
     case("bus_load", "--bitrate", "0", says=("--bitrate", "positive"), id="args-bus-load-zero-bitrate"),
     case("bus_load", "--rates", "-100", says=("--rates", "positive"), id="args-bus-load-negative-rate"),
+    case("rig", "bus", "--port", "99999", says=("--port", "0-65535"), id="args-rig-bus-port-range"),
+    case("rig", "campaign", "--out", "{d}/camp", "--only", "nonsense", says=("nonsense", "--list"),
+         id="args-rig-campaign-unknown-fault"),
+    case("rig", "inject", "--fault", "explode:PLANT_IMU_ACCEL", says=("explode", "valid kinds"),
+         id="args-rig-inject-unknown-kind"),
+    # the bench passes the road to its plant process: the plant's one line, exit 2
+    case("rig", "run", "--road", "{d}/garbage.crg", "--speed", "10", "--duration", "1",
+         says=("plant exited with code 2", "garbage.crg"), id="rig-run-crg-garbage"),
 ]
 
 # the same command lines as real processes: exit code, stderr and no traceback end to end
 SUBPROCESS = {"dbc-syntax", "onnx-random-bytes", "crg-garbage", "vehicle-plant-run", "controller-negative",
-              "scenario-unknown-key", "rig-onnx-folder-without-models", "args-plant-unknown-option"}
+              "scenario-unknown-key", "rig-onnx-folder-without-models", "args-plant-unknown-option",
+              "rig-run-crg-garbage"}
 
 
 def _argv(argv: tuple[str, ...], d: Path) -> list[str]:

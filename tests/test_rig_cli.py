@@ -53,11 +53,11 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
     assert "PLANT_WHEEL_SPEEDS_R(" in ct.stdout and "current_fl:" in ct.stdout
 
 
-def test_rig_run_fails_cleanly_when_a_part_fails(tmp_path: Path) -> None:
+def test_rig_run_reports_a_part_refusing_its_input_as_bad_input(tmp_path: Path) -> None:
     (tmp_path / "broken.onnx").write_bytes(b"not a model")
     proc = rig("run", "--road", "parallel", "--speed", "20", "--duration", "3", "--controller", "skyhook-2state",
                "--model", "broken.onnx", cwd=tmp_path)
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     assert "ecu exited with code 2" in proc.stderr and "broken.onnx" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
 
