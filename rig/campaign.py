@@ -5,6 +5,9 @@ bus and the ECU's: two hubs (plant side A, ECU side B), the logger on A, the ECU
 forwarding A <-> B through the fault, the plant on A. The fault is active in a window of simulated
 time (default 5-8 s of a 12 s run on the fatigue road at 20 km/h, so the road excites the car
 throughout); the first row is the fault-free run every other row's comfort is compared with.
+The second is the same fault-free run again: real time is not deterministic (a command that
+arrives a millisecond after the plant's deadline acts one step later), so its comfort change is the
+noise floor of that column.
 
 Outputs in ``--out DIR``: ``campaign.csv`` (one row per fault, rewritten atomically after every
 run, so an interrupted campaign keeps its rows and ``--resume`` skips them), ``campaign.md`` (the
@@ -41,6 +44,7 @@ class CampaignFault:
 
 DEFAULT_FAULTS: tuple[CampaignFault, ...] = (
     CampaignFault("none", (), "fault-free reference"),
+    CampaignFault("none-again", (), "fault-free again: the run-to-run spread of real time"),
     CampaignFault("drop-wheel-speeds-r", ("drop:PLANT_WHEEL_SPEEDS_R,start={start},stop={stop}",),
                   "rear wheel speeds lost"),
     CampaignFault("drop-imu-accel", ("drop:PLANT_IMU_ACCEL,start={start},stop={stop}",), "accelerometer lost"),
@@ -138,9 +142,16 @@ def _write(rows: list[dict[str, object]], out: Path) -> None:
 
 
 def _cell(v: object) -> str:
+    """One table cell; the same text for a fresh row and for one read back from campaign.csv."""
+    if isinstance(v, str):
+        v = {"True": True, "False": False}.get(v, v)
+        with contextlib.suppress(ValueError):
+            v = float(v) if isinstance(v, str) and v not in ("", "-") else v
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     if isinstance(v, float):
         return "-" if v != v else f"{v:g}"
-    return "yes" if v is True else "no" if v is False else str(v)
+    return str(v)
 
 
 def markdown_table(rows: Sequence[dict[str, object]]) -> str:
@@ -189,6 +200,12 @@ def run_campaign(opt: CampaignOptions, faults: Sequence[CampaignFault] = DEFAULT
         if fault.name == "none":
             reference = record
         row = analyse(run_dir / "bus.log", record, opt.start_s, opt.stop_s, reference)
+        order = {f.name: i for i, f in enumerate(faults)}
         rows = [r for r in rows if r["fault"] != fault.name] + [{"fault": fault.name, "what": fault.what, **row}]
+        rows.sort(key=lambda r: order.get(str(r["fault"]), len(order)))
         _write(rows, opt.out)
+    if rows:
+        order = {f.name: i for i, f in enumerate(faults)}
+        rows.sort(key=lambda r: order.get(str(r["fault"]), len(order)))
+        _write(rows, opt.out)  # also after a resume that had nothing left to run
     return rows
