@@ -27,7 +27,8 @@ from cantools.database.errors import DecodeError
 from .contract import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, SignalSpec, default_contract
 from .errors import CodecError, SignalRangeError
 
-__all__ = ["Decoded", "Receiver", "Transmitter", "Validity", "clamp", "decode", "encode", "quantize"]
+__all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity", "clamp", "decode", "encode",
+           "quantize", "usable"]
 
 _CRC = CRC_SIGNAL[0]
 _COUNTER = COUNTER_SIGNAL[0]
@@ -204,6 +205,26 @@ def decode(frame_id: int, data: FrameData, *, last_counter: int | None, extended
     if any(not s.raw_min <= raw[s.name] <= s.raw_max for s in spec.signals):
         validity |= Validity.OUT_OF_RANGE
     return Decoded(frame_id, spec.name, values, counter, validity)
+
+
+MAX_COUNTER_DELTA = 2
+"""Largest counter advance a receiver still uses the frame at: 2 = one frame lost in between."""
+
+
+def usable(decoded: Decoded, last_counter: int | None, max_delta: int = MAX_COUNTER_DELTA,
+           counter_modulus: int = 16) -> bool:
+    """Whether a receiver may use a frame's values: OK, or intact with a small counter jump.
+
+    AUTOSAR E2E calls the second case OK-SOME-LOST: frames were lost before this one, but this one
+    is fresh and intact. A repeat (duplicate, frozen counter) or a bigger jump is not usable.
+    ``last_counter`` is the receiver's last counter before this frame (``Receiver.last_counter``);
+    the modulus is Profile 2's (a 4-bit counter, 0..15).
+    """
+    if decoded.ok:
+        return True
+    if decoded.validity != Validity.COUNTER_SKIPPED or last_counter is None or decoded.counter is None:
+        return False
+    return (decoded.counter - last_counter) % counter_modulus <= max_delta
 
 
 class Transmitter:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dbc.codec import Decoded, Validity
+from dbc.codec import MAX_COUNTER_DELTA, Decoded, Validity, usable
 from ecu.faults import Fault
 
 _FAULT_OF = {Validity.BAD_CRC: Fault.CRC, Validity.COUNTER_REPEATED: Fault.COUNTER,
@@ -40,7 +40,7 @@ class MonitorConfig:
     """A message is timed out after this many cycles without an accepted frame."""
     bad_frame_limit: int = 3
     """Bad-frame score at which a message becomes invalid (it recovers at score 0)."""
-    max_counter_delta: int = 2
+    max_counter_delta: int = MAX_COUNTER_DELTA
     """Largest accepted counter advance: 2 = one frame lost in between is tolerated."""
 
 
@@ -70,10 +70,7 @@ class MessageMonitor:
 
     def frame(self, decoded: Decoded, last_counter: int | None) -> bool:
         """Judge one frame of this message; True if its values may be used."""
-        accept = decoded.ok
-        if decoded.validity == Validity.COUNTER_SKIPPED and last_counter is not None and decoded.counter is not None:
-            delta = (decoded.counter - last_counter) % self.modulus
-            accept = delta <= self.cfg.max_counter_delta
+        accept = usable(decoded, last_counter, self.cfg.max_counter_delta, self.modulus)
         if accept:
             self.accepted += 1
             self.score = max(0, self.score - 1)

@@ -13,7 +13,9 @@ Two timing modes (DESIGN.md):
   dampers were on the fail-safe current and how many events there were so far.
 
 A lock-step run whose bus reconnected (a :class:`dbc.reconnecting_bus.ReconnectingBus`
-after the hub came back) publishes the waiting step again: its frames were lost.
+after the hub came back) publishes the waiting step again, every 0.5 s until the ECU answers:
+its frames were lost, and the ECU may rejoin later than the plant. A run without a reconnect
+never resends, so it stays deterministic.
 
 The node owns the bus and the clock; the physics is :class:`plant.simulator.Simulator`
 and the frame contents are the pure functions of :mod:`plant.can_frames`.
@@ -28,7 +30,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from dbc.codec import Receiver, Transmitter
+from dbc.codec import Receiver, Transmitter, usable
 from dbc.contract import Contract
 from plant import layout as L
 from plant.can_frames import COMMAND_MESSAGE, NodeFlags, command_currents, message_values, plant_messages
@@ -37,6 +39,8 @@ from plant.sim_result import SimResult
 from plant.simulator import Simulator
 
 MISSING_CYCLES_TO_FAILSAFE = 3
+RESEND_S = 0.5
+"""Lock-step after a reconnect: publish the waiting step again this often until the ECU answers."""
 
 
 class NodeFailure(PlantError):
@@ -52,6 +56,7 @@ class NodeStats:
     commands_applied: int = 0
     invalid_frames: int = 0
     invalid_commands: int = 0
+    resends: int = 0
     saturated_values: int = 0
     failsafe_events: int = 0
     missed_cycles: int = 0
@@ -105,8 +110,9 @@ class PlantNode:
         """A valid damper command's (currents, failsafe?, step echo), else None (counted if invalid)."""
         if msg.arbitration_id in self.own_ids or msg.arbitration_id != self.command_id:
             return None
+        last = self.rx.last_counter(msg.arbitration_id)
         decoded = self.rx.receive(msg.arbitration_id, bytes(msg.data))
-        if not decoded.ok:
+        if not usable(decoded, last):  # a command after one lost frame is still fresh and intact
             self.stats.invalid_frames += 1
             self.stats.invalid_commands += 1
             return None
@@ -142,12 +148,20 @@ class PlantNode:
             self._publish(row, k)
             deadline = time.perf_counter() + self.answer_timeout_s
             generation = getattr(self.bus, "generation", 0)
+            resend_at = None
             while True:
                 if getattr(self.bus, "generation", 0) != generation:  # reconnected: the step's frames were lost
                     generation = getattr(self.bus, "generation", 0)
+                    resend_at = time.perf_counter()
+                    deadline = resend_at + self.answer_timeout_s
+                if resend_at is not None and time.perf_counter() >= resend_at:
+                    # again every RESEND_S until answered: the ECU may rejoin the bus after the plant
                     self._publish(row, k)
-                    deadline = time.perf_counter() + self.answer_timeout_s
+                    self.stats.resends += 1
+                    resend_at = time.perf_counter() + RESEND_S
                 remaining = deadline - time.perf_counter()
+                if resend_at is not None:
+                    remaining = min(remaining, max(1e-3, resend_at - time.perf_counter()))
                 if remaining <= 0:
                     raise NodeFailure(f"no valid damper command for step {k} within {self.answer_timeout_s:g} s: "
                                       "is the ECU running on the same bus?")

@@ -1,4 +1,4 @@
-"""A fault-injecting gateway between two CAN buses: every frame crosses through a :class:`~rig.faults.FaultStage`.
+"""A fault-injecting gateway between two CAN buses: every frame crosses through a :class:`~rig.fault_stage.FaultStage`.
 
 Why a proxy: the plant and the ECU stay untouched and talk CAN as before; the faults happen on the
 wire between them, as on a HIL rig with a fault-insertion unit. Each bus has a python-can
@@ -29,7 +29,8 @@ import can
 from dbc.codec import Validity, decode
 from dbc.contract import Contract, default_contract
 from plant.atomic_io import atomic_path
-from rig.faults import FaultSpec, FaultStage, Output
+from rig.fault_stage import FaultStage, Output
+from rig.faults import FaultSpec
 
 __all__ = ["EVENTS_FORMAT", "FaultProxy", "SimClock"]
 

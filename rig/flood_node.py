@@ -24,7 +24,8 @@ from cantools.autosar.end_to_end import compute_profile2_crc
 
 from dbc.codec import encode
 from dbc.contract import CRC_SIGNAL, Contract, MessageSpec, default_contract
-from rig.faults import NODE_KINDS, FaultSpec, FaultSpecError, FaultWindow, fault_report, fault_rng
+from rig.fault_stage import FaultWindow, fault_report, fault_rng
+from rig.faults import NODE_KINDS, FaultSpec, FaultSpecError
 
 __all__ = ["PLAUSIBLE_CURRENT_A", "SPOOF_MESSAGE", "FloodNode", "spoof_payload", "unknown_frame"]
 

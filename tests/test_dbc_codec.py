@@ -10,7 +10,7 @@ from cantools.autosar.end_to_end import compute_profile2_crc
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dbc.codec import Decoded, Receiver, Transmitter, Validity, clamp, decode, encode, quantize
+from dbc.codec import Decoded, Receiver, Transmitter, Validity, clamp, decode, encode, quantize, usable
 from dbc.contract import MessageSpec, default_contract
 from dbc.errors import CodecError, SignalRangeError, UnknownMessageError
 
@@ -258,3 +258,15 @@ def test_decode_of_random_full_frames_is_consistent(body: bytes, index: int, las
         # an in-range frame re-encodes to the same bytes, except for the unused bits (and hence the CRC)
         again = encode(spec, d.values, counter)
         assert again[1:] == bytes(a & m for a, m in zip(data[1:], USED_BITS[spec.frame_id][1:], strict=True))
+
+
+def test_usable_accepts_one_lost_frame_but_not_a_repeat_or_a_bigger_jump() -> None:
+    tx = Transmitter()
+    frames = [tx.frame("ECU_DAMPER_CMD", {"mode": 0, "current_fl": 0.8, "current_fr": 0.8, "current_rl": 0.8,
+                                          "current_rr": 0.8, "step_echo": 0}) for _ in range(6)]
+    rx = Receiver()
+    seq = [(0, True), (2, True), (2, False), (5, False), (0, False)]  # ok, one lost, repeat, jump 3, jump 11
+    for index, expected in seq:
+        fid, data = frames[index]
+        last = rx.last_counter(fid)
+        assert usable(rx.receive(fid, data), last) is expected, index

@@ -10,7 +10,8 @@ from dbc.codec import Receiver, Transmitter, Validity, decode
 from dbc.contract import default_contract
 from dbc.errors import DbcError
 from rig.cli_inject import split_faults
-from rig.faults import KINDS, FaultSpec, FaultSpecError, FaultStage, Output, parse_fault
+from rig.fault_stage import FaultStage, Output
+from rig.faults import KINDS, FaultSpec, FaultSpecError, parse_fault
 from rig.flood_node import PLAUSIBLE_CURRENT_A, SPOOF_MESSAGE, spoof_payload, unknown_frame
 
 C = default_contract()

@@ -66,3 +66,28 @@ def test_nodes_reconnect_after_a_hub_restart(tmp_path: Path) -> None:
     assert stats["commands_applied"] > 800, stats
     assert stats["commands_applied"] < steps - 100, stats  # and the outage did cost commands
     assert (tmp_path / "plant.parquet").is_file()
+
+
+def test_lockstep_run_survives_a_hub_restart(tmp_path: Path) -> None:
+    """The plant publishes its waiting step again after the reconnect; the ECU answers; the run completes."""
+    port = free_port()
+    bus = ["--interface", "remote", "--channel", f"ws://127.0.0.1:{port}/"]
+    steps = 2500
+    with Bench(grace_s=5.0) as bench:
+        hub = start_hub(bench, "hub", port)
+        ecu = bench.start("ecu", ["-m", "ecu", "run", *bus, "--controller", "passive"])
+        ecu.wait_ready("READY", READY_TIMEOUT_S)
+        plant = bench.start("plant", ["-m", "plant", "run", "--mode", "lockstep", "--road", "cleats", "--speed", "20",
+                                      "--duration", str(steps / RATE_HZ), *bus])
+        plant.wait_ready("READY", READY_TIMEOUT_S)
+        time.sleep(1.0)
+        assert plant.proc.poll() is None
+        bench.stop(hub)
+        time.sleep(1.0)
+        start_hub(bench, "hub-again", port)
+        plant_rc = plant.proc.wait(timeout=120.0)
+        plant_err = stderr_of(plant)
+    assert plant_rc == 0, plant_err
+    stats = json.loads(next(ln for ln in plant_err.splitlines() if ln.startswith("plant {")).removeprefix("plant "))
+    assert stats["steps"] == steps and stats["commands_applied"] == steps - 1
+    assert stats["resends"] >= 1, stats
