@@ -16,13 +16,12 @@ ratio 3000/2500 by default).
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from dbc.user_files import read_toml
 from ecu.calibration import EcuCalibration
 from ecu.damper_calibration import DamperCalibration
 from ecu.errors import ControllerError
@@ -68,15 +67,7 @@ def load_controller_params(path: str | None, controller: str | None = None) -> d
     """
     if not path:
         return {}
-    try:
-        with Path(path).open("rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ControllerError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ControllerError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ControllerError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    doc = read_toml(path, ControllerError)
     if "controller" in doc:
         others = sorted(set(doc) - {"controller"})
         if others:

@@ -23,10 +23,10 @@ file, bad TOML, an unknown key, a wrong type or an out-of-range value is a one-l
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from dbc.user_files import read_toml
 from plant.driver import STEERING_KINDS, Steering, load_steering_csv
 from plant.errors import ScenarioError
 from plant.roads import ROAD_NAMES
@@ -117,15 +117,7 @@ def _steering(path: Path, value: object) -> Steering:
 def load_scenario_file(path: str | Path) -> ScenarioFile:
     """Read and check a scenario TOML file (a ``[scenario]`` table; see the module docstring)."""
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    doc = read_toml(path, ScenarioError)
     if "scenario" not in doc:
         raise ScenarioError(f"{path}: no [scenario] table")
     _unknown(path, doc, ("scenario",), "the file")

@@ -16,10 +16,10 @@ are validated on load: a negative mass, a NaN or an unknown key is a one-line
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
+from dbc.user_files import read_toml
 from plant.damper import DamperMap
 from plant.errors import ParameterError
 
@@ -195,15 +195,7 @@ def load_vehicle_params(path: str | Path) -> VehicleParams:
     not silently fall back to a default).
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror})") from None
+    doc = read_toml(path, ParameterError)
     if "vehicle" in doc:
         others = sorted(set(doc) - {"vehicle"})
         if others:

@@ -32,22 +32,30 @@ def _pair(name: str):
     return can.Bus(interface="virtual", channel=name), can.Bus(interface="virtual", channel=name)
 
 
-def test_realtime_plant_goes_failsafe_three_cycles_after_the_ecu_stops(tmp_path: Path) -> None:
-    plant_bus, ecu_bus = _pair("failsafe")
+def _realtime_with_ecu(tmp_path: Path, plant_bus: can.BusABC, ecu_bus: can.BusABC, stop_ecu: threading.Event,
+                       after_1_s, shutdown: tuple = ()) -> PlantNode:
+    """200 real-time plant steps against a skyhook ECU in a thread; ``after_1_s`` is called 1 s in."""
     ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"), ecu_bus,
                   CONTRACT)
-    stop_ecu = threading.Event()
     t_ecu = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop_ecu.is_set, "poll_s": 0.01})
     t_ecu.start()
     plant = PlantNode(_sim(), plant_bus, CONTRACT)
-    threading.Timer(1.0, stop_ecu.set).start()
+    threading.Timer(1.0, after_1_s).start()
     try:
         plant.run_realtime(200)
     finally:
         stop_ecu.set()
         t_ecu.join()
-        plant_bus.shutdown()
-        ecu_bus.shutdown()
+        for bus in (plant_bus, ecu_bus, *shutdown):
+            if hasattr(bus, "shutdown"):
+                bus.shutdown()
+    return plant
+
+
+def test_realtime_plant_goes_failsafe_three_cycles_after_the_ecu_stops(tmp_path: Path) -> None:
+    plant_bus, ecu_bus = _pair("failsafe")
+    stop_ecu = threading.Event()
+    plant = _realtime_with_ecu(tmp_path, plant_bus, ecu_bus, stop_ecu, after_1_s=stop_ecu.set)
     rec = plant.record()
     cur = rec["damper_current_fl"]
     assert plant.stats.failsafe_events == 1
@@ -121,20 +129,8 @@ class _CorruptingBus:
 def test_realtime_plant_goes_failsafe_on_invalid_commands_and_records_it(tmp_path: Path) -> None:
     plant_bus, ecu_bus = _pair("invalidcmd")
     corrupting = _CorruptingBus(ecu_bus, CONTRACT.by_name("ECU_DAMPER_CMD").frame_id)
-    ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"),
-                  corrupting, CONTRACT)  # type: ignore[arg-type]
-    stop_ecu = threading.Event()
-    t_ecu = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop_ecu.is_set, "poll_s": 0.01})
-    t_ecu.start()
-    plant = PlantNode(_sim(), plant_bus, CONTRACT)
-    threading.Timer(1.0, corrupting.corrupt.set).start()
-    try:
-        plant.run_realtime(200)
-    finally:
-        stop_ecu.set()
-        t_ecu.join()
-        plant_bus.shutdown()
-        ecu_bus.shutdown()
+    plant = _realtime_with_ecu(tmp_path, plant_bus, corrupting, threading.Event(),  # type: ignore[arg-type]
+                               after_1_s=corrupting.corrupt.set, shutdown=(ecu_bus,))
     rec = plant.record()
     assert plant.stats.failsafe_events == 1 and plant.stats.invalid_commands > 50
     flag, events = rec["damper_failsafe"], rec["failsafe_events"]
