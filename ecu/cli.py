@@ -70,13 +70,17 @@ def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineArgumentParser(prog="ecu", description="Suspension ECU: virtual sensor and damper control.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
     run = sub.add_parser("run", help="run the ECU as a CAN node",
-                         description="Decode and check every frame, run the ONNX virtual sensor and the control "
-                         "law each cycle, send ECU_DAMPER_CMD, ECU_STATUS and ECU_VS_ESTIMATES. Runs until "
-                         "SIGINT/SIGTERM (exit 0).")
+                         description="Decode and check every frame (CRC, counter, length, range; an input "
+                         "message times out after 3 cycles), check the values' plausibility, run the ONNX virtual "
+                         "sensor and the control law each cycle, send ECU_DAMPER_CMD, ECU_STATUS and "
+                         "ECU_VS_ESTIMATES. States: INIT until every input is valid, ACTIVE (the law), DEGRADED "
+                         "(a sensor input or the sensor output unusable: fixed comfort current 0.7 A), FAILSAFE "
+                         "(IMU body signals unusable: passive-equivalent current); recovery after 10 good cycles. "
+                         "On the hub a lost bus is reported and rejoined. Runs until SIGINT/SIGTERM (exit 0).")
     run.add_argument("--model", default=str(SHIPPED_MODEL),
                      help="ONNX virtual sensor: a file with 4 outputs or a folder of 4 per-corner files (default: "
                      "the shipped thesis network, ecu/models/thesis-mlp); 'none' runs without a sensor (laws that "
-                     "need it then use the passive-equivalent current)")
+                     "need it then stay in FAILSAFE)")
     run.add_argument("--controller", default="passive", choices=controller_names(), help="control law")
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
     run.add_argument("--oracle", action="store_true",

@@ -33,8 +33,9 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
     run = sub.add_parser("run", help="run the plant as a CAN node (lock-step or real time)",
                          description="Simulate the vehicle and exchange CAN frames with an ECU: sensor, truth and "
                          "step-sync frames out, damper commands in. The dampers are semi-active; until the first "
-                         "valid command, and after 3 cycles without one (real time), they hold the fail-safe "
-                         "current.")
+                         "valid command, and after 3 cycles without one (real time; invalid commands do not count), "
+                         "they hold the fail-safe current, recorded per step. On the hub a lost bus is reported and "
+                         "rejoined.")
     run.add_argument("--road", required=True, help=road_help)
     run.add_argument("--speed", type=speed, required=True, help="target speed [km/h]")
     run.add_argument("--duration", type=positive_float, default=None,
