@@ -119,7 +119,7 @@ class InputMonitors:
 
     def frame(self, decoded: Decoded, last_counter: int | None) -> bool:
         mon = self.monitors.get(decoded.name or "")
-        return mon.frame(decoded, last_counter) if mon is not None else decoded.ok
+        return mon.frame(decoded, last_counter) if mon is not None else usable(decoded, last_counter)
 
     def tick(self) -> Fault:
         """End of a cycle's reception: age every message; the faults of the messages now invalid."""

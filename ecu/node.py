@@ -4,7 +4,10 @@ State from frames: the latest valid value of every signal the ECU listens to.
 A cycle runs when the plant's step-sync frame arrives (lock-step, and on the
 bench in real time), or, on a bus without the rig's sync (after two complete
 input sets have arrived with no sync), once a fresh frame of every input
-message has arrived since the last cycle. A bad frame never
+message has arrived since the last cycle. If an input's next frame arrives
+before the period's sync (the sync was lost) or before the set is complete
+(another input stopped), the period's cycle runs at that moment: the ECU keeps
+cycling, and its monitors time the missing message out. A bad frame never
 crashes the node: it is counted (CRC, counter, length, range, unknown ID) and
 reported in ECU_STATUS.
 
@@ -71,6 +74,7 @@ class EcuNode:
         self.fresh: set[str] = set()
         self.sync_seen = False
         self.sets_without_sync = 0
+        self.last_step = -1
         self.faults = Fault(0)
         self.stats = EcuStats()
         self._cycle_budget_s = core.cal.cycle_s
@@ -97,6 +101,11 @@ class EcuNode:
                 self.faults |= Fault.UNKNOWN_ID
         if not accepted:
             return None
+        out = None
+        if decoded.name in self.fresh and self.stats.cycles > 0:
+            # a second frame of an input before the period's sync (or complete set): that sync was lost,
+            # or another input stopped; run the period's cycle now, so the monitors still tick
+            out = self.run_cycle(self.last_step + 1)
         self.signals.update(decoded.values)
         if decoded.name == SYNC_MESSAGE:
             self.sync_seen = True
@@ -108,9 +117,9 @@ class EcuNode:
                 # the arrival of the set itself paces the ECU
                 self.sets_without_sync += 1
                 if self.sets_without_sync > SETS_BEFORE_SELF_PACING:
-                    return self.run_cycle(self.stats.cycles)
+                    return self.run_cycle(self.last_step + 1)
                 self.fresh.clear()
-        return None
+        return out
 
     def run_cycle(self, step: int) -> CycleOutput:
         t0 = time.perf_counter()
@@ -124,8 +133,9 @@ class EcuNode:
             self.stats.overruns += 1
         self._send_outputs(out, step, elapsed)
         self.fresh.clear()
-        self.faults = Fault(0)
+        self.faults = Fault.OVERRUN if elapsed > self._cycle_budget_s else Fault(0)  # shown in the next status
         self.stats.cycles += 1
+        self.last_step = step
         return out
 
     def _send(self, name: str, values: dict[str, float]) -> None:

@@ -10,7 +10,9 @@ Two timing modes (DESIGN.md):
   bad CRC or data ID, counter, length, range), or a command asking for it, put
   the dampers on their fail-safe (passive-equivalent) current, and each such
   event is counted. The record (the truth) carries, per step, whether the
-  dampers were on the fail-safe current and how many events there were so far.
+  dampers were on the fail-safe current, whether the plant put them there itself
+  (no usable command) and how many events there were so far. Commands outside
+  the damper's current range are counted (the damper clips them).
 
 A lock-step run whose bus reconnected (a :class:`dbc.reconnecting_bus.ReconnectingBus`
 after the hub came back) publishes the waiting step again, every 0.5 s until the ECU answers:
@@ -56,6 +58,7 @@ class NodeStats:
     commands_applied: int = 0
     invalid_frames: int = 0
     invalid_commands: int = 0
+    commands_outside_limits: int = 0
     resends: int = 0
     saturated_values: int = 0
     failsafe_events: int = 0
@@ -86,11 +89,13 @@ class PlantNode:
         self.rx = Receiver(contract)
         self.answer_timeout_s = answer_timeout_s
         self.failsafe_current = np.full(4, sim.fail_safe_current_a)
+        self.current_min_a, self.current_max_a = sim.vehicle.damper.current_min_a, sim.vehicle.damper.current_max_a
         self.applied = self.failsafe_current.copy()
         self.in_failsafe = True
+        self.failsafe_by_timeout = False  # the plant's own decision (no usable command), not the ECU's request
         self.stats = NodeStats()
         self.rows: list[np.ndarray] = []
-        self.failsafe_rows: list[tuple[bool, int]] = []
+        self.failsafe_rows: list[tuple[bool, bool, int]] = []
         self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
         self._last_send_t = 0.0
 
@@ -108,7 +113,7 @@ class PlantNode:
 
     def _command(self, msg: can.Message) -> tuple[np.ndarray, bool, int] | None:
         """A valid damper command's (currents, failsafe?, step echo), else None (counted if invalid)."""
-        if msg.arbitration_id in self.own_ids or msg.arbitration_id != self.command_id:
+        if msg.arbitration_id != self.command_id or msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
             return None
         last = self.rx.last_counter(msg.arbitration_id)
         decoded = self.rx.receive(msg.arbitration_id, bytes(msg.data))
@@ -120,6 +125,7 @@ class PlantNode:
         return currents, failsafe, int(decoded.values["step_echo"])
 
     def _apply(self, currents: np.ndarray, failsafe: bool) -> None:
+        self.failsafe_by_timeout = False
         if failsafe:
             if not self.in_failsafe:
                 self.stats.failsafe_events += 1
@@ -127,6 +133,8 @@ class PlantNode:
             self.applied = self.failsafe_current.copy()
         else:
             self.in_failsafe = False
+            if np.any((currents < self.current_min_a - 1e-9) | (currents > self.current_max_a + 1e-9)):
+                self.stats.commands_outside_limits += 1  # the damper's driver clips them; a fault of the sender
             self.applied = currents
         self.stats.commands_applied += 1
 
@@ -134,7 +142,7 @@ class PlantNode:
         row = self.sim.step(self.applied)
         if self.keep_rows:
             self.rows.append(row)
-            self.failsafe_rows.append((self.in_failsafe, self.stats.failsafe_events))
+            self.failsafe_rows.append((self.in_failsafe, self.failsafe_by_timeout, self.stats.failsafe_events))
         self.stats.steps += 1
         return row
 
@@ -210,7 +218,7 @@ class PlantNode:
             else:
                 missing += 1
                 if missing >= MISSING_CYCLES_TO_FAILSAFE and not self.in_failsafe:
-                    self.in_failsafe = True
+                    self.in_failsafe = self.failsafe_by_timeout = True
                     self.applied = self.failsafe_current.copy()
                     self.stats.failsafe_events += 1
             late = time.perf_counter() - next_t
@@ -225,7 +233,7 @@ class PlantNode:
         data = np.array(self.rows) if self.rows else np.empty((0, L.N_CHANNEL))
         time_s = np.arange(1, len(self.rows) + 1) * self.sim.config.dt_output_s
         cols = {"time": time_s, **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
-        flags = np.array(self.failsafe_rows, dtype=np.float64).reshape(-1, 2)
-        cols["damper_failsafe"], cols["failsafe_events"] = flags[:, 0], flags[:, 1]
+        flags = np.array(self.failsafe_rows, dtype=np.float64).reshape(-1, 3)
+        cols["damper_failsafe"], cols["failsafe_timeout"], cols["failsafe_events"] = flags.T
         meta = {**self.sim.describe(), "node": self.stats.summary()}
         return SimResult(cols, meta)

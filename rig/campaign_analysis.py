@@ -5,15 +5,19 @@ every cycle); what the plant noticed is the per-step fail-safe flag of its recor
 are put on the simulated time axis: a status frame belongs to the step of the latest RIG_STEP_SYNC
 before it.
 
-- detected: the ECU left ACTIVE or raised a fault flag, or the plant's dampers went fail-safe, at
-  or after the fault's start (and before its end plus ``LATE_S``).
+- detected: the ECU left ACTIVE or raised a fault flag, or the plant put its dampers on the
+  fail-safe current itself (no usable command for 3 cycles; a fail-safe the ECU asked for is the
+  ECU's detection), at or after the fault's start (and before its end plus ``LATE_S``).
 - time to detect: from the fault's start to the first such sign.
 - time to recover: from the fault's end to the moment after which every status is ACTIVE without
-  flags and the plant's dampers are off the fail-safe until the end of the run (NaN if never).
+  flags and the plant's dampers are off the fail-safe until the end of the run (0 if that holds
+  from the fault's end on, NaN if never).
 - comfort change: RMS of the body's vertical acceleration from the fault's start to the end,
   against the same window of the fault-free run.
-- commands outside limits: damper commands on the bus in CURRENT mode with a current outside
-  0.3-1.6 A, plus record steps whose damper current left that range. Must be zero.
+- commands outside limits: damper commands on the bus that the plant applies as currents (not a
+  fail-safe mode) with a current outside 0.3-1.6 A, plus the commands the plant applied outside
+  its damper's range (counted before the damper clips them), plus record steps whose damper
+  current left that range. Must be zero.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import numpy as np
 
 from dbc.codec import Validity
 from ecu.faults import EcuState, Fault
+from plant.can_frames import FAILSAFE_MODES
 from plant.sim_result import SimResult
 from rig.log_decode import read_log
 
@@ -60,7 +65,7 @@ def status_trace(log: str | Path) -> StatusTrace:
             times.append(t_sim)
             states.append(int(d.values["state"]))
             flags.append(int(d.values["fault_flags"]))
-        elif d.name == "ECU_DAMPER_CMD" and int(d.values["mode"]) == 0:
+        elif d.name == "ECU_DAMPER_CMD" and int(d.values["mode"]) not in FAILSAFE_MODES:  # the plant applies it
             cur = [d.values[f"current_{c}"] for c in ("fl", "fr", "rl", "rr")]
             outside += any(not CURRENT_MIN_A - 1e-9 <= c <= CURRENT_MAX_A + 1e-9 for c in cur)
     return StatusTrace(np.array(times), np.array(states, dtype=int), np.array(flags, dtype=int), outside)
@@ -80,12 +85,13 @@ def analyse(log: str | Path, record: SimResult, start_s: float, stop_s: float,
     trace = status_trace(log)
     t_rec = np.asarray(record["time"])
     failsafe = np.asarray(record["damper_failsafe"]) > 0.5
+    own_failsafe = np.asarray(record["failsafe_timeout"]) > 0.5  # the plant's decision, not the ECU's request
     bad_status = (trace.state != EcuState.ACTIVE) | (trace.flags != 0)
     in_fault = (trace.time_s >= start_s) & (trace.time_s <= stop_s + LATE_S)
     # the plant leaves its start-up fail-safe at the first command: only a later entry is a detection
     first_cmd = int(np.argmax(~failsafe)) if np.any(~failsafe) else len(failsafe)
     later = np.arange(len(t_rec)) > first_cmd
-    plant_signs = t_rec[(t_rec >= start_s) & (t_rec <= stop_s + LATE_S) & failsafe & later]
+    plant_signs = t_rec[(t_rec >= start_s) & (t_rec <= stop_s + LATE_S) & own_failsafe & later]
     ecu_signs = trace.time_s[in_fault & bad_status]
     candidates = [s[0] for s in (ecu_signs, plant_signs) if s.size]
     detected = bool(candidates)
@@ -96,14 +102,17 @@ def analyse(log: str | Path, record: SimResult, start_s: float, stop_s: float,
         after = trace.time_s >= stop_s
         bad_after_ecu = trace.time_s[after & bad_status]
         bad_after_plant = t_rec[(t_rec >= stop_s) & failsafe & later]
-        last_bad = max([stop_s] + [float(s[-1]) for s in (bad_after_ecu, bad_after_plant) if s.size])
+        bad = [float(s[-1]) for s in (bad_after_ecu, bad_after_plant) if s.size]
         end = min(float(t_rec[-1]), float(trace.time_s[-1]) if trace.time_s.size else float(t_rec[-1]))
-        if last_bad < end - 0.05:
-            t_recover = last_bad + 0.01 - stop_s
+        if not bad:
+            t_recover = 0.0  # clean from the fault's end on
+        elif max(bad) < end - 0.05:
+            t_recover = max(bad) + 0.01 - stop_s  # the first clean step after the last bad one
     severity = np.where(trace.state[in_fault] == EcuState.INIT, EcuState.FAILSAFE, trace.state[in_fault])
     worst = int(severity.max()) if severity.size else int(EcuState.ACTIVE)  # ACTIVE < DEGRADED < FAILSAFE
     cur = np.stack([np.asarray(record[f"damper_current_{c}"]) for c in ("fl", "fr", "rl", "rr")])
     record_outside = int(np.sum(np.any((cur < CURRENT_MIN_A - 1e-6) | (cur > CURRENT_MAX_A + 1e-6), axis=0)))
+    record_outside += int(record.metadata.get("node", {}).get("commands_outside_limits", 0))  # before the clip
     rms = _rms(np.asarray(record.window(start_s)["az_cog"]))
     ref_rms = _rms(np.asarray(reference.window(start_s)["az_cog"])) if reference is not None else math.nan
     return {

@@ -230,3 +230,49 @@ def test_frames_imitating_the_ecu_are_rejected_and_counted(tmp_path: Path) -> No
         assert not rig.cycle().faults & Fault.SPOOFED_FRAME  # per-cycle flags
     finally:
         rig.close()
+
+
+def test_a_lost_sync_frame_costs_no_cycle(tmp_path: Path) -> None:
+    rig = _Rig(tmp_path, "sup-lostsync")
+    try:
+        for _ in range(3):
+            assert rig.cycle() is not None
+        for name, values in INPUTS.items():  # a period whose sync is lost
+            fid, data = rig.tx.frame(name, values)
+            rig.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+        rig.tx.frame("RIG_STEP_SYNC", {"step": rig.step, "sim_time": rig.step / 100})  # sent, never received
+        rig.step += 1
+        out = rig.cycle()  # its first input frame runs the lost period's cycle; its sync (counter +2) its own
+        assert rig.node.stats.cycles == 5 and out is not None and out.state == EcuState.ACTIVE
+    finally:
+        rig.close()
+
+
+def test_without_sync_the_ecu_keeps_cycling_when_an_input_stops(tmp_path: Path) -> None:
+    rig = _Rig(tmp_path, "sup-selfpaced")
+    try:
+        def period(skip: tuple[str, ...] = ()) -> None:
+            for name, values in INPUTS.items():
+                if name not in skip:
+                    fid, data = rig.tx.frame(name, values)
+                    rig.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+
+        for _ in range(8):
+            period()
+        assert rig.node.stats.cycles == 6  # self-paced from the third complete set on
+        for _ in range(6):
+            period(skip=("PLANT_WHEEL_SPEEDS_R",))
+        assert rig.node.stats.cycles == 11  # the repeated frame paces the incomplete periods
+        assert rig.node.core.state == EcuState.DEGRADED
+    finally:
+        rig.close()
+
+
+def test_an_overrun_is_flagged_in_the_next_status(tmp_path: Path) -> None:
+    rig = _Rig(tmp_path, "sup-overrun")
+    try:
+        rig.node._cycle_budget_s = 0.0  # every cycle takes longer than that
+        rig.cycle()
+        assert rig.cycle().faults & Fault.OVERRUN and rig.node.stats.overruns == 2
+    finally:
+        rig.close()

@@ -138,3 +138,21 @@ def test_realtime_plant_goes_failsafe_on_invalid_commands_and_records_it(tmp_pat
     entered = int(np.argmax((flag == 1) & (np.arange(len(flag)) > 60)))
     first_bad = entered - 3  # three cycles of invalid commands, then the switch
     assert np.all(flag[60:entered] == 0) and np.all(events[entered:] == 1) and 90 <= first_bad <= 115
+
+
+def test_plant_ignores_extended_and_remote_look_alikes_and_counts_commands_outside_the_range() -> None:
+    plant_bus, other = _pair("lookalikes")
+    try:
+        plant = PlantNode(_sim(), plant_bus, CONTRACT)
+        tx = Transmitter(CONTRACT)
+        cmd = {"mode": 0, "current_fl": 1.8, "current_fr": 0.8, "current_rl": 0.8, "current_rr": 0.8, "step_echo": 0}
+        fid, data = tx.frame("ECU_DAMPER_CMD", cmd)
+        assert plant._command(can.Message(arbitration_id=fid, data=data, is_extended_id=True)) is None
+        assert plant._command(can.Message(arbitration_id=fid, is_remote_frame=True, is_extended_id=False)) is None
+        got = plant._command(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+        assert got is not None
+        plant._apply(got[0], got[1])
+        assert plant.stats.commands_outside_limits == 1
+    finally:
+        plant_bus.shutdown()
+        other.shutdown()
