@@ -41,6 +41,8 @@ class Fault(enum.IntFlag):
     """A frame with one of the ECU's own IDs that the ECU did not send (another node imitates it)."""
     UNKNOWN_ID = 1 << 11
     """A frame whose ID is not in the contract."""
+    SYNC_LOST = 1 << 12
+    """A period ran without the plant's step-sync frame (the bench's time base): an input repeated first."""
 
 
 class CommandMode(enum.IntEnum):

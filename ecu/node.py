@@ -105,6 +105,8 @@ class EcuNode:
         if decoded.name in self.fresh and self.stats.cycles > 0:
             # a second frame of an input before the period's sync (or complete set): that sync was lost,
             # or another input stopped; run the period's cycle now, so the monitors still tick
+            if self.sync_seen:
+                self.faults |= Fault.SYNC_LOST
             out = self.run_cycle(self.last_step + 1)
         self.signals.update(decoded.values)
         if decoded.name == SYNC_MESSAGE:

@@ -66,6 +66,8 @@ DEFAULT_FAULTS: tuple[CampaignFault, ...] = (
                   "accel_z stuck, frames intact"),
     CampaignFault("stuck-wheel-speed-fl", ("stuck-signal:PLANT_WHEEL_SPEEDS_F.wheel_speed_fl,start={start},"
                                            "stop={stop}",), "wheel_speed_fl stuck, frames intact"),
+    CampaignFault("drop-step-sync", ("drop:RIG_STEP_SYNC,start={start},stop={stop}",),
+                  "the bench's step-sync frames lost (the ECU paces itself on its inputs)"),
     CampaignFault("drop-damper-cmd", ("drop:ECU_DAMPER_CMD,start={start},stop={stop}",),
                   "damper commands lost on the way to the plant"),
     CampaignFault("flood-unknown", ("flood-unknown,rate=2000,start={start},stop={stop}",),

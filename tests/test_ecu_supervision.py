@@ -242,8 +242,12 @@ def test_a_lost_sync_frame_costs_no_cycle(tmp_path: Path) -> None:
             rig.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
         rig.tx.frame("RIG_STEP_SYNC", {"step": rig.step, "sim_time": rig.step / 100})  # sent, never received
         rig.step += 1
-        out = rig.cycle()  # its first input frame runs the lost period's cycle; its sync (counter +2) its own
+        fid, data = rig.tx.frame("PLANT_IMU_ACCEL", INPUTS["PLANT_IMU_ACCEL"])
+        lost = rig.node.handle(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+        assert lost is not None and lost.faults & Fault.SYNC_LOST  # the next period's first frame runs it
+        out = rig.cycle(skip=("PLANT_IMU_ACCEL",))  # and that period's sync (counter +2) its own
         assert rig.node.stats.cycles == 5 and out is not None and out.state == EcuState.ACTIVE
+        assert not out.faults & Fault.SYNC_LOST
     finally:
         rig.close()
 
