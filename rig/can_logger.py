@@ -27,6 +27,7 @@ writes the BLF trailer), so the file is complete when the process exits with cod
 
 from __future__ import annotations
 
+import copy
 import gzip
 import importlib.util
 import re
@@ -97,6 +98,29 @@ class CandumpWriter(can.Listener):
         self.file.close()
 
 
+class _ChannelSafeWriter(can.Listener):
+    """python-can's writer for ``.blf``/``.asc``/..., fed frames whose channel it can store.
+
+    BLF and ASC keep a small channel number that python-can takes from the trailing digits of the
+    bus channel's name; a name like the rig's ``virtual`` channels that ends in a long run of digits
+    (``log-...e664493``) would not fit the 16-bit field and fail the first write. Such frames are
+    written without a channel (the format's default channel), everything else unchanged.
+    """
+
+    def __init__(self, writer: can.Listener) -> None:
+        self.writer = writer
+
+    def on_message_received(self, msg: can.Message) -> None:
+        number = can.util.channel2int(msg.channel)
+        if msg.channel is not None and (number is None or not 0 <= number < 0xFFFF):
+            msg = copy.copy(msg)
+            msg.channel = None
+        self.writer.on_message_received(msg)
+
+    def stop(self) -> None:
+        self.writer.stop()
+
+
 def supported_extensions() -> list[str]:
     """File extensions this machine can write (``.mf4`` only with asammdf installed)."""
     exts = [e for e in MESSAGE_WRITERS if e != ".mf4" or importlib.util.find_spec("asammdf") is not None]
@@ -138,7 +162,7 @@ def open_writer(path: str | Path, device: str = DEFAULT_DEVICE) -> can.Listener:
         p.parent.mkdir(parents=True, exist_ok=True)
         if fmt == ".log":
             return CandumpWriter(p, device)
-        return can.Logger(p)
+        return _ChannelSafeWriter(can.Logger(p))
     except OSError as exc:
         raise CanLogError(f"cannot write {p}: {exc.strerror or exc}; choose a writable --out") from exc
 

@@ -151,9 +151,11 @@ def run_in_thread(cfg: BusConfig, out: Path, stop_after_s: float
     return ready, t, result
 
 
-@pytest.mark.parametrize("name", ["bus.log.gz", "bus.blf"])
-def test_in_process_stop_after(tmp_path: Path, name: str) -> None:
-    cfg = BusConfig("virtual", f"log-{uuid.uuid4().hex}")
+@pytest.mark.parametrize(("name", "channel_tail"), [("bus.log.gz", ""), ("bus.blf", ""), ("bus.blf", "e664493"),
+                                                   ("bus.asc", "9999999")])
+def test_in_process_stop_after(tmp_path: Path, name: str, channel_tail: str) -> None:
+    # a channel name ending in a long digit run does not fit BLF's 16-bit channel number
+    cfg = BusConfig("virtual", f"log-{uuid.uuid4().hex}-{channel_tail}")
     out = tmp_path / name
     ready, thread, result = run_in_thread(cfg, out, stop_after_s=0.5)
     assert ready.wait(5.0)
