@@ -1,0 +1,170 @@
+"""The typed, read-only records of the bus contract: signals, messages, the whole DBC.
+
+:mod:`dbc.contract` builds them from ``suspension.dbc`` and checks every rule; here they are only
+data with lookups and the raw/physical arithmetic every codec shares.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from .errors import UnknownMessageError
+
+__all__ = ["Contract", "MessageSpec", "SignalSpec"]
+
+#: The data ID of AUTOSAR E2E Profile 2 is one byte.
+_DATA_ID_MASK = 0xFF
+
+
+@dataclass(frozen=True)
+class SignalSpec:
+    """One payload signal as the DBC defines it.
+
+    Physical value = raw * ``scale`` + ``offset``, in ``unit`` (SI). ``minimum`` and
+    ``maximum`` are the DBC's physical limits; ``raw_min``/``raw_max`` are the same
+    limits on the integer raw grid, which encoding never leaves.
+    """
+
+    name: str
+    length: int
+    is_signed: bool
+    scale: float
+    offset: float
+    minimum: float
+    maximum: float
+    raw_min: int
+    raw_max: int
+    unit: str
+    comment: str
+    choices: tuple[tuple[int, str], ...] = ()
+    _steps_per_unit: float | None = field(init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        # Decimal scales (0.002, 1e-05) have integer inverses; dividing the raw integer by
+        # that inverse is correctly rounded, so raw 1023 decodes to exactly 2.046 rather
+        # than 1023 * 0.002 = 2.0460000000000003, and the DBC maximum is met exactly.
+        inv = 1.0 / self.scale
+        if abs(inv - round(inv)) < 1e-9 * inv:
+            object.__setattr__(self, "_steps_per_unit", float(round(inv)))
+
+    @property
+    def resolution(self) -> float:
+        """The smallest physical step of the signal (= ``scale``), in ``unit``."""
+        return abs(self.scale)
+
+    def physical(self, raw: int) -> float:
+        """Physical value (``unit``) of the raw integer ``raw``."""
+        if self._steps_per_unit is not None:
+            return raw / self._steps_per_unit + self.offset
+        return raw * self.scale + self.offset
+
+    def raw(self, value: float) -> int:
+        """Nearest raw integer to the physical ``value`` (not NaN), saturated to ``raw_min..raw_max``."""
+        x = min(max(float(value), self.minimum), self.maximum) - self.offset
+        r = round(x * self._steps_per_unit) if self._steps_per_unit is not None else round(x / self.scale)
+        return min(max(r, self.raw_min), self.raw_max)
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """One message of the contract; ``signals`` excludes the E2E ``crc`` and ``counter``."""
+
+    name: str
+    frame_id: int
+    length: int
+    sender: str
+    receivers: tuple[str, ...]
+    cycle_time_s: float
+    bench_only: bool
+    data_id_base: int
+    signals: tuple[SignalSpec, ...]
+    comment: str
+    counter_modulus: int
+    db_message: Any = field(repr=False, compare=False)
+    _by_name: Mapping[str, SignalSpec] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
+
+    @property
+    def signal_names(self) -> tuple[str, ...]:
+        """Payload signal names in start-bit order."""
+        return tuple(s.name for s in self.signals)
+
+    @property
+    def limits(self) -> dict[str, tuple[float, float, float]]:
+        """``{signal: (minimum, maximum, scale)}`` in physical units."""
+        return {s.name: (s.minimum, s.maximum, s.scale) for s in self.signals}
+
+    def signal(self, name: str) -> SignalSpec:
+        """The payload signal called ``name``; :class:`UnknownMessageError` if absent."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownMessageError(f"message {self.name} has no signal {name!r}") from None
+
+    def data_id(self, counter: int) -> int:
+        """The E2E Profile 2 data ID used with alive-counter value ``counter``."""
+        return (self.data_id_base + counter) & _DATA_ID_MASK
+
+
+@dataclass(frozen=True)
+class Contract:
+    """All messages of one DBC file, looked up by name or frame ID."""
+
+    path: Path
+    bitrate: int
+    nodes: tuple[str, ...]
+    messages: tuple[MessageSpec, ...]
+    database: Any = field(repr=False, compare=False)
+    _by_name: Mapping[str, MessageSpec] = field(init=False, repr=False, compare=False)
+    _by_id: Mapping[int, MessageSpec] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_by_name", MappingProxyType({m.name: m for m in self.messages}))
+        object.__setattr__(self, "_by_id", MappingProxyType({m.frame_id: m for m in self.messages}))
+
+    def __iter__(self) -> Iterator[MessageSpec]:
+        return iter(self.messages)
+
+    def __len__(self) -> int:
+        return len(self.messages)
+
+    def by_name(self, name: str) -> MessageSpec:
+        """The message called ``name``; :class:`UnknownMessageError` if the DBC lacks it."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownMessageError(f"{self.path.name}: no message named {name!r}") from None
+
+    def by_frame_id(self, frame_id: int) -> MessageSpec:
+        """The message with ``frame_id``; :class:`UnknownMessageError` if the DBC lacks it."""
+        try:
+            return self._by_id[frame_id]
+        except KeyError:
+            raise UnknownMessageError(f"{self.path.name}: no message with ID 0x{frame_id:03X}") from None
+
+    def find(self, frame_id: int) -> MessageSpec | None:
+        """The message with ``frame_id``, or None (for receivers facing unknown traffic)."""
+        return self._by_id.get(frame_id)
+
+    def messages_from(self, sender: str) -> tuple[MessageSpec, ...]:
+        """Messages the node ``sender`` transmits, in frame-ID order."""
+        return tuple(m for m in self.messages if m.sender == sender)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.messages)
+
+    @property
+    def frame_ids(self) -> tuple[int, ...]:
+        return tuple(m.frame_id for m in self.messages)
+
+    @property
+    def bench_only(self) -> tuple[MessageSpec, ...]:
+        """Messages that exist only on the test bench (sync and truth)."""
+        return tuple(m for m in self.messages if m.bench_only)
