@@ -58,8 +58,13 @@ class EcuCore:
         self.oracle = oracle
         self.heave = HeaveState()
         self.supervisor = Supervisor(supervisor)
-        self.signal_check = SignalPlausibility(self.required_signals, plausibility)
+        self._required = self.required_signals
+        self.signal_check = SignalPlausibility(self._required, plausibility)
         self.estimate_check = EstimatePlausibility(plausibility)
+        self._needs_zu = controller != "passive"  # every other law uses the unsprung velocity
+        self._body = frozenset(BODY_SIGNALS)
+        self._sensor_inputs = frozenset(sensor.input_names) if sensor is not None else frozenset()
+        self._oracle_inputs = frozenset(ORACLE_SIGNALS)
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)
 
@@ -98,14 +103,14 @@ class EcuCore:
 
     def cycle(self, signals: Mapping[str, float | None], faults: Fault = NO_FAULT) -> CycleOutput:
         """Compute one command from the latest usable signals (None = missing or invalid)."""
-        missing = {n for n in self.required_signals if signals.get(n) is None}
+        missing = {n for n in self._required if signals.get(n) is None}
         implausible = self.signal_check.check(signals)
         if implausible:
             faults |= Fault.PLAUSIBILITY
         if missing and not faults & (Fault.INPUT_TIMEOUT | Fault.MESSAGE_INVALID):
             faults |= Fault.INPUT_TIMEOUT  # in-process callers pass None for an input they lost
         unusable = missing | implausible
-        body_ok = not unusable & set(BODY_SIGNALS)
+        body_ok = not unusable & self._body
         estimates, valid = np.full(4, np.nan), np.zeros(4, dtype=bool)
         zs_dot = np.zeros(4)
         if body_ok:
@@ -116,7 +121,7 @@ class EcuCore:
             self.heave, self._prev = HeaveState(), None  # the integrator restarts when the IMU is back
         if self.sensor is None:
             faults |= Fault.MODEL_MISSING
-        elif not unusable & set(self.sensor.input_names):
+        elif not unusable & self._sensor_inputs:
             est = self.sensor.estimate(self.sensor.features(signals))
             estimates = est.zu_dot
             valid = self.estimate_check.check(est.zu_dot, est.valid)
@@ -126,12 +131,12 @@ class EcuCore:
         if self.sensor is not None and not np.all(valid):
             faults |= Fault.VS_INVALID
         if self.oracle:
-            oracle_ok = not unusable & set(ORACLE_SIGNALS)
+            oracle_ok = not unusable & self._oracle_inputs
             zu = np.array([float(signals[n]) if oracle_ok else np.nan for n in ORACLE_SIGNALS])  # type: ignore[arg-type]
             zu_valid = np.full(4, oracle_ok)
         else:
             zu, zu_valid = estimates, valid
-        needs_zu = self.controller_name != "passive"
+        needs_zu = self._needs_zu
         if not body_ok or (needs_zu and self.sensor is None and not self.oracle):
             candidate = EcuState.FAILSAFE
         elif not needs_zu or np.all(zu_valid):

@@ -71,8 +71,10 @@ class SignalPlausibility:
         self.cfg = cfg or PlausibilityConfig()
         self.names = names
         self._last: dict[str, float] = {}
+        self._limits = [(n, *self.cfg.ranges.get(n, (-np.inf, np.inf)), self.cfg.steps.get(n, np.inf)) for n in names]
         watched = [n for n in names if n in STUCK_PARTNERS and all(p in names for p in STUCK_PARTNERS[n])]
         self._hist = {n: deque(maxlen=self.cfg.stuck_cycles) for n in watched}
+        self._run = dict.fromkeys(watched, 0)  # cycles the present value has been exactly the same
         self.stuck: set[str] = set()
 
     def _span(self, name: str) -> float:
@@ -82,13 +84,11 @@ class SignalPlausibility:
     def check(self, signals: Mapping[str, float | None]) -> set[str]:
         """The names among ``self.names`` whose present value is implausible this cycle."""
         bad: set[str] = set()
-        for n in self.names:
+        for n, lo, hi, step in self._limits:
             v = signals.get(n)
             if v is None:
                 self._last.pop(n, None)  # a gap: the next value starts a new reference
                 continue
-            lo, hi = self.cfg.ranges.get(n, (-np.inf, np.inf))
-            step = self.cfg.steps.get(n, np.inf)
             last = self._last.get(n)
             if not lo <= v <= hi or (last is not None and abs(v - last) > step):
                 bad.add(n)
@@ -96,9 +96,11 @@ class SignalPlausibility:
                 continue
             self._last[n] = v
         for n, h in self._hist.items():
-            h.append(None if n in bad else signals.get(n))
-        self.stuck = {n for n in self._hist
-                      if self._span(n) == 0.0
+            v = None if n in bad else signals.get(n)
+            self._run[n] = 0 if v is None else (self._run[n] + 1 if h and h[-1] == v else 1)
+            h.append(v)
+        # a window's spans are only needed for a signal constant over the whole window (rare)
+        self.stuck = {n for n, run in self._run.items() if run >= self.cfg.stuck_cycles
                       and any(self._span(p) >= MOVING_SPAN.get(p, 0.0) for p in STUCK_PARTNERS[n])}
         return bad | self.stuck
 
