@@ -24,3 +24,20 @@ def read_toml(path: str | Path, error: type[Exception]) -> dict[str, Any]:
         raise error(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise error(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
+def read_toml_table(path: str | Path, name: str, error: type[Exception]) -> dict[str, Any]:
+    """The ``[name]`` table of a parameter file, or its top-level keys when it has no such table.
+
+    Keys outside a ``[name]`` table are an error (a typo must not be silently ignored), and so is
+    a ``name`` that is not a table.
+    """
+    doc = read_toml(path, error)
+    if name in doc:
+        others = sorted(set(doc) - {name})
+        if others:
+            raise error(f"{path}: unknown key(s) {', '.join(others)} outside the [{name}] table")
+    table = doc.get(name, doc)
+    if not isinstance(table, dict):
+        raise error(f"{path}: [{name}] must be a table of parameters")
+    return table

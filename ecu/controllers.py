@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dbc.user_files import read_toml
+from dbc.user_files import read_toml_table
 from ecu.calibration import EcuCalibration
 from ecu.damper_calibration import DamperCalibration
 from ecu.errors import ControllerError
@@ -67,14 +67,7 @@ def load_controller_params(path: str | None, controller: str | None = None) -> d
     """
     if not path:
         return {}
-    doc = read_toml(path, ControllerError)
-    if "controller" in doc:
-        others = sorted(set(doc) - {"controller"})
-        if others:
-            raise ControllerError(f"{path}: unknown key(s) {', '.join(others)} outside the [controller] table")
-    table = doc.get("controller", doc)
-    if not isinstance(table, dict):
-        raise ControllerError(f"{path}: [controller] must be a table of parameters")
+    table = read_toml_table(path, "controller", ControllerError)
     known = set(_LAWS[controller][1]) if controller in _LAWS else {k for law in _LAWS.values() for k in law[1]}
     unknown = sorted(set(table) - known)
     if unknown:

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from dbc.user_files import read_toml
+from dbc.user_files import read_toml_table
 from plant.damper import DamperMap
 from plant.errors import ParameterError
 
@@ -195,14 +195,7 @@ def load_vehicle_params(path: str | Path) -> VehicleParams:
     not silently fall back to a default).
     """
     path = Path(path)
-    doc = read_toml(path, ParameterError)
-    if "vehicle" in doc:
-        others = sorted(set(doc) - {"vehicle"})
-        if others:
-            raise ParameterError(f"{path}: unknown key(s) {', '.join(others)} outside the [vehicle] table")
-    table = doc.get("vehicle", doc)
-    if not isinstance(table, dict):
-        raise ParameterError(f"{path}: [vehicle] must be a table")
+    table = read_toml_table(path, "vehicle", ParameterError)
     known = {f.name for f in fields(VehicleParams)}
     unknown = sorted(set(table) - known)
     if unknown:
