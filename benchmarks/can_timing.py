@@ -27,11 +27,11 @@ from ecu.core import EcuCore
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
 from plant.can_node import PlantNode
-from plant.roads import make_road
+from plant.roads.registry import make_road
 from plant.scenario import Scenario
 from plant.sim_result import read_parquet
 from plant.simulator import Simulator
-from rig.bench_run import BenchOptions, run_bench
+from rig.bench.run import BenchOptions, run_bench
 from tests.onnx_factory import wheel_speed_model
 
 RT_PRIORITY = 0

@@ -10,10 +10,10 @@ from __future__ import annotations
 import statistics
 import time
 
-from plant.roads import make_road
+from plant.roads.registry import make_road
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
-from rig.thesis_matrix import ROAD_LENGTH_M, thesis_matrix
+from rig.comfort.matrix import ROAD_LENGTH_M, thesis_matrix
 
 
 def main() -> None:

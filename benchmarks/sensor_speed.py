@@ -20,8 +20,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from ecu.virtual_sensor import VirtualSensor
-from rig.cli_sensor import SHIPPED_MODELS
-from rig.dataset import DatasetSpec, build_dataset, write_dataset
+from rig.cli.sensor import SHIPPED_MODELS
+from rig.sensor.dataset import DatasetSpec, build_dataset, write_dataset
 
 
 def latency(model: Path = SHIPPED_MODELS, n: int = 20000) -> None:
@@ -41,8 +41,8 @@ def latency(model: Path = SHIPPED_MODELS, n: int = 20000) -> None:
 
 
 def training() -> None:
-    from rig.dataset import load_dataset
-    from rig.sensor_pipeline import train_corner_models
+    from rig.sensor.dataset import load_dataset
+    from rig.sensor.pipeline import train_corner_models
 
     with tempfile.TemporaryDirectory() as d:
         spec = DatasetSpec()

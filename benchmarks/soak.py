@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
-import re
 import signal
 import sys
 import tempfile
@@ -41,19 +39,19 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from soak_report import PROCESSES, analyse_log, logged_cycles, report
+from soak_report import PROCESSES, SoakOptions, analyse_log, logged_cycles, report
 
+from common.stop import StopFlag
+from common.summary import SUMMARY_FLAG, read_summary
 from dbc.contract import load_contract
-from dbc.stop_signal import StopFlag
-from rig.launcher import Bench, Child, LaunchError
-from rig.log_decode import LogError
+from rig.bench.decode import LogError
+from rig.bench.launcher import Bench, Child, LaunchError
 
 READY_TIMEOUT_S = 120.0  # a long road takes a while to build
 GRACE_S = 60.0  # the plant writes its record after SIGTERM
 WARMUP_S = 30.0
 WARMUP_FRACTION = 0.1
 PROGRESS_S = 60.0
-_URL_RE = re.compile(r"(ws://\S+)")
 
 
 class SoakError(Exception):
@@ -114,63 +112,47 @@ class RssLog:
 
 
 # ------------------------------------------------------------------ bench
-@dataclass(frozen=True)
-class SoakOptions:
-    duration_s: float
-    rate_hz: float
-    road: str
-    speed_kmh: float
-    controller: str
-    model: str | None
-    rt_priority: int
-    sample_s: float
-    record: bool
-
-
 def _bus(url: str) -> list[str]:
     return ["--interface", "remote", "--channel", url]
 
 
-def _start(bench: Bench, name: str, args: list[str]) -> Child:
-    """Start a child with SIGINT blocked (the mask is inherited), so the terminal's Ctrl-C reaches only
-    this script, which then stops the children in order (plant, ECU, logger, hub) and the log stays whole."""
+@contextlib.contextmanager
+def _sigint_blocked():
+    """Children started inside inherit a blocked SIGINT, so the terminal's Ctrl-C reaches only this
+    script, which then stops the children in order (plant, ECU, logger, hub) and the log stays whole."""
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
-        return bench.start(name, args)
+        yield
     finally:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
+def _start(bench: Bench, name: str, args: list[str]) -> Child:
+    with _sigint_blocked():
+        return bench.start(name, args)
+
+
 def start_processes(bench: Bench, opt: SoakOptions, out: Path) -> dict[str, Child]:
     """Hub -> logger -> ECU -> plant, each ready before the next, called as ``rig run`` calls them."""
-    hub = _start(bench, "hub", ["-m", "rig.hub", "--host", "127.0.0.1", "--port", "0"])
-    match = _URL_RE.search(hub.wait_ready("hub listening on", READY_TIMEOUT_S))
-    if match is None:
-        raise LaunchError("the hub did not say where it listens")
-    url = match.group(1)
-    logger = _start(bench, "logger", ["-m", "rig.can_logger", *_bus(url), "--out", str(out / "bus.log")])
+    with _sigint_blocked():
+        url = bench.start_hub()
+    hub = bench.children[-1]
+    logger = _start(bench, "logger", ["-m", "rig.bench.logger", *_bus(url), "--out", str(out / "bus.log")])
     logger.wait_ready("logger ready", READY_TIMEOUT_S)
-    ecu_args = ["-m", "ecu", "run", "--controller", opt.controller, "--rate", str(opt.rate_hz), *_bus(url)]
+    ecu_args = ["-m", "ecu", "run", "--controller", opt.controller, "--rate", str(opt.rate_hz), *_bus(url),
+                SUMMARY_FLAG, str(out / "ecu-summary.json")]
     if opt.model:
         ecu_args += ["--model", opt.model]
     ecu = _start(bench, "ecu", ecu_args)
     ecu.wait_ready("READY", READY_TIMEOUT_S)
     plant_args = ["-m", "plant", "run", "--road", opt.road, "--speed", str(opt.speed_kmh), "--mode", "realtime",
-                  "--rate", str(opt.rate_hz), "--duration", str(opt.duration_s), *_bus(url)]
+                  "--rate", str(opt.rate_hz), "--duration", str(opt.duration_s), *_bus(url),
+                  SUMMARY_FLAG, str(out / "plant-summary.json")]
     if opt.record:
         plant_args += ["--record", str(out / "plant.parquet")]
     plant = _start(bench, "plant", plant_args)
     plant.wait_ready("READY", READY_TIMEOUT_S)
     return {"hub": hub, "logger": logger, "ecu": ecu, "plant": plant}
-
-
-def summary_of(child: Child, prefix: str) -> dict[str, float] | None:
-    """The JSON summary line a node prints on stderr at exit (``plant {...}``, ``ecu {...}``)."""
-    for line in reversed(child.stderr_tail):
-        if line.startswith(prefix + " {"):
-            with contextlib.suppress(json.JSONDecodeError):
-                return json.loads(line[len(prefix) + 1:])
-    return None
 
 
 def last_error(child: Child) -> str:
@@ -225,8 +207,8 @@ def run_soak(opt: SoakOptions, out: Path, stop: StopFlag) -> dict:
             name = next(n for n in PROCESSES if n in bad)
             failed = f"{name} exited with code {bad[name]}: {last_error(children[name])}"
     return {"codes": codes, "failed": failed, "interrupted": interrupted, "run_s": run_s, "rss": rss,
-            "warmup_s": warmup_s, "plant": summary_of(children["plant"], "plant"),
-            "ecu": summary_of(children["ecu"], "ecu")}
+            "warmup_s": warmup_s, "plant": read_summary(out / "plant-summary.json"),
+            "ecu": read_summary(out / "ecu-summary.json")}
 
 
 def main() -> int:

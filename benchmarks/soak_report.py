@@ -11,21 +11,32 @@ import json
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from dbc.codec import Validity, decode
 from dbc.contract import Contract
-from rig.launcher import rt_priority_allowed
-from rig.log_decode import read_log
-
-if TYPE_CHECKING:
-    from soak import SoakOptions
+from rig.bench.decode import read_log
+from rig.bench.launcher import rt_priority_allowed
 
 SYNC = "RIG_STEP_SYNC"
 COMMAND = "ECU_DAMPER_CMD"
 RSS_GROWTH_LIMIT_MB = 10.0
 PROCESSES = ("hub", "logger", "ecu", "plant")
 _GAPS = Validity.COUNTER_SKIPPED | Validity.COUNTER_REPEATED
+
+
+@dataclass(frozen=True)
+class SoakOptions:
+    """What one soak run does: how long, how fast, which scenario and ECU, how often memory is sampled."""
+
+    duration_s: float
+    rate_hz: float
+    road: str
+    speed_kmh: float
+    controller: str
+    model: str | None
+    rt_priority: int
+    sample_s: float
+    record: bool
 
 
 # ------------------------------------------------------------------ log

@@ -22,7 +22,8 @@ import argparse
 import sys
 from collections.abc import Iterable, Sequence
 
-from .cli_support import OneLineArgumentParser, positive_float, run_cli
+from common.cli import OneLineArgumentParser, positive_float, run_cli
+
 from .contract import Contract, MessageSpec, default_contract, load_contract
 from .errors import DbcError
 

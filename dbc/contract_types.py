@@ -123,10 +123,16 @@ class Contract:
     database: Any = field(repr=False, compare=False)
     _by_name: Mapping[str, MessageSpec] = field(init=False, repr=False, compare=False)
     _by_id: Mapping[int, MessageSpec] = field(init=False, repr=False, compare=False)
+    _by_signal: Mapping[str, SignalSpec] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_name", MappingProxyType({m.name: m for m in self.messages}))
         object.__setattr__(self, "_by_id", MappingProxyType({m.frame_id: m for m in self.messages}))
+        signals: dict[str, SignalSpec] = {}
+        for m in self.messages:  # the first message that carries a name defines it (E2E fields are in all)
+            for s in m.signals:
+                signals.setdefault(s.name, s)
+        object.__setattr__(self, "_by_signal", MappingProxyType(signals))
 
     def __iter__(self) -> Iterator[MessageSpec]:
         return iter(self.messages)
@@ -155,6 +161,27 @@ class Contract:
     def messages_from(self, sender: str) -> tuple[MessageSpec, ...]:
         """Messages the node ``sender`` transmits, in frame-ID order."""
         return tuple(m for m in self.messages if m.sender == sender)
+
+    def signal(self, name: str) -> SignalSpec:
+        """The payload signal called ``name`` in whichever message carries it; UnknownMessageError if none."""
+        try:
+            return self._by_signal[name]
+        except KeyError:
+            raise UnknownMessageError(f"{self.path.name}: no message carries a signal {name!r}") from None
+
+    @property
+    def signal_names(self) -> frozenset[str]:
+        """Every payload signal name of every message."""
+        return frozenset(self._by_signal)
+
+    def unit(self, name: str) -> str:
+        """The DBC unit of signal ``name`` ('' for counts and flags)."""
+        return self.signal(name).unit
+
+    @property
+    def cycle_rate_hz(self) -> float:
+        """The rate of the fastest cyclic message (1 / GenMsgCycleTime): the bus's control and output rate."""
+        return 1.0 / min(m.cycle_time_s for m in self.messages)
 
     @property
     def names(self) -> tuple[str, ...]:

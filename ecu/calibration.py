@@ -10,8 +10,9 @@ passive-equivalent current 0.815 A), entered here as an ECU calibrator would.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
+from dbc.contract import default_contract
 from ecu.errors import ControllerError
 
 
@@ -32,7 +33,8 @@ class EcuCalibration:
     heave_leak_time_s: float = 2.0
     """Time constant of the leaky integrator from vertical acceleration to heave velocity: long enough to
     pass the 1-1.5 Hz body modes, short enough that an accelerometer bias cannot wind it up."""
-    cycle_s: float = 0.01
+    cycle_s: float = field(default_factory=lambda: 1.0 / default_contract().cycle_rate_hz)
+    """Control period [s]; default: the DBC's cycle time (GenMsgCycleTime)."""
     current_rate_limit_a_per_s: float = 60.0
     """Largest change of a commanded current per second: 0.6 A per 10 ms cycle, about what the 10 ms valve
     can follow; it keeps a switching law from commanding steps the coil driver would only smear."""

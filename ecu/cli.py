@@ -12,22 +12,20 @@ import json
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
-from pathlib import Path
 
-from dbc.bus_config import BusConfigError, add_bus_arguments, bus_config_from_args, open_bus
-from dbc.cli_support import OneLineArgumentParser, positive_float, run_cli
-from dbc.contract import load_contract
+from common.cli import OneLineArgumentParser, positive_float, run_cli
+from common.stop import StopFlag
+from common.summary import add_summary_argument, write_summary
+from dbc.bus.config import BusConfigError, add_bus_arguments, bus_config_from_args, open_bus
+from dbc.contract import default_contract, load_contract
 from dbc.errors import DbcError
-from dbc.stop_signal import StopFlag
 from ecu.calibration import EcuCalibration
-from ecu.contract import INPUT_UNITS, VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
+from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import controller_names, describe, load_controller_params
 from ecu.core import EcuCore
 from ecu.errors import EcuError
 from ecu.node import EcuNode
-from ecu.virtual_sensor import VirtualSensor
-
-SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "thesis-mlp"
+from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -46,8 +44,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         stop.ignore_further()
         bus.shutdown()
-        stats = dict(node.stats.__dict__)
-        stats["cycle_time_max_us"] = round(stats.pop("cycle_time_max_s") * 1e6, 1)
+        stats = node.stats.summary()
+        write_summary(args.summary_json, stats)
         print("ecu " + json.dumps(stats), file=sys.stderr, flush=True)
     return 0
 
@@ -60,8 +58,9 @@ def _cmd_controllers(_args: argparse.Namespace) -> int:
 
 def _cmd_inputs(_args: argparse.Namespace) -> int:
     print("virtual-sensor inputs (ONNX input order):")
+    units = input_units()
     for i, name in enumerate(VIRTUAL_SENSOR_INPUTS):
-        print(f"  {i:2d}  {name:18s} [{INPUT_UNITS[name]}]")
+        print(f"  {i:2d}  {name:18s} [{units[name]}]")
     print("outputs: " + ", ".join(VIRTUAL_SENSOR_TARGETS) + " [m/s]")
     return 0
 
@@ -85,7 +84,9 @@ def _main(argv: Sequence[str] | None) -> int:
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
     run.add_argument("--oracle", action="store_true",
                      help="use the plant's bench-only truth of the unsprung velocities instead of the sensor")
-    run.add_argument("--rate", type=positive_float, default=100.0, help="control rate [Hz] (default 100)")
+    run.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,
+                     help="control rate [Hz] (default: the DBC's cycle rate, %(default)g)")
+    add_summary_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=_cmd_run)
     sub.add_parser("controllers", help="list the control laws").set_defaults(func=_cmd_controllers)

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dbc.user_files import read_toml_table
+from common.toml_files import read_toml_table
 from ecu.calibration import EcuCalibration
 from ecu.damper_calibration import DamperCalibration
 from ecu.errors import ControllerError

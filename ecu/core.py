@@ -23,8 +23,8 @@ import numpy as np
 from ecu.body_velocity import HeaveState, corner_body_velocity, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
-from ecu.faults import NO_FAULT, CommandMode, EcuState, Fault
 from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
+from ecu.status_flags import NO_FAULT, CommandMode, EcuState, Fault
 from ecu.supervisor import Supervisor, SupervisorConfig
 from ecu.virtual_sensor import VirtualSensor
 

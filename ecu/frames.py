@@ -1,36 +1,46 @@
-"""Frames from state on the ECU side (pure): the values of its three messages for one cycle."""
+"""Frames from state on the ECU side (pure): the values of its three messages for one cycle.
+
+Every limit comes from the message's DBC record: estimates saturate to their signal range, the
+step echo wraps like its field, counters saturate at their field's maximum. Nothing here restates a
+range: a DBC with wider fields changes what goes on the bus without a change in this file.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from dbc.contract import MessageSpec
+from dbc.vocabulary import CORNERS
 from ecu.core import CycleOutput
 
-CORNERS = ("fl", "fr", "rl", "rr")
-ESTIMATE_LIMIT_MPS = 4.0  # the DBC's est_zu_dot_* range (12 bit, 2 mm/s)
 
-
-def command_values(out: CycleOutput, step: int) -> dict[str, float]:
-    """ECU_DAMPER_CMD: mode, four currents, the step it answers (mod 256)."""
-    cmd = {"mode": float(int(out.mode)), "step_echo": float(step % 256)}
+def command_values(out: CycleOutput, step: int, spec: MessageSpec) -> dict[str, float]:
+    """ECU_DAMPER_CMD: mode, four currents, the step it answers (wrapped like the ``step_echo`` field)."""
+    echo_span = int(spec.signal("step_echo").maximum) + 1
+    cmd = {"mode": float(int(out.mode)), "step_echo": float(step % echo_span)}
     for c, i in zip(CORNERS, out.currents_a, strict=True):
         cmd[f"current_{c}"] = float(i)
     return cmd
 
 
-def estimate_values(out: CycleOutput) -> dict[str, float]:
-    """ECU_VS_ESTIMATES: the virtual sensor's four velocities and their validity."""
+def estimate_values(out: CycleOutput, spec: MessageSpec) -> dict[str, float]:
+    """ECU_VS_ESTIMATES: the virtual sensor's four velocities (saturated to the DBC range) and their validity."""
     est = {}
     for c, v, ok in zip(CORNERS, out.estimates_mps, out.estimates_valid, strict=True):
+        sig = spec.signal(f"est_zu_dot_{c}")
         est[f"vs_valid_{c}"] = float(bool(ok))
-        est[f"est_zu_dot_{c}"] = float(np.clip(v, -ESTIMATE_LIMIT_MPS, ESTIMATE_LIMIT_MPS)) if ok else 0.0
+        est[sig.name] = float(np.clip(v, sig.minimum, sig.maximum)) if ok else 0.0
     return est
 
 
-def status_values(out: CycleOutput, cycle_time_s: float, rx_invalid: int, overruns: int) -> dict[str, float]:
-    """ECU_STATUS: state, fault flags, the cycle's compute time [us] and saturating counters."""
+def status_values(out: CycleOutput, cycle_time_s: float, rx_invalid: int, overruns: int,
+                  spec: MessageSpec) -> dict[str, float]:
+    """ECU_STATUS: state, fault flags, the cycle's compute time [us] and counters, each saturating at its field."""
+    def top(name: str) -> float:
+        return spec.signal(name).maximum
+
     return {
-        "state": float(int(out.state)), "fault_flags": float(int(out.faults) & 0xFFFF),
-        "cycle_time_max": float(min(round(cycle_time_s * 1e6), 65535)),
-        "rx_invalid": float(min(rx_invalid, 255)), "overruns": float(min(overruns, 255)),
+        "state": float(int(out.state)), "fault_flags": float(int(out.faults) & int(top("fault_flags"))),
+        "cycle_time_max": float(min(round(cycle_time_s * 1e6), top("cycle_time_max"))),
+        "rx_invalid": float(min(rx_invalid, top("rx_invalid"))), "overruns": float(min(overruns, top("overruns"))),
     }

@@ -25,7 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dbc.codec import MAX_COUNTER_DELTA, Decoded, Validity, usable
-from ecu.faults import Fault
+from ecu.status_flags import Fault
 
 _FAULT_OF = {Validity.BAD_CRC: Fault.CRC, Validity.COUNTER_REPEATED: Fault.COUNTER,
              Validity.COUNTER_SKIPPED: Fault.COUNTER, Validity.BAD_LENGTH: Fault.LENGTH,

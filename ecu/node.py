@@ -50,7 +50,11 @@ class EcuStats:
     state_cycles: dict[str, int] = field(default_factory=dict)
 
     def summary(self) -> dict[str, object]:
-        return dict(self.__dict__)
+        """Counters as integers, the longest cycle in microseconds (what ``--summary-json`` writes)."""
+        out = {k: v for k, v in self.__dict__.items() if k != "cycle_time_max_s"}
+        out["state_cycles"] = dict(self.state_cycles)
+        out["cycle_time_max_us"] = round(self.cycle_time_max_s * 1e6, 1)
+        return out
 
 
 class EcuNode:
@@ -64,6 +68,7 @@ class EcuNode:
         self.tx = Transmitter(contract)
         self.rx = Receiver(contract)
         self.own_ids = {m.frame_id for m in contract.messages_from("ECU")}
+        self._specs = {m.name: m for m in contract.messages_from("ECU")}
         self.signals: dict[str, float | None] = {}
         self.required = set(core.required_signals)
         self.input_messages = {m.name for m in contract if m.frame_id not in self.own_ids
@@ -146,9 +151,10 @@ class EcuNode:
         self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
 
     def _send_outputs(self, out: CycleOutput, step: int, elapsed_s: float) -> None:
-        self._send("ECU_DAMPER_CMD", command_values(out, step))
-        self._send("ECU_VS_ESTIMATES", estimate_values(out))
-        self._send("ECU_STATUS", status_values(out, elapsed_s, self.stats.invalid_frames, self.stats.overruns))
+        self._send("ECU_DAMPER_CMD", command_values(out, step, self._specs["ECU_DAMPER_CMD"]))
+        self._send("ECU_VS_ESTIMATES", estimate_values(out, self._specs["ECU_VS_ESTIMATES"]))
+        self._send("ECU_STATUS", status_values(out, elapsed_s, self.stats.invalid_frames, self.stats.overruns,
+                                               self._specs["ECU_STATUS"]))
 
     def serve(self, should_stop=lambda: False, poll_s: float = 0.1) -> None:
         """Receive until ``should_stop()``; every frame goes through :meth:`handle`."""

@@ -25,19 +25,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dbc.vocabulary import CORNERS
+
 PLAUSIBLE_RANGE: dict[str, tuple[float, float]] = {
     "accel_z": (-20.0, 20.0), "accel_x": (-15.0, 15.0), "accel_y": (-15.0, 15.0),
     "roll_rate": (-1.5, 1.5), "pitch_rate": (-1.5, 1.5), "yaw_rate": (-2.0, 2.0),
     "roll_angle": (-0.25, 0.25), "pitch_angle": (-0.25, 0.25),
     "steer_wheel_angle": (-12.0, 12.0), "steer_wheel_rate": (-20.0, 20.0),
-    **{f"wheel_speed_{c}": (-5.0, 160.0) for c in ("fl", "fr", "rl", "rr")},
+    **{f"wheel_speed_{c}": (-5.0, 160.0) for c in CORNERS},
 }
 """Physical bounds per signal (SI units); outside them a value is implausible."""
 
 MAX_STEP_PER_CYCLE: dict[str, float] = {
     "accel_z": 15.0, "roll_rate": 0.5, "pitch_rate": 0.5, "yaw_rate": 0.3,
     "roll_angle": 0.05, "pitch_angle": 0.05, "steer_wheel_angle": 1.0, "steer_wheel_rate": 10.0,
-    **{f"wheel_speed_{c}": 25.0 for c in ("fl", "fr", "rl", "rr")},
+    **{f"wheel_speed_{c}": 25.0 for c in CORNERS},
 }
 """Largest plausible change between two consecutive cycles (10 ms)."""
 
@@ -47,7 +49,7 @@ STUCK_PARTNERS: dict[str, tuple[str, ...]] = {
     "wheel_speed_rl": ("wheel_speed_rr",), "wheel_speed_rr": ("wheel_speed_rl",),
 }
 MOVING_SPAN: dict[str, float] = {"accel_z": 0.05, "pitch_rate": 0.005, **{f"wheel_speed_{c}": 0.05
-                                                                         for c in ("fl", "fr", "rl", "rr")}}
+                                                                         for c in CORNERS}}
 """How far a partner must move within the window for a constant signal to count as stuck."""
 
 

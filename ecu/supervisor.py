@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ecu.faults import EcuState
+from ecu.status_flags import EcuState
 
 _RANK = {EcuState.FAILSAFE: 0, EcuState.DEGRADED: 1, EcuState.ACTIVE: 2}
 

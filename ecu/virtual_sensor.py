@@ -27,10 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
+from dbc.vocabulary import CORNERS
 from ecu.contract import VIRTUAL_SENSOR_INPUTS
 from ecu.errors import ModelError
 
-CORNER_SUFFIXES = ("fl", "fr", "rl", "rr")
+#: Where the shipped models live, one folder each (``ecu/models/<name>/``).
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+#: The model ``ecu run`` loads by default.
+SHIPPED_MODEL = MODELS_DIR / "thesis-mlp"
+
 
 
 @dataclass(frozen=True)
@@ -142,7 +147,7 @@ class VirtualSensor:
         path = Path(path)
         if path.is_dir():
             files = []
-            for suffix in CORNER_SUFFIXES:
+            for suffix in CORNERS:
                 found = sorted(path.glob(f"*{suffix}.onnx"))
                 if len(found) != 1:
                     raise ModelError(f"{path}: expected exactly one '*{suffix}.onnx' per corner, found {len(found)}")

@@ -8,18 +8,19 @@ position or a scale: those live in the DBC.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from dbc.codec import clamp
-from dbc.contract import Contract, MessageSpec
+from dbc.contract import Contract, MessageSpec, SignalSpec
+from dbc.vocabulary import per_corner
 from plant.layout import CH
 
 SYNC_MESSAGE = "RIG_STEP_SYNC"
 COMMAND_MESSAGE = "ECU_DAMPER_CMD"
-CURRENT_SIGNALS = ("current_fl", "current_fr", "current_rl", "current_rr")
+CURRENT_SIGNALS = per_corner("current")
 FAILSAFE_MODES = (1, 2)  # ECU_DAMPER_CMD.mode: failsafe, passive_equivalent
 
 
@@ -39,21 +40,25 @@ def plant_messages(contract: Contract, include_bench: bool = True) -> list[Messa
     return sorted(specs, key=lambda m: (m.name == SYNC_MESSAGE, m.bench_only, m.frame_id))
 
 
+#: Signals the node fills from its own bookkeeping, not from a channel; limits are the field's (DBC).
+_BENCH_SIGNALS: dict[str, Callable[[NodeFlags, SignalSpec], float]] = {
+    "step": lambda f, _sig: float(f.step),
+    "sim_time": lambda f, sig: float(f.sim_time_s % sig.maximum),  # wraps like its field
+    "damper_failsafe": lambda f, _sig: float(f.damper_failsafe),
+    "failsafe_events": lambda f, sig: float(min(f.failsafe_events, sig.maximum)),  # saturates like its field
+}
+
+
 def message_values(spec: MessageSpec, row: np.ndarray, flags: NodeFlags) -> tuple[dict[str, float], int]:
     """Physical values of one message from an output row, saturated to the DBC ranges.
 
     Returns the values and how many of them had to be saturated (a sensor at its
     full-scale limit, as a real one would be).
     """
-    special = {
-        "step": float(flags.step),
-        "sim_time": float(flags.sim_time_s % 655.35),
-        "damper_failsafe": float(flags.damper_failsafe),
-        "failsafe_events": float(min(flags.failsafe_events, 255)),
-    }
     values = {}
     for name in spec.signal_names:
-        values[name] = special[name] if name in special else float(row[CH[name]])
+        bench = _BENCH_SIGNALS.get(name)
+        values[name] = bench(flags, spec.signal(name)) if bench else float(row[CH[name]])
     return clamp(spec, values)
 
 

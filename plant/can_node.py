@@ -14,7 +14,7 @@ Two timing modes (DESIGN.md):
   (no usable command) and how many events there were so far. Commands outside
   the damper's current range are counted (the damper clips them).
 
-A lock-step run whose bus reconnected (a :class:`dbc.reconnecting_bus.ReconnectingBus`
+A lock-step run whose bus reconnected (a :class:`dbc.bus.reconnecting.ReconnectingBus`
 after the hub came back) publishes the waiting step again, every 0.5 s until the ECU answers:
 its frames were lost, and the ECU may rejoin later than the plant. A run without a reconnect
 never resends, so it stays deterministic.
@@ -66,9 +66,10 @@ class NodeStats:
     wall_time_s: float = 0.0
     latencies_s: list[float] = field(default_factory=list)
 
-    def summary(self) -> dict[str, float]:
+    def summary(self) -> dict[str, int | float]:
+        """Counters as integers, times and latencies as floats (what ``--summary-json`` writes)."""
         lat = np.array(self.latencies_s) * 1e6
-        out: dict[str, float] = {k: float(v) for k, v in self.__dict__.items() if k != "latencies_s"}
+        out: dict[str, int | float] = {k: v for k, v in self.__dict__.items() if k != "latencies_s"}
         if lat.size:
             out.update(latency_p50_us=float(np.percentile(lat, 50)), latency_p99_us=float(np.percentile(lat, 99)))
         return out
@@ -85,6 +86,8 @@ class PlantNode:
         self.messages = plant_messages(contract)
         self.own_ids = {m.frame_id for m in self.messages}
         self.command_id = contract.by_name(COMMAND_MESSAGE).frame_id
+        #: The command echoes the step modulo its ``step_echo`` field's span (the DBC's range + 1).
+        self.echo_span = int(contract.by_name(COMMAND_MESSAGE).signal("step_echo").maximum) + 1
         self.tx = Transmitter(contract)
         self.rx = Receiver(contract)
         self.answer_timeout_s = answer_timeout_s
@@ -175,7 +178,7 @@ class PlantNode:
                                       "is the ECU running on the same bus?")
                 msg = self.bus.recv(timeout=remaining)
                 cmd = self._command(msg) if msg is not None else None
-                if cmd is not None and cmd[2] == k % 256:
+                if cmd is not None and cmd[2] == k % self.echo_span:
                     self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
                     self._apply(cmd[0], cmd[1])
                     break
@@ -210,7 +213,7 @@ class PlantNode:
                 cmd = self._command(msg)
                 if cmd is not None:
                     got = cmd
-                    if cmd[2] == k % 256:
+                    if cmd[2] == k % self.echo_span:
                         self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
             if got is not None:
                 missing = 0

@@ -15,14 +15,16 @@ import sys
 from collections.abc import Sequence
 from dataclasses import fields
 
-from dbc.bus_config import BusConfigError
-from dbc.cli_support import OneLineArgumentParser, positive_float, run_cli
+from common.cli import OneLineArgumentParser, positive_float, run_cli
+from dbc.bus.config import BusConfigError
+from dbc.contract import default_contract
 from dbc.errors import DbcError
+from dbc.vocabulary import CORNERS
 from plant.can_node import NodeFailure
 from plant.cli_run import add_run_parser
 from plant.driver import Steering, load_steering_csv
 from plant.errors import PlantError
-from plant.roads import ROAD_NAMES, make_road, road_length_for
+from plant.roads.registry import ROAD_NAMES, make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.scenario_file import ScenarioFile, load_scenario_file
 from plant.simulator import Simulator
@@ -110,7 +112,7 @@ def _print_summary(summary: dict[str, float], road_name: str, spec: ScenarioFile
           f"max {summary['az_cog_max_mps2']:.2f}")
     print(f"  speed    mean {summary['mean_speed_kmh']:.2f} km/h")
     print("  corner   mean load [N]   load variation   peak travel [mm]   airborne")
-    for c in ("fl", "fr", "rl", "rr"):
+    for c in CORNERS:
         print(f"  {c.upper():6s}   {summary[f'tyre_force_mean_{c}_n']:13.0f}   "
               f"{summary[f'tyre_load_variation_{c}']:14.3f}   {1000 * summary[f'susp_travel_peak_{c}_m']:16.1f}   "
               f"{100 * summary[f'airborne_fraction_{c}']:7.1f} %")
@@ -124,7 +126,7 @@ def _cmd_roads_list(_args: argparse.Namespace) -> int:
 
 
 def _cmd_roads_export(args: argparse.Namespace) -> int:
-    from plant.roads_crg import write_crg
+    from plant.roads.crg import write_crg
     road = make_road(args.road, length_m=args.length, seed=args.seed)
     write_crg(road, args.out)
     print(f"wrote {args.out}: {road.name}, {road.length_m:.1f} m x {road.dy_m * (road.ny - 1):.2f} m, "
@@ -133,7 +135,7 @@ def _cmd_roads_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_roads_plot(args: argparse.Namespace) -> int:
-    from plant.roads_plot import plot_height_map
+    from plant.roads.plot import plot_height_map
     road = make_road(args.road, length_m=args.length, seed=args.seed)
     x_range = (args.x_from, args.x_to) if args.x_from is not None and args.x_to is not None else None
     if x_range is not None and not x_range[0] < x_range[1]:
@@ -185,7 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="passive = Table 2.1 linear damping (default); semi-active = current-controlled map")
     sim.add_argument("--current", type=positive_float, default=None,
                      help="semi-active: constant valve current [A] (default: fail-safe, passive-equivalent)")
-    sim.add_argument("--rate", type=positive_float, default=100.0, help="sensor output rate [Hz] (default 100)")
+    sim.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,
+                     help="sensor output rate [Hz] (default: the DBC's cycle rate, %(default)g)")
     sim.add_argument("--seed", type=_seed, default=None, help="seed of random roads (fatigue, iso8608-*)")
     sim.add_argument("--plot", help="also write a time plot (PNG)")
     sim.add_argument("--quiet", action="store_true", help="print nothing on success")

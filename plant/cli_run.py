@@ -13,14 +13,14 @@ after SIGINT or SIGTERM, which stop the run cleanly with exit code 0.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
-from dbc.bus_config import add_bus_arguments, bus_config_from_args, open_bus
-from dbc.contract import load_contract
-from dbc.stop_signal import StopFlag
+from common.stop import StopFlag
+from common.summary import add_summary_argument, summary_line, write_summary
+from dbc.bus.config import add_bus_arguments, bus_config_from_args, open_bus
+from dbc.contract import default_contract, load_contract
 from plant.can_node import PlantNode
-from plant.roads import make_road, road_length_for
+from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams, load_vehicle_params
@@ -42,12 +42,14 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
                      help="simulated time [s] (default: 30 in lock-step; until SIGINT/SIGTERM in real time)")
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                      help="lockstep: wait for the ECU's answer every step (deterministic); realtime: wall clock")
-    run.add_argument("--rate", type=positive_float, default=100.0, help="cycle rate [Hz] (default 100)")
+    run.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,
+                     help="cycle rate [Hz] (default: the DBC's cycle rate, %(default)g)")
     run.add_argument("--record", help="write the truth of every step to this Parquet file at the end")
     run.add_argument("--params", help="vehicle parameter TOML file")
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
                      help="lock-step: seconds to wait for the ECU's command before failing (default 5)")
     run.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    add_summary_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=cmd_run)
 
@@ -77,6 +79,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         bus.shutdown()
         if args.record:
             node.record().to_parquet(args.record)
-        print("plant " + json.dumps({k: round(v, 1) for k, v in node.stats.summary().items()}), file=sys.stderr,
-              flush=True)
+        summary = node.stats.summary()
+        write_summary(args.summary_json, summary)
+        print(summary_line("plant", summary), file=sys.stderr, flush=True)
     return 0

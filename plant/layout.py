@@ -27,7 +27,7 @@ idx   state                                                        unit
 
 from __future__ import annotations
 
-CORNERS = ("fl", "fr", "rl", "rr")
+from dbc.vocabulary import CORNERS
 
 # ---- state ----
 S_X, S_Y, S_PSI, S_U, S_V, S_R = 0, 1, 2, 3, 4, 5
@@ -78,16 +78,15 @@ N_CHANNEL = len(CHANNELS)
 CH_AVG_FIRST = CH["accel_x"]
 CH_AVG_LAST = CH["wheel_speed_rr"]
 
+#: Units of the channels the bus does not carry; a channel the DBC carries has the DBC's unit
+#: (:func:`plant.sim_result.channel_unit`), so no unit is written twice.
 UNITS = {
-    "steer_wheel_angle": "rad", "steer_wheel_rate": "rad/s", "accel_x": "m/s^2", "accel_y": "m/s^2",
-    "accel_z": "m/s^2", "roll_angle": "rad", "roll_rate": "rad/s", "pitch_angle": "rad", "pitch_rate": "rad/s",
-    "yaw_angle": "rad", "yaw_rate": "rad/s", "vehicle_speed": "m/s", "az_cog": "m/s^2",
     "position_x": "m", "position_y": "m", "time": "s",
+    "wheel_steer_angle_fl": "rad", "wheel_steer_angle_fr": "rad",
 }
 for _c in CORNERS:
     UNITS.update({
-        f"wheel_speed_{_c}": "rad/s", f"zu_dot_{_c}": "m/s", f"zs_dot_{_c}": "m/s", f"susp_travel_{_c}": "m",
-        f"tyre_force_{_c}": "N", f"damper_current_{_c}": "A", f"damper_force_{_c}": "N", f"zu_{_c}": "m",
-        f"road_height_{_c}": "m", f"tyre_contact_{_c}": "1",
+        f"zs_dot_{_c}": "m/s", f"susp_travel_{_c}": "m", f"tyre_force_{_c}": "N", f"damper_current_{_c}": "A",
+        f"damper_force_{_c}": "N", f"zu_{_c}": "m",
+        f"road_height_{_c}": "m",
     })
-UNITS["wheel_steer_angle_fl"] = UNITS["wheel_steer_angle_fr"] = "rad"

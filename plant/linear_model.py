@@ -18,8 +18,6 @@ the mechanical energy the undamped model conserves.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from plant import layout as L
@@ -67,19 +65,6 @@ def state_matrix(vp: VehicleParams) -> np.ndarray:
     return A
 
 
-@dataclass(frozen=True)
-class Mode:
-    """One oscillatory mode: undamped natural frequency [Hz] and damping ratio."""
-
-    frequency_hz: float
-    damping_ratio: float
-    dominant: str
-    """The coordinate with the largest share of the mode shape (z, phi, theta, zu_fl ...)."""
-
-
-_COORDS = ("z", "phi", "theta", "zu_fl", "zu_fr", "zu_rl", "zu_rr")
-
-
 def modes_from_eigenvalues(eigvals: np.ndarray) -> list[tuple[float, float]]:
     """(natural frequency Hz, damping ratio) of each complex pair, sorted by frequency."""
     out = []
@@ -88,19 +73,6 @@ def modes_from_eigenvalues(eigvals: np.ndarray) -> list[tuple[float, float]]:
             wn = abs(lam)
             out.append((wn / (2 * np.pi), -lam.real / wn))
     return sorted(out)
-
-
-def vertical_modes(vp: VehicleParams) -> list[Mode]:
-    """The seven vertical modes of the linearised model, lowest frequency first."""
-    A = state_matrix(vp)
-    vals, vecs = np.linalg.eig(A)
-    modes = []
-    for k, lam in enumerate(vals):
-        if lam.imag > 1e-9:
-            wn = abs(lam)
-            shape = np.abs(vecs[:7, k])
-            modes.append(Mode(wn / (2 * np.pi), -lam.real / wn, _COORDS[int(np.argmax(shape))]))
-    return sorted(modes, key=lambda m: m.frequency_hz)
 
 
 def quarter_car_transmissibility(freq_hz: np.ndarray, sprung_kg: float, unsprung_kg: float, spring_npm: float,

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dbc.contract import default_contract
 from plant.driver import SpeedController, Steering
 from plant.errors import ScenarioError
 
@@ -76,7 +77,8 @@ class SimConfig:
     """
 
     internal_rate_hz: float = 1000.0
-    output_rate_hz: float = 100.0
+    output_rate_hz: float = field(default_factory=lambda: default_contract().cycle_rate_hz)
+    """Default: the DBC's cycle rate (GenMsgCycleTime), so records and frames share one clock."""
 
     def __post_init__(self) -> None:
         if not (0 < self.output_rate_hz <= 1000.0):

@@ -26,10 +26,10 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from dbc.user_files import read_toml
+from common.toml_files import read_toml
 from plant.driver import STEERING_KINDS, Steering, load_steering_csv
 from plant.errors import ScenarioError
-from plant.roads import ROAD_NAMES
+from plant.roads.registry import ROAD_NAMES
 from plant.scenario import Scenario
 
 _REQUIRED = ("road", "speed_kmh", "duration_s")

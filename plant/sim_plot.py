@@ -12,7 +12,7 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from plant.atomic_io import atomic_path
+from common.atomic_io import atomic_path
 from plant.sim_result import SimResult
 
 

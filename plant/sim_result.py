@@ -15,8 +15,17 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from plant.atomic_io import atomic_path
-from plant.layout import CORNERS, UNITS
+from common.atomic_io import atomic_path
+from common.stats import rms
+from dbc.contract import default_contract
+from dbc.vocabulary import CORNERS
+from plant.layout import UNITS
+
+
+def channel_unit(name: str) -> str:
+    """The unit of a channel: the DBC's for a channel the bus carries, the plant's own list for the rest."""
+    contract = default_contract()
+    return contract.unit(name) if name in contract.signal_names else UNITS.get(name, "")
 
 
 @dataclass(frozen=True)
@@ -31,6 +40,15 @@ class SimResult:
 
     def __len__(self) -> int:
         return int(self.columns["time"].size)
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """Rows per second: the simulator's output rate from the metadata, else from the time column."""
+        rate = self.metadata.get("output_rate_hz")
+        if rate:
+            return float(rate)  # type: ignore[arg-type]
+        t = self.columns["time"]
+        return float(1.0 / np.median(np.diff(t))) if t.size > 1 else float("nan")
 
     @property
     def names(self) -> list[str]:
@@ -49,7 +67,7 @@ class SimResult:
         az = self.columns["az_cog"]
         s: dict[str, float] = {
             "duration_s": float(self.columns["time"][-1]) if len(self) else 0.0,
-            "az_cog_rms_mps2": float(np.sqrt(np.mean(az**2))),
+            "az_cog_rms_mps2": rms(az),
             "az_cog_min_mps2": float(az.min()),
             "az_cog_max_mps2": float(az.max()),
             "mean_speed_kmh": float(np.mean(self.columns["vehicle_speed"]) * 3.6),
@@ -66,7 +84,7 @@ class SimResult:
         """Write the table atomically; metadata (JSON) holds units, scenario and summary."""
         table = pa.table({k: pa.array(np.asarray(v, dtype=np.float64)) for k, v in self.columns.items()})
         meta = {
-            "units": {k: UNITS.get(k, "") for k in self.columns},
+            "units": {k: channel_unit(k) for k in self.columns},
             "run": self.metadata,
             "summary": self.summary() if len(self) else {},
         }

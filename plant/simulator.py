@@ -18,7 +18,7 @@ from plant import layout as L
 from plant.errors import ScenarioError
 from plant.kernel import ROAD_GRID, ROAD_POSTS, integrate
 from plant.param_pack import pack_parameters
-from plant.road_grid import RoadGrid
+from plant.roads.grid import RoadGrid
 from plant.scenario import PostRigInput, Scenario, SimConfig
 from plant.sensor_errors import SensorErrors
 from plant.sim_result import SimResult

@@ -23,7 +23,7 @@ import math
 import numba
 import numpy as np
 
-from plant.road_grid import RoadGrid
+from plant.roads.grid import RoadGrid
 
 
 @numba.njit(cache=True)

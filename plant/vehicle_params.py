@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-from dbc.user_files import read_toml_table
+from common.toml_files import read_toml_table
 from plant.damper import DamperMap
 from plant.errors import ParameterError
 

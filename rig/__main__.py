@@ -2,6 +2,6 @@
 
 import sys
 
-from rig.cli import main
+from rig.cli.main import main
 
 sys.exit(main())

@@ -14,10 +14,10 @@ from ecu.core import EcuCore
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
 from plant.can_node import PlantNode
-from plant.roads import make_road
+from plant.roads.registry import make_road
 from plant.scenario import Scenario
 from plant.simulator import Simulator
-from rig.closed_loop import run_closed_loop
+from rig.bench.closed_loop import run_closed_loop
 
 STEPS = 150
 

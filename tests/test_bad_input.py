@@ -27,7 +27,7 @@ from dbc.errors import DbcError, UnknownMessageError
 from tests.onnx_factory import linear_model
 
 ROOT = Path(__file__).resolve().parent.parent
-MODULES = {"plant": "plant.cli", "ecu": "ecu.cli", "rig": "rig.cli", "bus_load": "dbc.bus_load"}
+MODULES = {"plant": "plant.cli", "ecu": "ecu.cli", "rig": "rig.cli.main", "bus_load": "dbc.bus_load"}
 NO_BUS = ("--interface", "no-such-bus")  # a loader that passes bad input fails here, never serves
 
 

@@ -10,7 +10,7 @@ import uuid
 import can
 import pytest
 
-from dbc.bus_config import (
+from dbc.bus.config import (
     BusConfig,
     BusConfigError,
     OwnFrameFilter,
@@ -20,7 +20,7 @@ from dbc.bus_config import (
     ignores_own_frames,
     open_bus,
 )
-from rig.hub import Hub
+from rig.bench.hub import Hub
 
 
 def parse(*argv: str, default_interface: str | None = None) -> BusConfig:

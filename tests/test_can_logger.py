@@ -17,9 +17,9 @@ from pathlib import Path
 import can
 import pytest
 
-from dbc.bus_config import BusConfig, close_bus, open_bus
-from rig.can_logger import READY_PREFIX, CandumpWriter, CanLogError, run_logger
-from rig.hub import Hub
+from dbc.bus.config import BusConfig, close_bus, open_bus
+from rig.bench.hub import Hub
+from rig.bench.logger import READY_PREFIX, CandumpWriter, CanLogError, run_logger
 
 CANDUMP_LINE = re.compile(r"^\(\d+\.\d{6}\) \S+ [0-9A-F]{3}#[0-9A-F]*$")
 
@@ -31,10 +31,10 @@ def frames(n: int) -> list[can.Message]:
 
 
 class Logger:
-    """``python -m rig.can_logger`` as a child process, with its stdout read on a thread."""
+    """``python -m rig.bench.logger`` as a child process, with its stdout read on a thread."""
 
     def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "rig.can_logger", *args], stdout=subprocess.PIPE,
+        self.proc = subprocess.Popen([sys.executable, "-m", "rig.bench.logger", *args], stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True)
         self.lines: queue.Queue[str] = queue.Queue()
         threading.Thread(target=self._pump, daemon=True).start()
@@ -112,7 +112,7 @@ def test_asc_log_reads_back(hub: Hub, tmp_path: Path) -> None:
 
 
 def test_unsupported_extension_is_one_line_listing_the_supported(tmp_path: Path) -> None:
-    proc = subprocess.run([sys.executable, "-m", "rig.can_logger", "--interface", "virtual",
+    proc = subprocess.run([sys.executable, "-m", "rig.bench.logger", "--interface", "virtual",
                            "--out", str(tmp_path / "bus.xyz")], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
@@ -125,7 +125,7 @@ def test_closed_hub_is_one_line_and_no_file(tmp_path: Path) -> None:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.run([sys.executable, "-m", "rig.can_logger", "--interface", "remote", "--channel",
+    proc = subprocess.run([sys.executable, "-m", "rig.bench.logger", "--interface", "remote", "--channel",
                            f"ws://127.0.0.1:{port}/", "--out", str(tmp_path / "bus.log")],
                           capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig.comfort_eval import evaluate_matrix, score, systems_table, thesis_tables
-from rig.comfort_runs import System, default_systems, simulate
-from rig.report import build_report, markdown_to_html
+from rig.comfort.evaluate import evaluate_matrix, score, systems_table, thesis_tables
+from rig.comfort.runs import System, default_systems, simulate
+from rig.report.page import build_report, markdown_to_html
 
 
 def test_evaluation_is_deterministic_and_passive_is_the_reference() -> None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.comfort_metrics import (
+from rig.comfort.metrics import (
     COMFORT_THRESHOLDS,
     ComfortMetrics,
     comfort_label,

@@ -9,12 +9,12 @@ import pytest
 from dbc.contract import load_contract
 from ecu.core import EcuCore
 from ecu.virtual_sensor import VirtualSensor
-from plant.roads import make_road, road_length_for
+from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
-from rig.closed_loop import run_closed_loop
-from rig.comfort_runs import LEAD_S, SHIPPED_MODEL, WINDOW_S
-from rig.thesis_matrix import thesis_matrix
+from rig.bench.closed_loop import run_closed_loop
+from rig.comfort.matrix import thesis_matrix
+from rig.comfort.runs import LEAD_S, SHIPPED_MODEL, WINDOW_S
 
 
 @pytest.mark.parametrize("entry", thesis_matrix(), ids=lambda e: f"{e.road}-{e.speed_kmh:g}")

@@ -12,10 +12,10 @@ from dbc.codec import Receiver, Transmitter, decode
 from dbc.contract import load_contract
 from ecu.calibration import EcuCalibration
 from ecu.core import EcuCore
-from ecu.faults import CommandMode, EcuState, Fault
 from ecu.input_monitor import MessageMonitor, MonitorConfig
 from ecu.node import EcuNode
 from ecu.plausibility import EstimatePlausibility, SignalPlausibility
+from ecu.status_flags import CommandMode, EcuState, Fault
 from ecu.supervisor import Supervisor
 from ecu.virtual_sensor import VirtualSensor
 from tests.onnx_factory import wheel_speed_model

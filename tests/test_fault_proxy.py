@@ -16,13 +16,13 @@ from pathlib import Path
 import can
 import pytest
 
-from dbc.bus_config import BusConfig, close_bus, open_bus
+from dbc.bus.config import BusConfig, close_bus, open_bus
 from dbc.codec import Receiver, Transmitter, Validity, decode, encode
 from dbc.contract import default_contract
-from rig.fault_proxy import EVENTS_FORMAT, FaultProxy, SimClock
-from rig.faults import parse_fault
-from rig.flood_node import FloodNode
-from rig.hub import Hub
+from rig.bench.hub import Hub
+from rig.injection.flood import FloodNode
+from rig.injection.proxy import EVENTS_FORMAT, FaultProxy, SimClock
+from rig.injection.spec import parse_fault
 
 C = default_contract()
 ROOT = Path(__file__).resolve().parent.parent

@@ -9,10 +9,10 @@ import pytest
 from dbc.codec import Receiver, Transmitter, Validity, decode
 from dbc.contract import default_contract
 from dbc.errors import DbcError
-from rig.cli_inject import split_faults
-from rig.fault_stage import FaultStage, Output
-from rig.faults import KINDS, FaultSpec, FaultSpecError, parse_fault
-from rig.flood_node import PLAUSIBLE_CURRENT_A, SPOOF_MESSAGE, spoof_payload, unknown_frame
+from rig.cli.inject import split_faults
+from rig.injection.flood import PLAUSIBLE_CURRENT_A, SPOOF_MESSAGE, spoof_payload, unknown_frame
+from rig.injection.spec import KINDS, FaultSpec, FaultSpecError, parse_fault
+from rig.injection.stage import FaultStage, Output
 
 C = default_contract()
 ACCEL = C.by_name("PLANT_IMU_ACCEL")

@@ -15,8 +15,8 @@ from collections.abc import Iterator
 import can
 import pytest
 
-from dbc.bus_config import close_bus
-from rig.hub import READY_PREFIX, Hub, HubError, is_loopback, wait_for_hub
+from dbc.bus.config import close_bus
+from rig.bench.hub import READY_PREFIX, Hub, HubError, is_loopback, wait_for_hub
 
 
 def client(url: str) -> can.BusABC:
@@ -148,7 +148,7 @@ def test_busy_port_is_a_one_line_error(hub: Hub) -> None:
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_serve_process_prints_ready_line_and_exits_cleanly(sig: signal.Signals) -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "rig.hub", "--port", "0"], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-m", "rig.bench.hub", "--port", "0"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout is not None

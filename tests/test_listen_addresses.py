@@ -1,6 +1,6 @@
 """Security: every listening socket is on loopback unless the user names a host (and is warned); models are ONNX.
 
-Listeners in the project: the CAN hub (``rig bus``, ``python -m rig.hub``, the bench's own hub) and
+Listeners in the project: the CAN hub (``rig bus``, ``python -m rig.bench.hub``, the bench's own hub) and
 the dask LocalCluster of ``rig tune``. Nodes, the logger and ``rig tune --scheduler`` only connect.
 The hub's loopback default is tested in tests/test_hub.py; here: the warning for another host, the
 ``rig bus`` command, the sockets the tuning cluster really opens, and how models load.
@@ -22,7 +22,7 @@ import pytest
 
 from ecu.errors import ModelError
 from ecu.virtual_sensor import VirtualSensor
-from rig.hub import READY_PREFIX, Hub
+from rig.bench.hub import READY_PREFIX, Hub
 
 ROOT = Path(__file__).resolve().parent.parent
 ALL_INTERFACES = str(ipaddress.IPv4Address(0))  # the unspecified address, reachable from other machines
@@ -83,7 +83,7 @@ class _Stop(Exception):
 
 def test_tune_cluster_listens_on_loopback_only(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     dd = pytest.importorskip("dask.distributed")
-    from rig.tuning import Setting, tune
+    from rig.comfort.tuning import Setting, tune
 
     seen: dict[str, list[str]] = {}
 

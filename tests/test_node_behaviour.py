@@ -15,7 +15,7 @@ from ecu.core import EcuCore
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
 from plant.can_node import NodeFailure, PlantNode
-from plant.roads import make_road
+from plant.roads.registry import make_road
 from plant.scenario import Scenario
 from plant.simulator import Simulator
 from tests.onnx_factory import wheel_speed_model

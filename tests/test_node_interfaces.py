@@ -10,7 +10,7 @@ from pathlib import Path
 import can
 import pytest
 
-from rig.hub import Hub
+from rig.bench.hub import Hub
 from tests.node_pair import lockstep_difference
 from tests.onnx_factory import wheel_speed_model
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from plant.layout import CHANNELS
-from plant.roads import make_road
+from plant.roads.registry import make_road
 from plant.sim_result import read_parquet
 
 
@@ -121,7 +121,7 @@ def test_bad_files_give_one_line_naming_the_file(tmp_path: Path) -> None:
 
 def test_road_too_short_for_the_run_is_reported(tmp_path: Path) -> None:
     crg = tmp_path / "short.crg"
-    from plant.roads_crg import write_crg
+    from plant.roads.crg import write_crg
     write_crg(make_road("parallel", length_m=30.0), crg)
     assert_one_line_error(plant("simulate", "--road", str(crg), "--speed", "25", "--duration", "30", "--out",
                                 "x.parquet", cwd=tmp_path), "short", "longer road")

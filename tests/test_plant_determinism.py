@@ -8,7 +8,7 @@ import numpy as np
 
 from plant import layout as L
 from plant.driver import Steering
-from plant.roads import make_road
+from plant.roads.registry import make_road
 from plant.scenario import Scenario
 from plant.sensor_errors import ChannelError, SensorErrors
 from plant.sim_result import read_parquet

@@ -15,7 +15,7 @@ from plant.linear_model import (
     quarter_car_transmissibility,
     state_matrix,
 )
-from plant.road_grid import RoadGrid
+from plant.roads.grid import RoadGrid
 from plant.scenario import PostRigInput, Scenario, SimConfig
 from plant.simulator import Simulator
 from plant.vehicle_params import G_MPS2, VehicleParams

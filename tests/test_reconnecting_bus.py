@@ -11,9 +11,9 @@ from pathlib import Path
 import can
 import pytest
 
-from dbc.bus_config import BusConfig, BusConfigError, ReconnectingBus, close_bus, open_bus
-from rig.can_logger import run_logger
-from rig.hub import Hub
+from dbc.bus.config import BusConfig, BusConfigError, ReconnectingBus, close_bus, open_bus
+from rig.bench.hub import Hub
+from rig.bench.logger import run_logger
 
 
 def frame(can_id: int, data: bytes = b"\x01") -> can.Message:

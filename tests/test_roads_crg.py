@@ -9,11 +9,11 @@ import pycrg
 import pytest
 
 from plant.errors import RoadError
-from plant.road_grid import RoadGrid
-from plant.roads import make_road
-from plant.roads_crg import read_crg, write_crg
-from plant.roads_iso8608 import iso8608_road
-from plant.roads_synthetic import AngledCorrugations, Cleats, FatigueRoad, ParallelCorrugations
+from plant.roads.crg import read_crg, write_crg
+from plant.roads.grid import RoadGrid
+from plant.roads.iso8608 import iso8608_road
+from plant.roads.registry import make_road
+from plant.roads.synthetic import AngledCorrugations, Cleats, FatigueRoad, ParallelCorrugations
 
 SHORT_M = 40.0
 

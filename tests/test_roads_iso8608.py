@@ -10,7 +10,7 @@ import pytest
 import scipy.signal
 
 from plant.errors import RoadError
-from plant.roads_iso8608 import (
+from plant.roads.iso8608 import (
     ISO8608_CLASSES,
     Iso8608Road,
     iso8608_class_gd,

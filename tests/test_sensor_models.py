@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 from ecu.virtual_sensor import VirtualSensor
-from rig import sensor_kalman as kalman
-from rig.dataset import DatasetSpec, build_dataset
-from rig.sensor_metrics import r2
+from rig.sensor import kalman as kalman
+from rig.sensor.dataset import DatasetSpec, build_dataset
+from rig.sensor.metrics import r2
 
 torch = pytest.importorskip("torch")
 
-from rig.sensor_models import ModelSpec, export, train_random_split, windowed  # noqa: E402
-from rig.sensor_pipeline import ort_predict  # noqa: E402
-from rig.sensor_train import TrainConfig  # noqa: E402
+from rig.sensor.models import ModelSpec, export, train_random_split, windowed  # noqa: E402
+from rig.sensor.pipeline import ort_predict  # noqa: E402
+from rig.sensor.train import TrainConfig  # noqa: E402
 
 
 @pytest.fixture(scope="module")

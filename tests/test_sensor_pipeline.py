@@ -10,14 +10,14 @@ import pytest
 
 from ecu.contract import VIRTUAL_SENSOR_INPUTS
 from ecu.virtual_sensor import VirtualSensor
-from rig.dataset import DatasetError, DatasetSpec, build_dataset, content_hash, load_dataset, write_dataset
-from rig.sensor_metrics import mae, r2, rmse
+from rig.sensor.dataset import DatasetError, DatasetSpec, build_dataset, content_hash, load_dataset, write_dataset
+from rig.sensor.metrics import mae, r2, rmse
 
 torch = pytest.importorskip("torch")
 
-from rig.onnx_mlp import mlp_to_onnx, save_onnx  # noqa: E402
-from rig.sensor_pipeline import ort_predict, train_corner_models  # noqa: E402
-from rig.sensor_train import TrainConfig, torch_predict, train_mlp  # noqa: E402
+from rig.sensor.export import mlp_to_onnx, save_onnx  # noqa: E402
+from rig.sensor.pipeline import ort_predict, train_corner_models  # noqa: E402
+from rig.sensor.train import TrainConfig, torch_predict, train_mlp  # noqa: E402
 
 SMALL = DatasetSpec(roads=("parallel", "cleats"), speeds_kmh=(20.0,), seed=5)
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from ecu.virtual_sensor import VirtualSensor
-from rig.dataset import DatasetSpec, build_dataset, content_hash
-from rig.sensor_eval import evaluate_on_dataset
+from rig.sensor.dataset import DatasetSpec, build_dataset, content_hash
+from rig.sensor.evaluate import evaluate_on_dataset
 
 SHIPPED = Path(__file__).resolve().parent.parent / "ecu" / "models" / "thesis-mlp"
 
@@ -39,8 +39,8 @@ def test_shipped_models_reproduce_their_card(thesis_dataset: dict) -> None:
 def test_past_the_thesis_models_load_in_the_ecu(thesis_dataset: dict) -> None:
     import numpy as np
 
-    from rig.sensor_models import windowed
-    from rig.sensor_pipeline import ort_predict
+    from rig.sensor.models import windowed
+    from rig.sensor.pipeline import ort_predict
 
     models = SHIPPED.parent
     mlp4 = VirtualSensor.load(models / "mlp4" / "mlp4.onnx")

@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from rig.tuning import Setting, summarize, tune
+from rig.comfort.tuning import Setting, summarize, tune
 
 
 def _rows(path: Path) -> list[dict[str, str]]:

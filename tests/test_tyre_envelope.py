@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plant.road_grid import RoadGrid
-from plant.roads import make_road
+from plant.roads.grid import RoadGrid
+from plant.roads.registry import make_road
 from plant.scenario import Scenario
 from plant.simulator import Simulator
 from plant.tyre_envelope import effective_road

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from rig.campaign import DEFAULT_FAULTS, CampaignOptions, run_campaign
+from rig.injection.campaign import DEFAULT_FAULTS, CampaignOptions, run_campaign
 
 ONLY = ("drop-wheel-speeds-r", "bitflip-imu-rates", "spoof-command-data-id")
 

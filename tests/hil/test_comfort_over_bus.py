@@ -6,9 +6,9 @@ from dataclasses import astuple
 
 import numpy as np
 
-from rig.comfort_bus import simulate_over_bus
-from rig.comfort_eval import score
-from rig.comfort_runs import System, simulate
+from rig.comfort.evaluate import score
+from rig.comfort.over_bus import simulate_over_bus
+from rig.comfort.runs import System, simulate
 
 
 def test_over_bus_row_equals_in_process_row() -> None:

@@ -7,7 +7,7 @@ import socket
 import time
 from pathlib import Path
 
-from rig.launcher import Bench, Child
+from rig.bench.launcher import Bench, Child
 
 DURATION_S = 12.0
 RATE_HZ = 100.0
@@ -26,7 +26,7 @@ def stderr_of(child: Child) -> str:
 
 
 def start_hub(bench: Bench, name: str, port: int) -> Child:
-    hub = bench.start(name, ["-m", "rig.hub", "--port", str(port)])
+    hub = bench.start(name, ["-m", "rig.bench.hub", "--port", str(port)])
     hub.wait_ready("hub listening on", READY_TIMEOUT_S)
     return hub
 

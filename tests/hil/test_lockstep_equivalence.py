@@ -11,12 +11,12 @@ import pytest
 from dbc.contract import load_contract
 from ecu.core import EcuCore
 from ecu.virtual_sensor import VirtualSensor
-from plant.roads import make_road, road_length_for
+from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.sim_result import read_parquet
 from plant.simulator import Simulator
-from rig.bench_run import BenchOptions, run_bench
-from rig.closed_loop import run_closed_loop
+from rig.bench.closed_loop import run_closed_loop
+from rig.bench.run import BenchOptions, run_bench
 
 DURATION_S = 6.0
 SPEED_KMH = 20.0

@@ -15,20 +15,20 @@ from pathlib import Path
 import numpy as np
 
 from dbc.codec import Validity
-from ecu.faults import EcuState
+from ecu.status_flags import EcuState
 from plant.sim_result import read_parquet
-from rig.launcher import Bench
-from rig.log_decode import read_log
+from rig.bench.decode import read_log
+from rig.bench.launcher import Bench
 
 READY_TIMEOUT_S = 60.0
 DURATION_S = 9.0
 
 
 def _bench_up(bench: Bench, log: Path) -> list[str]:
-    hub = bench.start("hub", ["-m", "rig.hub", "--port", "0"])
+    hub = bench.start("hub", ["-m", "rig.bench.hub", "--port", "0"])
     url = re.search(r"(ws://\S+)", hub.wait_ready("hub listening on", READY_TIMEOUT_S)).group(1)  # type: ignore[union-attr]
     bus = ["--interface", "remote", "--channel", url]
-    bench.start("logger", ["-m", "rig.can_logger", *bus, "--out", str(log)]).wait_ready("logger ready",
+    bench.start("logger", ["-m", "rig.bench.logger", *bus, "--out", str(log)]).wait_ready("logger ready",
                                                                                        READY_TIMEOUT_S)
     return bus
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from dbc.contract import load_contract
-from rig.bench_run import BenchOptions, run_bench
-from rig.log_decode import read_log
+from rig.bench.decode import read_log
+from rig.bench.run import BenchOptions, run_bench
 
 CANDUMP_LINE = re.compile(r"^\(\d+\.\d{6}\) \S+ [0-9A-F]{3}#[0-9A-F]{16}$")
 
@@ -65,3 +65,18 @@ def test_ecu_answers_every_cycle(realtime_log: Path) -> None:
     assert len(syncs) >= 790
     assert len(echoes) >= len(syncs) - 1
     assert echoes[: len(syncs) - 1] == [s % 256 for s in syncs[: len(echoes)]][: len(syncs) - 1]
+
+
+def test_nodes_report_their_summary_as_json(tmp_path: Path, vs_model: Path) -> None:
+    """`--summary-json`: the parent reads counts as integers from a file, not from text on stderr."""
+    outcome = run_bench(BenchOptions(road="cleats", speed_kmh=20.0, duration_s=1.0, mode="lockstep",
+                                     controller="skyhook-2state", model=str(vs_model)))
+    assert outcome.ok, outcome
+    plant, ecu = outcome.plant, outcome.ecu
+    assert plant is not None and ecu is not None
+    assert plant["steps"] == 100 and type(plant["steps"]) is int
+    assert all(type(plant[k]) is int for k in ("frames_sent", "commands_applied", "invalid_frames", "missed_cycles"))
+    assert isinstance(plant["latency_p99_us"], float)
+    assert 99 <= ecu["cycles"] <= 100 and type(ecu["cycles"]) is int  # the last answer may race the stop
+    assert sum(ecu["state_cycles"].values()) == ecu["cycles"]
+    assert outcome.plant_summary.startswith("plant {") and '"steps": 100,' in outcome.plant_summary

@@ -1,0 +1,52 @@
+"""The plant and the ECU in one process, with exactly the bus's quantization.
+
+This is the reference a lock-step run over the bus must reproduce: the same
+simulator steps, the same ECU cycles, and every value passed through
+``decode(encode(...))`` of its DBC message, as the frames would carry it. The
+sequence mirrors :meth:`plant.can_node.PlantNode.run_lockstep`: step with the
+fail-safe current, then for each step publish, run the ECU, apply its command.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dbc.codec import quantize
+from dbc.contract import Contract
+from ecu.core import EcuCore
+from ecu.frames import command_values
+from plant import layout as L
+from plant.can_frames import COMMAND_MESSAGE, NodeFlags, command_currents, message_values, plant_messages
+from plant.sim_result import SimResult
+from plant.simulator import Simulator
+
+
+def run_closed_loop(sim: Simulator, core: EcuCore, contract: Contract, n_steps: int) -> SimResult:
+    """``n_steps`` output periods of plant + ECU; returns the plant's truth table."""
+    failsafe_current = np.full(4, sim.fail_safe_current_a)
+    cmd_spec = contract.by_name(COMMAND_MESSAGE)
+    messages = plant_messages(contract)
+    in_failsafe = True
+    failsafe_events = 0
+    rows = [sim.step(failsafe_current)]
+    signals: dict[str, float | None] = {}
+    for k in range(n_steps - 1):
+        flags = NodeFlags(step=k, sim_time_s=sim.time_s, damper_failsafe=in_failsafe,
+                          failsafe_events=failsafe_events)
+        for spec in messages:
+            values, _ = message_values(spec, rows[-1], flags)
+            signals.update(quantize(spec, values))
+        out = core.cycle(signals)
+        currents, failsafe = command_currents(quantize(cmd_spec, command_values(out, k, cmd_spec)))
+        if failsafe:
+            failsafe_events += 0 if in_failsafe else 1
+            in_failsafe = True
+            applied = failsafe_current
+        else:
+            in_failsafe = False
+            applied = currents
+        rows.append(sim.step(applied))
+    data = np.array(rows)
+    cols = {"time": np.arange(1, n_steps + 1) * sim.config.dt_output_s,
+            **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
+    return SimResult(cols, sim.describe())

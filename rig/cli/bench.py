@@ -1,0 +1,151 @@
+"""The bench commands of ``rig``: run, up, bus, decode, and the thesis scenario matrix.
+
+    rig run --road R --speed V --duration S --controller C --mode lockstep|realtime --log run.log
+    rig up --road R --speed V ...     the same in real time, until Ctrl-C
+    rig bus [--port P]                a CAN hub on 127.0.0.1 for nodes started by hand
+    rig decode run.log [--out F.parquet]
+    rig scenarios             the thesis scenario matrix (roads x speeds, Table 2.2 durations)
+    rig matrix --out DIR      run it offline with the passive car; Parquet per scenario + summary.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from dbc.contract import default_contract
+from rig.bench.hub import tcp_port
+from rig.comfort.matrix import run_matrix, thesis_matrix, write_summary
+
+
+def _cmd_scenarios(_args: argparse.Namespace) -> int:
+    print(f"{'road':10s} {'speed [km/h]':>12s} {'duration [s]':>12s}")
+    for e in thesis_matrix():
+        print(f"{e.road:10s} {e.speed_kmh:12g} {e.duration_s:12g}")
+    return 0
+
+
+def _cmd_matrix(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    out = Path(args.out)
+    entries = thesis_matrix()
+    rows = []
+    bar = tqdm(total=len(entries), unit="scenario", disable=args.quiet or not sys.stderr.isatty())
+    try:
+        for e, res in run_matrix(entries, damper_mode=args.damper, drop_first_s=args.drop):
+            res.to_parquet(out / f"{e.road}_{e.speed_kmh:g}kmh.parquet")
+            rows.append({"road": e.road, "speed_kmh": e.speed_kmh, "duration_s": e.duration_s, **res.summary()})
+            bar.update(1)
+    finally:
+        bar.close()
+        if rows:
+            write_summary(rows, out / "summary.csv")
+    if not args.quiet:
+        print(f"{'road':10s} {'km/h':>5s} {'RMS az':>8s} {'min az':>8s} {'max az':>8s}  [m/s^2], "
+              f"first {args.drop:g} s dropped, {args.damper} dampers")
+        for r in rows:
+            print(f"{r['road']:10s} {r['speed_kmh']:5g} {r['az_cog_rms_mps2']:8.3f} {r['az_cog_min_mps2']:8.2f} "
+                  f"{r['az_cog_max_mps2']:8.2f}")
+        print(f"wrote {len(rows)} Parquet files and {out / 'summary.csv'}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
+    from common.stop import StopFlag
+    from rig.bench.launcher import rt_priority_allowed
+    from rig.bench.run import BenchOptions, run_bench
+
+    stop = StopFlag().install()
+    opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
+                       mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
+                       oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
+                       rt_priority=args.rt_priority)
+    if args.rt_priority and not rt_priority_allowed(args.rt_priority):
+        print(f"rig: warning: SCHED_FIFO priority {args.rt_priority} is not permitted here; normal scheduling",
+              file=sys.stderr)
+    if up:
+        print("bench up: hub, logger, ECU and plant running; Ctrl-C stops", flush=True)
+    outcome = run_bench(opt, should_stop=stop)
+    if not args.quiet:
+        print(outcome.plant_summary)
+        print("exit codes: " + ", ".join(f"{k} {v}" for k, v in outcome.exit_codes.items()))
+        if args.log:
+            print(f"wrote {args.log}")
+    return 0 if outcome.ok else 1
+
+
+def _cmd_bus(args: argparse.Namespace) -> int:
+    from rig.bench.hub import serve
+    return serve(args.host, args.port)
+
+
+def _cmd_decode(args: argparse.Namespace) -> int:
+    from rig.bench.decode import format_frame, read_log, write_parquet
+
+    frames = read_log(args.log)
+    if args.out:
+        n = write_parquet(frames, args.out)
+        print(f"decoded {n} frames into {args.out}")
+        return 0
+    for f in frames:
+        print(format_frame(f))
+    return 0
+
+
+def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
+    from ecu.controllers import controller_names
+
+    p.add_argument("--road", required=True, help="road name or .crg file (see 'plant roads list')")
+    p.add_argument("--speed", type=float, required=True, help="target speed [km/h]")
+    if not up:
+        p.add_argument("--duration", type=float, default=30.0, help="simulated time [s] (default 30)")
+        p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode")
+    p.add_argument("--controller", default="passive", choices=controller_names(), help="ECU control law")
+    p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder)")
+    p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
+    p.add_argument("--rate", type=float, default=default_contract().cycle_rate_hz,
+                   help="cycle rate [Hz] (default: the DBC's cycle rate, %(default)g)")
+    p.add_argument("--log", help="bus log file (.log = candump -l format, .asc, .blf)")
+    p.add_argument("--record", help="plant truth of every step (Parquet)")
+    p.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="run the bench processes under SCHED_FIFO priority N (1-99; needs root or CAP_SYS_NICE); "
+                        "0 = normal scheduling (default)")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+
+def add_bench_commands(sub: argparse._SubParsersAction) -> None:
+    """``run``, ``up``, ``bus`` and ``decode``."""
+    run = sub.add_parser("run", help="run a scenario with hub, logger, ECU and plant as separate processes",
+                         description="Start a CAN hub on 127.0.0.1 (free port), the logger, the ECU and the plant "
+                         "as separate processes, run the scenario, stop everything. Exit code 0 only if every "
+                         "process succeeded.")
+    _add_run_args(run, up=False)
+    run.set_defaults(func=_cmd_run)
+    up = sub.add_parser("up", help="the same bench in real time, until Ctrl-C")
+    _add_run_args(up, up=True)
+    up.set_defaults(func=lambda a: _cmd_run(a, up=True))
+    bus = sub.add_parser("bus", help="serve a CAN hub (python-can-remote) for nodes started by hand")
+    bus.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, this machine only)")
+    bus.add_argument("--port", type=tcp_port, default=54701, help="TCP port (default 54701; 0 = any free port)")
+    bus.set_defaults(func=_cmd_bus)
+    dec = sub.add_parser("decode", help="decode a bus log with the DBC (validity of every frame)")
+    dec.add_argument("log", help="log file (.log candump, .asc, .blf, ...)")
+    dec.add_argument("--out", help="write a long-format Parquet table instead of printing")
+    dec.set_defaults(func=_cmd_decode)
+
+
+def add_matrix_commands(sub: argparse._SubParsersAction) -> None:
+    """``scenarios`` and ``matrix``: the thesis scenario matrix offline."""
+    sub.add_parser("scenarios", help="print the thesis scenario matrix").set_defaults(func=_cmd_scenarios)
+    m = sub.add_parser("matrix", help="run the thesis scenario matrix offline and write its tables",
+                       description="Run the twelve thesis scenarios in-process (no bus) and write one Parquet "
+                       "file per scenario plus summary.csv.")
+    m.add_argument("--out", required=True, help="output folder")
+    m.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
+                   help="damper mode (semi-active holds the fail-safe current)")
+    m.add_argument("--drop", type=float, default=10.0, help="seconds dropped at the start (thesis: 10)")
+    m.add_argument("--quiet", action="store_true", help="print nothing on success")
+    m.set_defaults(func=_cmd_matrix)

@@ -1,0 +1,89 @@
+"""``rig report`` and ``rig demo``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rig.cli.sensor import SHIPPED_MODELS
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from rig.report.page import build_report
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    sensor, comfort = args.sensor, args.comfort
+    if sensor is None:
+        from ecu.virtual_sensor import VirtualSensor
+        from rig.sensor.dataset import DatasetSpec, build_dataset
+        from rig.sensor.evaluate import evaluate_on_dataset, write_report
+
+        sensor = out / "sensor"
+        write_report(evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), build_dataset(DatasetSpec())),
+                     Path(sensor), "Table 2.4: shipped virtual sensor, random split", str(SHIPPED_MODELS))
+    if comfort is None:
+        from rig.cli.comfort import _cmd_evaluate
+        comfort = out / "comfort"
+        _cmd_evaluate(argparse.Namespace(out=str(comfort), road=None, speed=None, systems=None, params=args.params,
+                                         over_bus=False))
+    study = Path(args.study) if args.study else None
+    sections = [("Virtual sensor: model card of the shipped networks", SHIPPED_MODELS),
+                ("Virtual sensor: metrics", Path(sensor)),
+                ("Virtual sensor: ablations, split by scenario, other models", study),
+                ("Ride comfort (thesis ch. 4 and more)", Path(comfort)),
+                ("Controller tuning", Path(args.tune) if args.tune else None)]
+    page = build_report(sections, out / "report.html", "Ride comfort by virtual sensing of unsprung velocity")
+    print(f"wrote {page} ({page.stat().st_size // 1024} kB, self-contained)")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from plant.sim_result import read_parquet
+    from rig.bench.launcher import LaunchError
+    from rig.bench.run import BenchOptions, run_bench
+    from rig.comfort.evaluate import score, thesis_tables
+    from rig.comfort.plots import plot_road
+    from rig.comfort.runs import LEAD_S, WINDOW_S, System, simulate
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    road, speed, duration = "cleats", 20.0, LEAD_S + WINDOW_S
+    print(f"reference: passive car (Table 2.1 dampers) on {road} at {speed:g} km/h, {duration:g} s")
+    passive = simulate(System("passive", plant_passive=True), road, speed)
+    print("proposed: plant and ECU as separate processes over the CAN hub, lock-step, virtual sensor + "
+          "linear skyhook")
+    outcome = run_bench(BenchOptions(road=road, speed_kmh=speed, duration_s=duration, mode="lockstep",
+                                     controller="skyhook-linear", model=str(SHIPPED_MODELS),
+                                     log=str(out / "demo.log"), record=str(out / "proposed.parquet")))
+    if not outcome.ok:
+        raise LaunchError(f"the bench run failed: {outcome.plant_summary}")
+    proposed = read_parquet(out / "proposed.parquet")
+    ref = score(passive, road, speed, "passive", None)
+    rows = [ref, score(proposed, road, speed, "proposed", ref.az_rms)]
+    print(thesis_tables(rows))
+    print(f"ISO 2631-1 weighted RMS a_w: passive {rows[0].a_w:.3f}, proposed {rows[1].a_w:.3f} m/s^2; "
+          f"tyre-load variation {rows[0].tyre_load_rms_rel:.3f} -> {rows[1].tyre_load_rms_rel:.3f}")
+    figs = plot_road(road, {(speed, "passive"): passive, (speed, "proposed"): proposed}, out)
+    print(f"bus: {outcome.plant_summary}")
+    print(f"wrote {out / 'demo.log'} (candump), {out / 'proposed.parquet'}, {', '.join(str(f) for f in figs)}")
+    return 0
+
+
+def add_report_commands(sub: argparse._SubParsersAction) -> None:
+    rp = sub.add_parser("report", help="one self-contained HTML report with every table and figure",
+                        description="Gathers the shipped model card, the sensor metrics, the comfort tables and "
+                        "figures (computed now unless given) and, if given, the studies and the tuning.")
+    rp.add_argument("--out", required=True, help="output folder (report.html)")
+    rp.add_argument("--sensor", help="folder from 'rig evaluate-sensor' (default: evaluate now)")
+    rp.add_argument("--comfort", help="folder from 'rig evaluate-comfort' (default: evaluate now)")
+    rp.add_argument("--study", help="folder from 'rig sensor-study'")
+    rp.add_argument("--tune", help="folder from 'rig tune'")
+    rp.add_argument("--params", help="linear skyhook parameters TOML for the comfort evaluation")
+    rp.set_defaults(func=_cmd_report)
+    dm = sub.add_parser("demo", help="the headline: cleats at 20 km/h, passive vs proposed over the bus",
+                        description="Passive reference, then plant and ECU as separate processes over the hub in "
+                        "lock-step with the shipped virtual sensor and the linear skyhook; prints the comfort "
+                        "table, writes the plots and the candump log.")
+    dm.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    dm.set_defaults(func=_cmd_demo)

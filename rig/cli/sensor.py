@@ -1,0 +1,209 @@
+"""The virtual-sensor commands of ``rig``: dataset, train, evaluate-sensor."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from common.cli import positive_float
+from ecu.controllers import controller_names
+from ecu.virtual_sensor import SHIPPED_MODEL
+
+SHIPPED_MODELS = SHIPPED_MODEL
+
+
+def _hidden(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--hidden takes comma-separated layer sizes, got '{text}'") from None
+    if not sizes or any(s <= 0 for s in sizes):
+        raise argparse.ArgumentTypeError("--hidden layer sizes must be positive")
+    return sizes
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rig.sensor.dataset import DatasetSpec, build_dataset, write_dataset
+
+    spec = DatasetSpec(controller=args.controller, seed=args.seed, steering=args.steering)
+    bar = tqdm(total=len(spec.scenarios()), unit="scenario", disable=not sys.stderr.isatty())
+    data = build_dataset(spec, progress=lambda _s: bar.update(1))
+    bar.close()
+    out = write_dataset(data, spec, args.out)
+    n = data["time"].size
+    counts = ", ".join(f"{s} {int((data['split'] == s).sum())}" for s in ("train", "val", "test"))
+    print(f"wrote {out / 'dataset.parquet'}: {n} samples from {len(spec.scenarios())} scenarios ({counts})")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rig.sensor.dataset import load_dataset
+    from rig.sensor.pipeline import train_corner_models
+    from rig.sensor.train import TrainConfig
+
+    data, manifest = load_dataset(args.data)
+    cfg = TrainConfig(hidden=args.hidden, epochs=args.epochs, seed=args.seed)
+    bar = tqdm(total=4 * cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
+
+    def on_epoch(corner: str, epoch: int, train_loss: float, val_loss: float) -> None:
+        bar.set_description(f"{corner.upper()} val {val_loss ** 0.5:.4f} m/s")
+        bar.update(1)
+
+    try:
+        rows = train_corner_models(data, manifest, args.out, cfg, on_epoch=on_epoch)
+    finally:
+        bar.close()
+    for m in rows:
+        print(f"{m.corner.upper()}  val RMSE {m.val_rmse:.4f}  test RMSE {m.test_rmse:.4f}  R^2 {m.r2:.4f}  "
+              f"MAE {m.mae:.4f} m/s")
+    print(f"wrote {args.out}/{{fl,fr,rl,rr}}.onnx, MODEL_CARD.md, sensor_metrics.csv")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.evaluate import evaluate_on_dataset, evaluate_on_road, write_report
+
+    if bool(args.road) != (args.speed is not None):
+        print("rig evaluate-sensor: error: --road and --speed go together (see 'rig evaluate-sensor --help')",
+              file=sys.stderr)
+        return 2
+    sensor = VirtualSensor.load(args.models)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.road:
+        rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out)
+        title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
+    else:
+        from rig.sensor.dataset import DatasetSpec, build_dataset, load_dataset
+        data = load_dataset(args.data)[0] if args.data else build_dataset(DatasetSpec())
+        rows = evaluate_on_dataset(sensor, data)
+        title = "Table 2.4: virtual sensor, random split"
+    md = write_report(rows, out, title, model=str(args.models))
+    print(md.read_text())
+    print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
+    return 0
+
+
+def _write_study(out: Path, parts: list[str], rows: list) -> None:
+    """Rewrite both outputs with everything so far: an interrupted study keeps what it finished."""
+    import csv
+    import dataclasses
+
+    from common.atomic_io import atomic_path
+    from rig.sensor.studies import StudyRow
+
+    with atomic_path(out / "sensor_studies.md") as tmp:
+        tmp.write_text("\n".join(parts))
+    with atomic_path(out / "sensor_studies.csv") as tmp, tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=[f.name for f in dataclasses.fields(StudyRow)])
+        w.writeheader()
+        for r in rows:
+            w.writerow(dataclasses.asdict(r))
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor import studies as S
+    from rig.sensor.compare import compare, summary
+    from rig.sensor.dataset import DatasetSpec, build_dataset, load_dataset
+    from rig.sensor.evaluate import evaluate_on_dataset
+    from rig.sensor.train import TrainConfig
+
+    cfg = TrainConfig(epochs=args.epochs)
+    data, manifest = load_dataset(args.data) if args.data else (build_dataset(DatasetSpec()), {})
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts: list[str] = []
+    rows: list = []
+    jobs = []
+    if "ablations" in args.only:
+        jobs += [("Table 2.5: steering inputs (FL)", "table_2_5", data, S.table_2_5(), S.THESIS_2_5),
+                 ("Table 2.6: pitch, roll and yaw (FL)", "table_2_6", data, S.table_2_6(), S.THESIS_2_6),
+                 ("Thesis inconsistencies: network size and input count (FL)", "extra", data, S.extra_variants(),
+                  None)]
+        sine = build_dataset(DatasetSpec(roads=("parallel",), steering="sine"))
+        jobs.append(("Table 2.7: sine steering on parallel corrugations (FL)", "table_2_7", sine, S.table_2_7(),
+                     S.THESIS_2_7))
+    total = sum(len(j[3]) for j in jobs) + (48 if "scenario" in args.only else 0) + (26 if "models" in args.only else 0)
+    bar = tqdm(total=total, unit="net", disable=not sys.stderr.isatty())
+    try:
+        for title, key, d, variants, thesis in jobs:
+            r = S.run_variants(key, d, variants, cfg=cfg, progress=lambda _n: bar.update(1))
+            rows += r
+            parts.append(S.markdown(r, title, thesis))
+            _write_study(out, parts, rows)
+        thesis_loso = None
+        if "scenario" in args.only:
+            thesis_loso = S.leave_one_scenario_out(data, cfg=cfg, progress=lambda _n: bar.update(1))
+            rows += thesis_loso
+            parts.append(S.markdown(thesis_loso, "Split by scenario: thesis network, each scenario left out in turn"))
+            _write_study(out, parts, rows)
+        if "models" in args.only:
+            r = compare(data, manifest, Path(args.export) if args.export else None, cfg, thesis_loso,
+                        progress=lambda _n: bar.update(1))
+            rows += r
+            thesis_random = [S.StudyRow("random split", "thesis-mlp", m.corner, m.val_rmse, m.test_rmse, m.r2, m.mae)
+                             for m in evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), data)]
+            parts.insert(0, summary(r, thesis_random))
+            parts.append(S.markdown([x for x in r if x.table == "random split"], "Random split, per corner"))
+            _write_study(out, parts, rows)
+    finally:
+        bar.close()
+    print("\n".join(parts))
+    print(f"wrote {out / 'sensor_studies.md'} and {out / 'sensor_studies.csv'}")
+    return 0
+
+
+def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
+    ds = sub.add_parser("dataset", help="simulate the thesis's dataset (4 roads x 3 speeds) for the virtual sensor",
+                        description="Table 2.2 scenarios at 100 Hz, first 10 s dropped, concatenated, split "
+                        "0.6/0.2/0.2 at random (seeded). Writes DIR/dataset.parquet and DIR/manifest.json.")
+    ds.add_argument("--out", required=True, help="output folder")
+    ds.add_argument("--controller", choices=controller_names(), default=None,
+                    help="collect under this semi-active law (ECU in oracle mode) instead of the passive car")
+    ds.add_argument("--steering", choices=("straight", "sine"), default="straight",
+                    help="steering during collection (sine: 15 deg, 0.5 Hz, as Table 2.7)")
+    ds.add_argument("--seed", type=int, default=2023, help="seed of the split (default 2023)")
+    ds.set_defaults(func=_cmd_dataset)
+    tr = sub.add_parser("train", help="train the thesis network per corner and export ONNX",
+                        description="One network per corner (Table 2.3), Adam 0.002 halved every 25 epochs, L2 1e-7, "
+                        "100 epochs, best validation epoch kept; writes {fl,fr,rl,rr}.onnx, MODEL_CARD.md, "
+                        "sensor_metrics.csv, metrics.json. Needs the 'train' extra (torch).")
+    tr.add_argument("--data", required=True, help="dataset folder from 'rig dataset'")
+    tr.add_argument("--out", required=True, help="model folder to write")
+    tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "
+                    "the thesis's text says 512,256,128)")
+    tr.add_argument("--epochs", type=int, default=100, help="epochs (default 100)")
+    tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    tr.set_defaults(func=_cmd_train)
+    ev = sub.add_parser("evaluate-sensor", help="Table 2.4 for a model folder, or its accuracy on any road",
+                        description="Evaluate a virtual-sensor model folder through the ECU's ONNX runtime.")
+    ev.add_argument("--out", required=True, help="output folder (sensor_metrics.csv, sensor_metrics.md, plots)")
+    ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped)")
+    ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
+    ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
+    ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
+    ev.add_argument("--duration", type=positive_float, default=30.0,
+                    help="run length for --road [s] (default 30)")
+    ev.set_defaults(func=_cmd_evaluate)
+    st = sub.add_parser("sensor-study", help="the thesis's ablations (Tables 2.5-2.7) and the split by scenario",
+                        description="Train the FL network on the ablation input sets (Tables 2.5, 2.6, 2.7, the "
+                        "512-256-128 network, the 11-input set) and the thesis network with each of the 12 "
+                        "scenarios left out in turn. Writes sensor_studies.md and .csv. Takes minutes.")
+    st.add_argument("--out", required=True, help="output folder")
+    st.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
+    st.add_argument("--only", nargs="+", choices=("ablations", "scenario", "models"),
+                    default=["ablations", "scenario", "models"],
+                    help="ablations (Tables 2.5-2.7), scenario (thesis network, split by scenario), models (the "
+                    "four-output, temporal and Kalman baselines on both splits); default all")
+    st.add_argument("--export", help="also write the trained four-output and temporal models here (ONNX)")
+    st.add_argument("--epochs", type=int, default=100, help="epochs per network (default 100, as the thesis)")
+    st.set_defaults(func=_cmd_study)

@@ -1,0 +1,160 @@
+"""The ride-comfort evaluation (thesis ch. 4, Tables 4.2-4.5) and more: every system, every road and speed.
+
+One row per road, speed and system: min, max and RMS of ``az_cog`` and the %
+change of RMS against passive (the thesis's columns), ISO 2631-1 Wk-weighted RMS,
+VDV, MTVV and crest factor, the road-holding cost (RMS dynamic tyre load over
+static load, worst corner) and RMS and peak suspension travel.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from common.atomic_io import atomic_path
+from dbc.vocabulary import CORNERS
+from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+from plant.sim_result import SimResult
+from rig.comfort.metrics import comfort_metrics, percent_change, rms
+from rig.comfort.runs import LEAD_S, System
+
+ROAD_TITLES = {"parallel": "Parallel corrugations", "angled": "Angled corrugations", "cleats": "Cleats",
+               "fatigue": "Fatigue surface"}
+THESIS_CHANGE = {("parallel", 10): -5.6, ("parallel", 20): -16.5, ("parallel", 25): -12.9,
+                 ("angled", 10): -2.3, ("angled", 20): -24.7, ("angled", 25): -7.1,
+                 ("cleats", 10): -7.3, ("cleats", 20): -8.8, ("cleats", 25): -3.4,
+                 ("fatigue", 10): -8.9, ("fatigue", 20): -8.6, ("fatigue", 25): -7.5}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComfortRow:
+    """One road, speed and system: the comfort metrics of its evaluation window and what they cost.
+
+    Accelerations in m/s^2 (VDV in m/s^1.75), travel in m, tyre-load variation as the worst corner's
+    RMS of the load change over its mean load, ``rms_change_pct`` against the passive run's RMS.
+    """
+
+    road: str
+    speed_kmh: float
+    system: str
+    az_min: float
+    az_max: float
+    az_rms: float
+    rms_change_pct: float
+    a_w: float
+    vdv: float
+    mtvv: float
+    crest_factor: float
+    tyre_load_rms_rel: float
+    travel_rms_m: float
+    travel_peak_m: float
+
+
+def score(result: SimResult, road: str, speed: float, system: str, passive_rms: float | None) -> ComfortRow:
+    """Metrics of the evaluation window (after the lead) of one run."""
+    w = result.window(LEAD_S + 1e-6)
+    m = comfort_metrics(w["az_cog"], result.sample_rate_hz)
+    load = [rms(w[f"tyre_force_{c}"] - w[f"tyre_force_{c}"].mean()) / w[f"tyre_force_{c}"].mean()
+            for c in CORNERS]
+    travel = np.concatenate([w[f"susp_travel_{c}"] for c in CORNERS])
+    change = percent_change(m.az_rms, passive_rms) if passive_rms else 0.0
+    return ComfortRow(road=road, speed_kmh=speed, system=system, az_min=m.az_min, az_max=m.az_max,
+                      az_rms=m.az_rms, rms_change_pct=change, a_w=m.a_w, vdv=m.vdv, mtvv=m.mtvv,
+                      crest_factor=m.crest_factor, tyre_load_rms_rel=float(max(load)), travel_rms_m=rms(travel),
+                      travel_peak_m=float(np.max(np.abs(travel))))
+
+
+def evaluate_matrix(systems: Sequence[System], run: Callable[[System, str, float], SimResult],
+                    roads: Sequence[str] = THESIS_ROADS, speeds: Sequence[float] = THESIS_SPEEDS_KMH,
+                    progress: Callable[[str], None] | None = None,
+                    keep: Callable[[str, float, str, SimResult], None] | None = None) -> list[ComfortRow]:
+    """Score every system on every road and speed; the first system must be the passive reference."""
+    rows: list[ComfortRow] = []
+    for road in roads:
+        for speed in speeds:
+            passive_rms = None
+            for s in systems:
+                res = run(s, road, speed)
+                row = score(res, road, speed, s.name, passive_rms)
+                if passive_rms is None:
+                    passive_rms = row.az_rms
+                rows.append(row)
+                if keep:
+                    keep(road, speed, s.name, res)
+                if progress:
+                    progress(f"{road} {speed:g} {s.name}")
+    return rows
+
+
+def write_csv(rows: Sequence[ComfortRow], path: Path) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(asdict(rows[0])))
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in asdict(r).items()})
+    with atomic_path(path) as tmp:
+        tmp.write_text(buf.getvalue())
+
+
+def thesis_tables(rows: Sequence[ComfortRow], proposed: str = "proposed") -> str:
+    """Tables 4.2-4.5 layout: per road and speed, reference and proposed min/max/RMS and the % change."""
+    out = []
+    for road in dict.fromkeys(r.road for r in rows):
+        out += [f"### {ROAD_TITLES.get(road, road)}", "",
+                "| speed [km/h] | ref min az | ref max az | ref RMS az | prop min az | prop max az | prop RMS az | "
+                "% change RMS | thesis % |", "|---|---|---|---|---|---|---|---|---|"]
+        for speed in dict.fromkeys(r.speed_kmh for r in rows if r.road == road):
+            ref = next(r for r in rows if r.road == road and r.speed_kmh == speed and r.system == "passive")
+            pro = next((r for r in rows if r.road == road and r.speed_kmh == speed and r.system == proposed), None)
+            if pro is None:
+                continue
+            th = THESIS_CHANGE.get((road, int(speed)))
+            out.append(f"| {speed:g} | {ref.az_min:.3f} | {ref.az_max:.3f} | {ref.az_rms:.3f} | {pro.az_min:.3f} | "
+                       f"{pro.az_max:.3f} | {pro.az_rms:.3f} | {pro.rms_change_pct:+.1f} | "
+                       f"{'' if th is None else f'{th:+.1f}'} |")
+        out.append("")
+    return "\n".join(out)
+
+
+def systems_table(rows: Sequence[ComfortRow]) -> str:
+    """Every system: mean and worst RMS change, ISO a_w, road-holding cost (means over the scenarios)."""
+    lines = ["### All systems (means over the evaluated scenarios)", "",
+             "| system | mean % change RMS az | worst % change | mean a_w [m/s^2] | mean VDV | "
+             "mean tyre-load variation | mean RMS travel [mm] |", "|---|---|---|---|---|---|---|"]
+    for name in dict.fromkeys(r.system for r in rows):
+        sel = [r for r in rows if r.system == name]
+        ch = [r.rms_change_pct for r in sel]
+        lines.append(f"| {name} | {np.mean(ch):+.1f} | {max(ch):+.1f} | {np.mean([r.a_w for r in sel]):.3f} | "
+                     f"{np.mean([r.vdv for r in sel]):.3f} | {np.mean([r.tyre_load_rms_rel for r in sel]):.3f} | "
+                     f"{1000 * np.mean([r.travel_rms_m for r in sel]):.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def goals(rows: Sequence[ComfortRow], proposed: str = "proposed", oracle: str = "oracle-skyhook") -> str:
+    """The issue's goals on this run: mean reduction, no scenario worse, the cost of the virtual sensor."""
+    pro = [r for r in rows if r.system == proposed]
+    if not pro:
+        return ""
+    ch = [r.rms_change_pct for r in pro]
+    lines = ["### Goals", "",
+             f"- proposed system, mean RMS az change over {len(pro)} scenarios: {np.mean(ch):+.1f} % "
+             f"(goal: -15 % or better); worst scenario {max(ch):+.1f} % (goal: no scenario worse than passive)"]
+    gaps = []
+    for r in pro:
+        o = next((x for x in rows if x.system == oracle and x.road == r.road and x.speed_kmh == r.speed_kmh), None)
+        if o is not None:
+            gaps.append(100.0 * (r.az_rms / o.az_rms - 1.0))
+    if gaps:
+        lines.append(f"- virtual sensor against the oracle (truth) skyhook, RMS az: mean {np.mean(gaps):+.1f} %, "
+                     f"worst {max(gaps):+.1f} % (goal: within 5 % on every scenario)")
+    ref = [r for r in rows if r.system == "passive"]
+    lines.append(f"- road-holding cost: mean tyre-load variation {np.mean([r.tyre_load_rms_rel for r in ref]):.3f} "
+                 f"(passive) -> {np.mean([r.tyre_load_rms_rel for r in pro]):.3f}; RMS suspension travel "
+                 f"{1000 * np.mean([r.travel_rms_m for r in ref]):.1f} -> "
+                 f"{1000 * np.mean([r.travel_rms_m for r in pro]):.1f} mm")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,66 @@
+"""Closed-loop runs of the comfort evaluation (thesis ch. 4): one road, one speed, one controller.
+
+The passive reference is the plant's exact Table 2.1 linear damping. Every
+other system is the semi-active car with the ECU in the loop, in-process with
+the bus's quantization (:func:`rig.bench.closed_loop.run_closed_loop`) or over the bus
+in lock-step (the same numbers, by construction and by test). Straight line,
+constant speed; the first 10 s (the flat lead-in) are simulated but not
+evaluated, then a 20 s window is scored.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dbc.contract import load_contract
+from ecu.core import EcuCore
+from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
+from plant.roads.registry import make_road, road_length_for
+from plant.scenario import Scenario
+from plant.sim_result import SimResult
+from plant.simulator import Simulator
+from rig.bench.closed_loop import run_closed_loop
+
+LEAD_S = 10.0
+WINDOW_S = 20.0
+
+
+@dataclass(frozen=True)
+class System:
+    """A suspension system under test: passive, or a control law with its sensor source."""
+
+    name: str
+    controller: str = "passive"
+    oracle: bool = False
+    params: Mapping[str, float] = field(default_factory=dict)
+    plant_passive: bool = False
+    """True: the plant's own Table 2.1 linear dampers (the reference); no ECU."""
+
+
+def default_systems(params: Mapping[str, float] | None = None) -> list[System]:
+    """Passive reference, the proposed system, its oracle twin and the other laws (all with the sensor)."""
+    p = dict(params or {})
+    return [
+        System("passive", plant_passive=True),
+        System("proposed", "skyhook-linear", params=p),
+        System("oracle-skyhook", "skyhook-linear", oracle=True, params=p),
+        System("skyhook-2state", "skyhook-2state"),
+        System("add", "add"),
+        System("groundhook", "groundhook"),
+        System("hybrid", "hybrid"),
+        System("mixed-sh-add", "mixed-sh-add"),
+    ]
+
+
+def simulate(system: System, road_name: str, speed_kmh: float, model: str | Path = SHIPPED_MODEL,
+             duration_s: float = LEAD_S + WINDOW_S) -> SimResult:
+    """The whole run (lead plus window) of one system; score ``.window(LEAD_S)`` of it."""
+    road = make_road(road_name, length_m=road_length_for(speed_kmh, duration_s))
+    if system.plant_passive:
+        return Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run()
+    sim = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"))
+    sensor = VirtualSensor.load(model)
+    core = EcuCore(sensor, system.controller, system.params, oracle=system.oracle)
+    return run_closed_loop(sim, core, load_contract(), round(duration_s * sim.config.output_rate_hz))

@@ -1,0 +1,2 @@
+"""``rig report``: the self-contained HTML page of the evaluation.
+"""

@@ -1,0 +1,87 @@
+"""``rig report``: one self-contained HTML page with every table and figure of the evaluation.
+
+It gathers the Markdown tables and PNG figures that the other commands wrote
+(model card, sensor metrics and studies, comfort tables, tuning) and inlines
+them: tables become HTML tables, figures become data URIs, so the page can be
+mailed or archived as one file.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+from common.atomic_io import atomic_path
+
+_CSS = """body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #bbb;padding:3px 8px;
+text-align:right}th{background:#eee}td:first-child,th:first-child{text-align:left}img{max-width:100%;
+border:1px solid #ddd;margin:0.5em 0}h1{border-bottom:2px solid #444}h2{border-bottom:1px solid #aaa;
+margin-top:2em}code{background:#f4f4f4;padding:1px 4px}"""
+
+
+def _inline(text: str) -> str:
+    t = html.escape(text)
+    t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
+    return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
+
+
+def markdown_to_html(md: str) -> str:
+    """The Markdown subset the project writes: headings, tables, lists, paragraphs."""
+    out: list[str] = []
+    lines = md.splitlines()
+    i = 0
+    while i < len(lines):
+        line = lines[i].rstrip()
+        if line.startswith("#"):
+            level = min(len(line) - len(line.lstrip("#")) + 1, 6)
+            out.append(f"<h{level}>{_inline(line.lstrip('#').strip())}</h{level}>")
+        elif line.startswith("|"):
+            rows = []
+            while i < len(lines) and lines[i].startswith("|"):
+                cells = [c.strip() for c in lines[i].strip().strip("|").split("|")]
+                if not all(re.fullmatch(r"-+:?|:?-+", c) for c in cells):
+                    rows.append(cells)
+                i += 1
+            head, body = rows[0], rows[1:]
+            out.append("<table><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in head) + "</tr>"
+                       + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in body)
+                       + "</table>")
+            continue
+        elif line.startswith("- "):
+            items = []
+            while i < len(lines) and lines[i].startswith("- "):
+                items.append(f"<li>{_inline(lines[i][2:])}</li>")
+                i += 1
+            out.append("<ul>" + "".join(items) + "</ul>")
+            continue
+        elif line:
+            out.append(f"<p>{_inline(line)}</p>")
+        i += 1
+    return "\n".join(out)
+
+
+def image_tag(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode()
+    return f'<figure><img alt="{html.escape(path.name)}" src="data:image/png;base64,{data}"></figure>'
+
+
+def build_report(sections: Sequence[tuple[str, Path | None]], out_path: Path, title: str) -> Path:
+    """Each section: a title and a folder; its *.md files and *.png figures are inlined in name order."""
+    body = [f"<h1>{html.escape(title)}</h1>"]
+    for name, folder in sections:
+        if folder is None or not folder.is_dir():
+            continue
+        body.append(f"<h2>{html.escape(name)}</h2>")
+        for md in sorted(folder.glob("*.md")):
+            body.append(markdown_to_html(md.read_text()))
+        for png in sorted(folder.glob("*.png")):
+            body.append(image_tag(png))
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{_CSS}</style></head><body>{''.join(body)}</body></html>")
+    with atomic_path(out_path) as tmp:
+        tmp.write_text(page)
+    return out_path
