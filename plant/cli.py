@@ -2,6 +2,7 @@
 
     plant simulate --road cleats --speed 20 --duration 30 --out run.parquet
     plant simulate --scenario run.toml --out run.parquet     (road, speed, duration, seed, steering from a file)
+    plant simulate --road iso8608-C --speed 40 --steer lane-change --payload-kg 300 --out lc.parquet
     plant roads export parallel --out parallel.crg
     plant roads plot fatigue --out fatigue.png
     plant params > vehicle.toml
@@ -21,16 +22,24 @@ from dbc.contract import default_contract
 from dbc.errors import DbcError
 from dbc.vocabulary import CORNERS
 from plant.can_node import NodeFailure
+from plant.cli_driving import (
+    STEERING_OPTIONS,
+    add_driving_arguments,
+    speed_profile_from_args,
+    steering_from_args,
+    vehicle_from_args,
+)
+from plant.cli_roads import ROAD_HELP, add_roads_parser
 from plant.cli_run import add_run_parser
-from plant.driver import Steering, load_steering_csv
 from plant.errors import PlantError
-from plant.roads.registry import ROAD_NAMES, make_road, road_length_for
+from plant.roads.cli_args import add_road_repeat_argument
+from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.scenario_file import ScenarioFile, load_scenario_file
 from plant.simulator import Simulator
-from plant.vehicle_params import VehicleParams, load_vehicle_params
+from plant.vehicle_params import VehicleParams
 
-_ROAD_HELP = f"road name ({', '.join(ROAD_NAMES)}) or a path to an OpenCRG .crg file"
+_ROAD_HELP = ROAD_HELP
 
 
 def _seed(text: str) -> int:
@@ -54,20 +63,7 @@ def _speed(text: str) -> float:
 
 
 _SCENARIO_OPTIONS = (("road", "--road"), ("speed", "--speed"), ("duration", "--duration"), ("seed", "--seed"),
-                     ("steer", "--steer"), ("steer_file", "--steer-file"), ("steer_amplitude", "--steer-amplitude"),
-                     ("steer_frequency", "--steer-frequency"))
-
-
-def _steering(args: argparse.Namespace) -> Steering:
-    kind = args.steer or "straight"
-    if kind != "series":
-        if args.steer_file:
-            raise PlantError("--steer-file goes with --steer series")
-        return Steering(kind=kind, amplitude_deg=15.0 if args.steer_amplitude is None else args.steer_amplitude,
-                        frequency_hz=0.5 if args.steer_frequency is None else args.steer_frequency)
-    if not args.steer_file:
-        raise PlantError("--steer series needs --steer-file FILE.csv (columns: time_s, angle_deg)")
-    return load_steering_csv(args.steer_file)
+                     *STEERING_OPTIONS)
 
 
 def _run_spec(args: argparse.Namespace) -> ScenarioFile:
@@ -82,17 +78,18 @@ def _run_spec(args: argparse.Namespace) -> ScenarioFile:
         args.parser.error(f"the following arguments are required: {', '.join(missing)} (or --scenario FILE)")
     return ScenarioFile(path=None, road=args.road, speed_kmh=args.speed,
                         duration_s=30.0 if args.duration is None else args.duration, seed=args.seed,
-                        steering=_steering(args))
+                        steering=steering_from_args(args))
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     spec = _run_spec(args)
-    vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
+    vehicle = vehicle_from_args(args)
     scenario = Scenario(speed_kmh=spec.speed_kmh, duration_s=spec.duration_s, steering=spec.steering,
-                        damper_mode=args.damper, initial_current_a=args.current)
+                        damper_mode=args.damper, initial_current_a=args.current,
+                        speed_profile=speed_profile_from_args(args, spec.speed_kmh))
     config = SimConfig(output_rate_hz=args.rate)
-    road = make_road(spec.road, length_m=road_length_for(spec.speed_kmh, spec.duration_s, vehicle.wheelbase_m),
-                     seed=spec.seed)
+    road = make_road(spec.road, length_m=road_length_for(scenario.max_speed_kmh, spec.duration_s, vehicle.wheelbase_m),
+                     seed=spec.seed, repeat=args.road_repeat)
     sim = Simulator(road, scenario, vehicle=vehicle, config=config)
     result = sim.run(progress=not args.quiet and sys.stderr.isatty())
     result.to_parquet(args.out)
@@ -118,33 +115,6 @@ def _print_summary(summary: dict[str, float], road_name: str, spec: ScenarioFile
               f"{100 * summary[f'airborne_fraction_{c}']:7.1f} %")
 
 
-def _cmd_roads_list(_args: argparse.Namespace) -> int:
-    for name in ROAD_NAMES:
-        road = make_road(name, length_m=60.0)
-        print(f"{name:12s} {road.description}")
-    return 0
-
-
-def _cmd_roads_export(args: argparse.Namespace) -> int:
-    from plant.roads.crg import write_crg
-    road = make_road(args.road, length_m=args.length, seed=args.seed)
-    write_crg(road, args.out)
-    print(f"wrote {args.out}: {road.name}, {road.length_m:.1f} m x {road.dy_m * (road.ny - 1):.2f} m, "
-          f"grid {road.dx_m:g} x {road.dy_m:g} m")
-    return 0
-
-
-def _cmd_roads_plot(args: argparse.Namespace) -> int:
-    from plant.roads.plot import plot_height_map
-    road = make_road(args.road, length_m=args.length, seed=args.seed)
-    x_range = (args.x_from, args.x_to) if args.x_from is not None and args.x_to is not None else None
-    if x_range is not None and not x_range[0] < x_range[1]:
-        raise PlantError(f"--from ({args.x_from}) must be less than --to ({args.x_to})")
-    plot_height_map(road, args.out, x_range_m=x_range)
-    print(f"wrote {args.out}")
-    return 0
-
-
 def _cmd_params(_args: argparse.Namespace) -> int:
     vp = VehicleParams()
     print("# Vehicle parameters (SI units). Table 2.1 of the thesis plus documented estimates;")
@@ -168,21 +138,16 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Run one scenario offline (1 kHz RK4 inside, sensors at --rate) and write a "
                          "Parquet table: a 'time' column and one column per channel (DESIGN.md names).")
     sim.add_argument("--road", help=_ROAD_HELP + " (required unless --scenario)")
-    sim.add_argument("--speed", type=_speed, help="target speed [km/h]; the driver holds it (required unless "
-                     "--scenario)")
+    sim.add_argument("--speed", type=_speed, help="target speed [km/h]; the driver holds it, or starts from it "
+                     "with --speed-profile (required unless --scenario)")
     sim.add_argument("--duration", type=positive_float, default=None, help="simulated time [s] (default 30)")
     sim.add_argument("--scenario", metavar="FILE",
                      help="TOML file with a [scenario] table (road, speed_kmh, duration_s, optional seed and "
                      "steering; see plant/scenario_file.py); replaces --road, --speed, --duration, --seed and "
-                     "--steer*, which may then not be given")
+                     "the steering options, which may then not be given")
     sim.add_argument("--out", required=True, help="output Parquet file")
     sim.add_argument("--params", help="vehicle parameter TOML file (see 'plant params')")
-    sim.add_argument("--steer", choices=("straight", "sine", "series"), default=None,
-                     help="steering programme (default straight); series reads --steer-file")
-    sim.add_argument("--steer-file", help="CSV of the steering-wheel angle: header time_s,angle_deg")
-    sim.add_argument("--steer-amplitude", type=float, default=None,
-                     help="sine amplitude at the wheel [deg] (default 15)")
-    sim.add_argument("--steer-frequency", type=positive_float, default=None, help="sine frequency [Hz] (default 0.5)")
+    add_driving_arguments(sim)
     sim.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
                      help="passive = Table 2.1 linear damping (default); semi-active = current-controlled map")
     sim.add_argument("--current", type=positive_float, default=None,
@@ -190,25 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,
                      help="sensor output rate [Hz] (default: the DBC's cycle rate, %(default)g)")
     sim.add_argument("--seed", type=_seed, default=None, help="seed of random roads (fatigue, iso8608-*)")
+    add_road_repeat_argument(sim)
     sim.add_argument("--plot", help="also write a time plot (PNG)")
     sim.add_argument("--quiet", action="store_true", help="print nothing on success")
     sim.set_defaults(func=_cmd_simulate, parser=sim)
 
-    roads = sub.add_parser("roads", help="list, export (OpenCRG) or plot the roads")
-    rsub = roads.add_subparsers(dest="roads_command", required=True, parser_class=OneLineArgumentParser)
-    rl = rsub.add_parser("list", help="list the built-in roads")
-    rl.set_defaults(func=_cmd_roads_list)
-    for name, func, what in (("export", _cmd_roads_export, "OpenCRG .crg file"), ("plot", _cmd_roads_plot,
-                                                                                 "height-map PNG")):
-        p = rsub.add_parser(name, help=f"write a road as a {what}")
-        p.add_argument("road", help=_ROAD_HELP)
-        p.add_argument("--out", required=True, help=f"output {what}")
-        p.add_argument("--length", type=positive_float, default=250.0, help="road length [m] (default 250)")
-        p.add_argument("--seed", type=_seed, default=None, help="seed of random roads")
-        if name == "plot":
-            p.add_argument("--from", dest="x_from", type=float, default=None, help="plot window start x [m]")
-            p.add_argument("--to", dest="x_to", type=float, default=None, help="plot window end x [m]")
-        p.set_defaults(func=func)
+    add_roads_parser(sub, OneLineArgumentParser, positive_float, _seed)
 
     add_run_parser(sub, _ROAD_HELP, positive_float, _speed)
 

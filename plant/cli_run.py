@@ -3,6 +3,10 @@
     plant run --road cleats --speed 20 --duration 30 --mode lockstep \\
               --interface remote --channel ws://127.0.0.1:54701/ --record plant.parquet
 
+The driving options (``--steer``, ``--speed-profile``, ``--payload-kg``, ...) are those of
+``plant simulate`` (:mod:`plant.cli_driving`); without them the car drives straight with the
+wheel held at zero at constant speed, like the rig's in-process runs.
+
 Without ``--duration`` a real-time run is endless: the car drives the road's
 profile lap after lap (a 60 s lap; the seam between laps is a small step on
 non-periodic roads). Prints ``READY`` (one line) once it is on the bus, a summary line at the end,
@@ -20,10 +24,11 @@ from common.summary import add_summary_argument, summary_line, write_summary
 from dbc.bus.config import add_bus_arguments, bus_config_from_args, open_bus
 from dbc.contract import default_contract, load_contract
 from plant.can_node import PlantNode
+from plant.cli_driving import add_driving_arguments, speed_profile_from_args, steering_from_args, vehicle_from_args
+from plant.roads.cli_args import add_road_repeat_argument
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
-from plant.vehicle_params import VehicleParams, load_vehicle_params
 
 ENDLESS_LAP_S = 60.0
 """An endless (real-time, no --duration) run drives a road this long at its speed, lap after lap."""
@@ -49,6 +54,8 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
                      help="lock-step: seconds to wait for the ECU's command before failing (default 5)")
     run.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    add_road_repeat_argument(run)
+    add_driving_arguments(run)
     add_summary_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=cmd_run)
@@ -56,12 +63,14 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
 
 def cmd_run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
-    vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
+    vehicle = vehicle_from_args(args)
     duration = args.duration if args.duration is not None else (30.0 if args.mode == "lockstep" else None)
     endless = duration is None
     length_s = ENDLESS_LAP_S if endless else duration
-    road = make_road(args.road, length_m=road_length_for(args.speed, length_s, vehicle.wheelbase_m), seed=args.seed)
-    scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active")
+    scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active",
+                        steering=steering_from_args(args), speed_profile=speed_profile_from_args(args, args.speed))
+    road = make_road(args.road, length_m=road_length_for(scenario.max_speed_kmh, length_s, vehicle.wheelbase_m),
+                     seed=args.seed, repeat=args.road_repeat)
     sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate), endless=endless)
     contract = load_contract()
     bus_cfg = bus_config_from_args(args)

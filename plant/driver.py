@@ -2,10 +2,14 @@
 
 Speed: a PI controller on the longitudinal velocity drives the wheels with
 torque (its integrator is a state of the simulation, so a run is reproducible
-from its state). Steering: straight, a sine at the steering wheel (thesis
-section 2.3.3 uses 15 deg at 0.5 Hz), or a given time series. The steering
-programme is a pure function of time; the kernel receives it sampled at every
-internal step.
+from its state); its target is constant or follows a
+:class:`~plant.speed_profile.SpeedProfile`. Steering, open loop (a pure function
+of time, sampled by the kernel at every internal step): straight with the wheel
+held at zero, a sine at the steering wheel (thesis section 2.3.3 uses 15 deg at
+0.5 Hz), or a given time series. Closed loop (the
+:class:`~plant.lane_keeper.LaneKeeper` steers from the vehicle state, once per
+output period): straight with ``lane_keeping`` (keep y = 0), the ISO 3888-1
+``lane-change`` and steady ``circle`` driving (:mod:`plant.paths`).
 """
 
 from __future__ import annotations
@@ -18,21 +22,39 @@ from pathlib import Path
 import numpy as np
 
 from plant.errors import ScenarioError
+from plant.lane_keeper import LaneKeeper, ReferencePath
+from plant.paths import CirclePath, LaneChangePath, StraightPath
 
-STEERING_KINDS = ("straight", "sine", "series")
+STEERING_KINDS = ("straight", "sine", "lane-change", "circle", "series")
+PATH_KINDS = ("lane-change", "circle")
+MIN_CIRCLE_RADIUS_M = 10.0
+"""Tightest circle accepted: the car's lock (540 deg / 16 = 34 deg at the road wheels) turns on about 4 m."""
 
 
 @dataclass(frozen=True)
 class Steering:
-    """Steering-wheel angle programme.
+    """Steering-wheel angle programme, open loop or by the closed-loop lane keeper.
+
+    The library default ``Steering()`` is open-loop straight (the wheel held at zero):
+    the thesis dataset and the shipped models were made with it, so it stays
+    bit-identical; on rough roads the car then drifts slowly sideways (0.26 m in 30 s).
+    ``Steering(kind="straight", lane_keeping=True)`` keeps the lane instead, and is
+    what the command line's ``--steer straight`` means. ``lane-change`` and ``circle``
+    always follow their path (closed loop); ``sine`` and ``series`` are always open loop.
 
     Attributes:
-        kind: ``straight``, ``sine`` or ``series``.
+        kind: ``straight``, ``sine``, ``lane-change``, ``circle`` or ``series``.
         amplitude_deg: sine amplitude at the steering wheel [deg].
         frequency_hz: sine frequency [Hz].
         start_s: time the sine starts [s] (straight before).
         series_time_s / series_angle_deg: a time series, linearly interpolated and
             held at its ends (``series`` only).
+        lane_keeping: ``straight`` only: follow y = 0 by closed-loop steering.
+        path_start_x_m: world x where the lane change's entry lane, or the circle, begins [m]
+            (default 20: after the roads' 15 m flat lead-in and a few metres to settle).
+        lane_offset_m: lane change lateral offset [m], positive to the left.
+        circle_radius_m: circle radius [m], positive = turning left (ISO 8855).
+        lane_keeper: the closed-loop driver's gains.
     """
 
     kind: str = "straight"
@@ -41,12 +63,25 @@ class Steering:
     start_s: float = 0.0
     series_time_s: tuple[float, ...] = field(default=(), repr=False)
     series_angle_deg: tuple[float, ...] = field(default=(), repr=False)
+    lane_keeping: bool = False
+    path_start_x_m: float = 20.0
+    lane_offset_m: float = 3.5
+    circle_radius_m: float = 40.0
+    lane_keeper: LaneKeeper = field(default_factory=LaneKeeper, repr=False)
 
     def __post_init__(self) -> None:
         if self.kind not in STEERING_KINDS:
             raise ScenarioError(f"unknown steering '{self.kind}'; use one of {', '.join(STEERING_KINDS)}")
         if not all(math.isfinite(v) for v in (self.amplitude_deg, self.frequency_hz, self.start_s)):
             raise ScenarioError("steering amplitude, frequency and start time must be finite numbers")
+        if not all(math.isfinite(v) for v in (self.path_start_x_m, self.lane_offset_m, self.circle_radius_m)):
+            raise ScenarioError("path start, lane offset and circle radius must be finite numbers")
+        if self.lane_keeping and self.kind != "straight":
+            raise ScenarioError(f"lane keeping goes with straight steering, not {self.kind} (lane-change and circle "
+                                "always follow their path; sine and series are open loop)")
+        if self.kind == "circle" and abs(self.circle_radius_m) < MIN_CIRCLE_RADIUS_M:
+            raise ScenarioError(f"circle radius must be at least {MIN_CIRCLE_RADIUS_M:g} m (either sign), got "
+                                f"{self.circle_radius_m:g} m")
         if self.kind == "sine" and self.frequency_hz <= 0:
             raise ScenarioError(f"sine steering needs a positive frequency, got {self.frequency_hz} Hz")
         if self.kind == "series":
@@ -57,8 +92,26 @@ class Steering:
             if not (np.all(np.isfinite(t)) and np.all(np.isfinite(a))) or np.any(np.diff(t) <= 0):
                 raise ScenarioError("steering series times must be finite and strictly increasing, angles finite")
 
+    @property
+    def closed_loop(self) -> bool:
+        """True when the lane keeper steers (from the state), not a programme of time."""
+        return self.kind in PATH_KINDS or (self.kind == "straight" and self.lane_keeping)
+
+    def path(self) -> ReferencePath:
+        """A fresh reference path for one run (closed loop only)."""
+        if self.kind == "lane-change":
+            return LaneChangePath(self.path_start_x_m, self.lane_offset_m)
+        if self.kind == "circle":
+            return CirclePath(self.circle_radius_m, self.path_start_x_m)
+        if self.closed_loop:
+            return StraightPath()
+        raise ScenarioError(f"{self.kind} steering is open loop: it has no path")
+
     def angle_and_rate(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Steering-wheel angle [rad] and rate [rad/s] at the times ``t_s``."""
+        """Steering-wheel angle [rad] and rate [rad/s] at the times ``t_s`` (open loop only)."""
+        if self.closed_loop:
+            raise ScenarioError(f"{self.kind} steering is closed loop: the simulator's driver computes it from "
+                                "the vehicle state")
         t = np.asarray(t_s, dtype=np.float64)
         if self.kind == "straight":
             return np.zeros_like(t), np.zeros_like(t)
@@ -99,7 +152,9 @@ def load_steering_csv(path: str | Path) -> Steering:
 
 @dataclass(frozen=True)
 class SpeedController:
-    """PI speed holder: drive force = m (kp e + ki integral(e)) + rolling resistance + drag.
+    """PI speed holder: drive force = m (kp e + ki integral(e) + a_target) + rolling resistance + drag.
+
+    ``a_target`` is the speed profile's slope (feed-forward; zero at constant speed).
 
     The defaults give a critically damped speed loop (natural frequency 1 rad/s).
     """

@@ -75,6 +75,7 @@ from plant.layout import (
     N_AUX,
     N_CHANNEL,
     N_STATE,
+    P_AFF,
     P_BUMP,
     P_BX,
     P_BY,
@@ -180,11 +181,11 @@ def _road_lookup(zg, sg, geo, xq, yq):
         xq = geo[4] + (xq - geo[4]) % geo[5]
     fx = (xq - x0) / dx
     fy = (yq - y0) / dy
-    if fx < 0.0:
+    if not fx >= 0.0:  # also NaN: a diverged state must not index outside the grid (the simulator reports it)
         fx = 0.0
     elif fx > nx - 1.000001:
         fx = nx - 1.000001
-    if fy < 0.0:
+    if not fy >= 0.0:
         fy = 0.0
     elif fy > ny - 1.000001:
         fy = ny - 1.000001
@@ -223,12 +224,13 @@ def derivative(x, dx_out, aux, P, C, zg, sg, geo, road_mode, post_h, post_hd, st
     cdf = math.cos(delta_f)
     sdf = math.sin(delta_f)
     avx_body = abs(u)
-    # driver: PI on speed plus rolling-resistance and drag feed-forward (zero at standstill)
+    # driver: PI on speed plus feed-forward of the target acceleration (speed profiles; 0 at constant
+    # speed), rolling resistance and drag (zero at standstill)
     t_total = 0.0
     if P[P_DRIVE_ON] > 0.0:
         e = P[P_VTARGET] - u
         f_ff = P[P_FRR] * P[P_M] * g * math.tanh(u / 0.5) + P[P_DRAG] * u * abs(u)
-        t_total = (P[P_M] * (P[P_KP] * e + P[P_KI] * x[S_INT]) + f_ff) * P[P_R0]
+        t_total = (P[P_M] * (P[P_KP] * e + P[P_KI] * x[S_INT] + P[P_AFF]) + f_ff) * P[P_R0]
     sum_fbx = 0.0
     sum_fby = 0.0
     mz = 0.0

@@ -40,8 +40,8 @@ N_STATE = 37
 (P_G, P_M, P_MS, P_IXX, P_IYY, P_IZZ, P_HS, P_R0, P_IW, P_KT, P_CT, P_MU,
  P_BX, P_CX, P_BY, P_CY, P_SIGX, P_SIGY, P_FRR, P_DRAG, P_IMIN, P_IMAX, P_GAMMA,
  P_VKNEE, P_KNEE_RATIO, P_COMP_RATIO, P_LAG, P_BUMP, P_REBOUND, P_KBS, P_KBS3,
- P_STEER_RATIO, P_DRIVE_FRONT, P_KP, P_KI, P_PASSIVE, P_VTARGET, P_DRIVE_ON) = range(38)
-N_PARAM = 38
+ P_STEER_RATIO, P_DRIVE_FRONT, P_KP, P_KI, P_PASSIVE, P_VTARGET, P_DRIVE_ON, P_AFF) = range(39)
+N_PARAM = 39  # P_AFF: the driver's target acceleration (speed profiles), feed-forward; 0 at constant speed
 
 # ---- per-corner parameters C[row, corner] ----
 (C_XS, C_XV, C_Y, C_MU, C_KS, C_CPASS, C_FPRE, C_DEFL0, C_SOFT, C_HARD) = range(10)

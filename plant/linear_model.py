@@ -65,6 +65,22 @@ def state_matrix(vp: VehicleParams) -> np.ndarray:
     return A
 
 
+def settled_on(vp: VehicleParams, road_heights_m: np.ndarray) -> np.ndarray:
+    """Static equilibrium q = (z, phi, theta, zu_fl .. zu_rr) on road heights h_i under the tyres [m].
+
+    ``K q = f`` with the tyre springs pushing each wheel by ``kt h_i``: the body and the wheels settle
+    where springs, tyres and gravity balance, as after a long wait on that road. Zero heights give
+    exactly q = 0 (ride height), so a run that starts on flat road is unchanged.
+    """
+    h = np.asarray(road_heights_m, dtype=np.float64)
+    if not np.any(h):
+        return np.zeros(7)
+    _, _, K = vertical_matrices(vp)
+    f = np.zeros(7)
+    f[3:] = vp.tyre_stiffness_npm * h
+    return np.linalg.solve(K, f)
+
+
 def modes_from_eigenvalues(eigvals: np.ndarray) -> list[tuple[float, float]]:
     """(natural frequency Hz, damping ratio) of each complex pair, sorted by frequency."""
     out = []

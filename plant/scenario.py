@@ -14,6 +14,7 @@ import numpy as np
 from dbc.contract import default_contract
 from plant.driver import SpeedController, Steering
 from plant.errors import ScenarioError
+from plant.speed_profile import SpeedProfile
 
 DAMPER_MODES = ("passive", "semi-active")
 
@@ -34,6 +35,7 @@ class Scenario:
 
     Attributes:
         speed_kmh: speed the driver holds (also the initial speed) [km/h]; 0 = standstill.
+            With a speed profile: the initial speed, which must be the profile's speed at t = 0.
         duration_s: simulated time [s].
         steering: steering-wheel programme.
         damper_mode: ``passive`` (Table 2.1 linear damping, the reference) or
@@ -42,6 +44,7 @@ class Scenario:
             None = the damper's fail-safe (passive-equivalent) current.
         start_x_m: x of the rear axle at t = 0 on the road [m].
         speed_controller: the driver's PI gains.
+        speed_profile: target speed over time (default: constant at ``speed_kmh``).
     """
 
     speed_kmh: float = 20.0
@@ -51,6 +54,7 @@ class Scenario:
     initial_current_a: float | None = None
     start_x_m: float = 1.0
     speed_controller: SpeedController = SpeedController()
+    speed_profile: SpeedProfile = field(default_factory=SpeedProfile)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.speed_kmh) or self.speed_kmh < 0:
@@ -61,10 +65,19 @@ class Scenario:
             raise ScenarioError(f"duration must be a positive number of seconds, got {self.duration_s}")
         if self.damper_mode not in DAMPER_MODES:
             raise ScenarioError(f"unknown damper mode '{self.damper_mode}'; use one of {', '.join(DAMPER_MODES)}")
+        start = self.speed_profile.start_kmh()
+        if start is not None and abs(start - self.speed_kmh) > 1e-9:
+            raise ScenarioError(f"speed profile '{self.speed_profile.name}' starts at {start:g} km/h but the car "
+                                f"starts at {self.speed_kmh:g} km/h: make them equal")
 
     @property
     def speed_mps(self) -> float:
         return self.speed_kmh / 3.6
+
+    @property
+    def max_speed_kmh(self) -> float:
+        """Highest target speed of the run (sizes the road)."""
+        return self.speed_profile.max_kmh(self.speed_kmh)
 
 
 @dataclass(frozen=True)

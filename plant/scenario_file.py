@@ -5,14 +5,22 @@
     speed_kmh = 20.0       # the speed the driver holds, >= 0
     duration_s = 30.0      # simulated time, > 0
     seed = 7               # optional: seed of random roads (fatigue, iso8608-*)
-    steering = "sine"      # optional: "straight" (default) or "sine" (15 deg, 0.5 Hz), or a table:
+    steering = "sine"      # optional: a kind (below) with its defaults, or a table:
 
     [scenario.steering]
-    kind = "sine"          # straight, sine or series
+    kind = "sine"          # straight, sine, lane-change, circle or series
     amplitude_deg = 10.0   # sine: amplitude at the steering wheel [deg]
     frequency_hz = 0.3     # sine [Hz]
     start_s = 2.0          # sine: straight before this time [s]
     file = "steer.csv"     # series: CSV with time_s,angle_deg, relative to this file
+    lane_keeping = false   # straight: true (default) keeps y = 0 by closed-loop steering
+    path_start_x_m = 20.0  # lane-change, circle: where the manoeuvre begins on the road [m]
+    lane_offset_m = 3.5    # lane-change: lateral offset, positive to the left [m]
+    circle_radius_m = 40.0 # circle: radius, positive turning left [m]
+
+Without ``steering`` the wheel is held at zero, open loop (the thesis's data: the
+car drifts slowly on rough roads); ``"straight"`` keeps the lane, as ``--steer
+straight`` does on the command line (``lane_keeping = false`` holds the wheel instead).
 
 The file describes the manoeuvre only; how the car is built and recorded (``--params``,
 ``--damper``, ``--rate``, ``--out``) stays on the command line. Loading is strict: a missing
@@ -26,15 +34,20 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import plant.roads.registry  # noqa: F401  (registers the road families)
 from common.toml_files import read_toml
 from plant.driver import STEERING_KINDS, Steering, load_steering_csv
-from plant.errors import ScenarioError
-from plant.roads.registry import ROAD_NAMES
+from plant.errors import RoadError, ScenarioError
+from plant.roads import family as road_family
+from plant.roads.spec import parse_road_spec
 from plant.scenario import Scenario
 
 _REQUIRED = ("road", "speed_kmh", "duration_s")
 _OPTIONAL = ("seed", "steering")
-_STEERING_KEYS = ("kind", "amplitude_deg", "frequency_hz", "start_s", "file")
+_STEERING_KEYS = ("kind", "amplitude_deg", "frequency_hz", "start_s", "file", "lane_keeping", "path_start_x_m",
+                  "lane_offset_m", "circle_radius_m")
+_KIND_KEYS = {"straight": ("lane_keeping",), "sine": ("amplitude_deg", "frequency_hz", "start_s"),
+              "lane-change": ("path_start_x_m", "lane_offset_m"), "circle": ("path_start_x_m", "circle_radius_m")}
 
 
 @dataclass(frozen=True)
@@ -71,8 +84,14 @@ def _unknown(path: Path, table: dict, allowed: tuple[str, ...], where: str) -> N
 
 
 def _road(path: Path, value: object) -> str:
+    """A road spec as written (a family, with parameters), or a file path relative to the scenario file."""
     text = _text(path, "road", value)
-    if text.lower() in {n.lower() for n in ROAD_NAMES}:
+    head = text.partition(":")[0]
+    if road_family.find(head) is not None:
+        try:
+            parse_road_spec(text)
+        except RoadError as exc:
+            raise ScenarioError(f"{path}: {exc}") from None
         return text
     road = Path(text).expanduser()
     if not road.is_absolute():
@@ -80,7 +99,10 @@ def _road(path: Path, value: object) -> str:
     if not road.is_file():
         if text.lower().endswith(".crg"):
             raise ScenarioError(f"{path}: road file {road} not found")
-        raise ScenarioError(f"{path}: unknown road '{text}'; use one of {', '.join(ROAD_NAMES)} or a .crg path")
+        try:
+            parse_road_spec(text)
+        except RoadError as exc:
+            raise ScenarioError(f"{path}: {exc}") from None
     return str(road)
 
 
@@ -104,12 +126,18 @@ def _steering(path: Path, value: object) -> Steering:
         return load_steering_csv(csv if csv.is_absolute() else path.parent / csv)
     if "file" in value:
         raise ScenarioError(f"{path}: 'file' goes with kind = \"series\"")
-    if kind == "straight" and set(value) - {"kind"}:
-        raise ScenarioError(f"{path}: straight steering takes no {', '.join(sorted(set(value) - {'kind'}))}")
-    numbers = {k: _number(path, f"steering.{k}", value[k]) for k in ("amplitude_deg", "frequency_hz", "start_s")
-               if k in value}
+    extra = sorted(set(value) - {"kind", *_KIND_KEYS[kind]})
+    if extra:
+        raise ScenarioError(f"{path}: {kind} steering takes no {', '.join(extra)}")
+    options: dict[str, object] = {k: _number(path, f"steering.{k}", value[k]) for k in _KIND_KEYS[kind]
+                                  if k in value and k != "lane_keeping"}
+    if kind == "straight":
+        keep = value.get("lane_keeping", True)
+        if not isinstance(keep, bool):
+            raise ScenarioError(f"{path}: 'steering.lane_keeping' must be true or false, got {keep!r}")
+        options["lane_keeping"] = keep
     try:
-        return Steering(kind=kind, **numbers)
+        return Steering(kind=kind, **options)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
@@ -133,7 +161,7 @@ def load_scenario_file(path: str | Path) -> ScenarioFile:
     seed = table.get("seed")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"{path}: 'seed' must be a whole number >= 0, got {seed!r}")
-    steering = _steering(path, table.get("steering", "straight"))
+    steering = _steering(path, table["steering"]) if "steering" in table else Steering()
     try:
         Scenario(speed_kmh=speed, duration_s=duration, steering=steering)  # the same range checks as a run
     except ScenarioError as exc:

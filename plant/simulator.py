@@ -6,17 +6,27 @@ output period (10 ms at 100 Hz) with the given damper currents and returns the
 sensor and truth values at its end: this is what the plant's CAN node and an
 in-process ECU loop call. Both paths run the same numba kernel, so the same
 inputs give bit-identical outputs, whether in one call or in many.
+
+With a closed-loop driver (lane keeping, a path to follow, or a speed profile) the
+driver acts between output periods: it reads the state at the start of each period
+and sets that period's steering ramp and target speed (:class:`~plant.lane_keeper.InLoopDriver`).
+The kernel then advances one period per call, in ``run()`` as in ``step()``, so the
+two stay bit-identical. Open-loop constant-speed runs keep integrating whole chunks.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from plant import layout as L
+from plant.drivable import check_drivable
 from plant.errors import ScenarioError
-from plant.kernel import ROAD_GRID, ROAD_POSTS, integrate
+from plant.kernel import ROAD_GRID, ROAD_POSTS, _road_lookup, integrate
+from plant.lane_keeper import InLoopDriver
+from plant.linear_model import settled_on
 from plant.param_pack import pack_parameters
 from plant.roads.grid import RoadGrid
 from plant.scenario import PostRigInput, Scenario, SimConfig
@@ -26,6 +36,8 @@ from plant.tyre_envelope import effective_road
 from plant.vehicle_params import VehicleParams
 
 _ROAD_MARGIN_M = 1.0
+MAX_BODY_ANGLE_RAD = 0.5
+"""Roll or pitch beyond this (29 deg) is a roll-over or a crash the small-angle model does not have."""
 
 
 class Simulator:
@@ -42,8 +54,10 @@ class Simulator:
         self.sensor_errors = sensor_errors
         sc = self.scenario
         if isinstance(road, PostRigInput):
-            if sc.speed_kmh != 0:
+            if sc.speed_kmh != 0 or not sc.speed_profile.is_constant:
                 raise ScenarioError("a four-post rig holds the car still: use speed 0")
+            if sc.steering.closed_loop:
+                raise ScenarioError("a four-post rig has no path to follow: use open-loop steering")
             self._road_mode = ROAD_POSTS
             self._zg = np.zeros((2, 2))
             self._sg = np.zeros((2, 2))
@@ -52,11 +66,14 @@ class Simulator:
             self._road_mode = ROAD_GRID
             vp = self.vehicle
             self._zg, self._sg = effective_road(road, vp.cam_half_length_m, vp.wheel_radius_m, vp.cam_spacing_m)
+            check_drivable(road, self._zg, self._sg, vp.track_front_m)
             wrap_start, wrap_length = 0.0, 0.0
             if endless:
                 # laps over the profile after the lead-in, ending a cam's reach before the grid does
                 wrap_start = road.x0_m + road.lead_in_m + vp.wheelbase_m
                 wrap_length = road.x_end_m - 2.0 * vp.cam_half_length_m - 1.0 - wrap_start
+                if road.period_m > 0:  # a repeated patch: lap whole periods, so the lap has no step
+                    wrap_length = road.period_m * math.floor(wrap_length / road.period_m)
                 if wrap_length <= 10.0:
                     raise ScenarioError(f"road '{road.name}' is too short for an endless run")
             else:
@@ -64,24 +81,30 @@ class Simulator:
             self._geo = np.array([road.x0_m, road.dx_m, road.y0_m, road.dy_m, wrap_start, wrap_length])
         self._P, self._C = pack_parameters(
             self.vehicle, passive=sc.damper_mode == "passive", target_speed_mps=sc.speed_mps,
-            drive_on=sc.speed_kmh > 0, kp_per_s=sc.speed_controller.kp_per_s,
+            drive_on=sc.speed_kmh > 0 or not sc.speed_profile.is_constant, kp_per_s=sc.speed_controller.kp_per_s,
             ki_per_s2=sc.speed_controller.ki_per_s2)
         self.fail_safe_current_a = self.vehicle.damper.current_for_coefficient(self.vehicle.damping_front_nspm, False)
+        self._driver: InLoopDriver | None = None
+        if sc.steering.closed_loop or not sc.speed_profile.is_constant:
+            self._driver = InLoopDriver(sc.steering.path() if sc.steering.closed_loop else None,
+                                        sc.steering.lane_keeper, sc.speed_profile, self.vehicle)
         self.reset()
 
     # ------------------------------------------------------------------ setup
     def _check_road_length(self, road: RoadGrid) -> None:
         sc, vp = self.scenario, self.vehicle
-        needed = sc.start_x_m + vp.wheelbase_m + sc.speed_mps * sc.duration_s * 1.02 + _ROAD_MARGIN_M
+        needed = sc.start_x_m + vp.wheelbase_m + sc.max_speed_kmh / 3.6 * sc.duration_s * 1.02 + _ROAD_MARGIN_M
         if sc.start_x_m < road.x0_m:
             raise ScenarioError(f"road '{road.name}' starts at x = {road.x0_m:g} m, after the car's start position")
         if needed > road.x_end_m:
             raise ScenarioError(
-                f"road '{road.name}' ends at {road.x_end_m:.1f} m but {sc.duration_s:g} s at {sc.speed_kmh:g} km/h "
+                f"road '{road.name}' ends at {road.x_end_m:.1f} m but {sc.duration_s:g} s at {sc.max_speed_kmh:g} km/h "
                 f"needs {needed:.1f} m: shorten the duration or use a longer road")
 
     def initial_state(self) -> np.ndarray:
-        """Ride height, at the target speed, wheels rolling freely, valves at the initial current."""
+        """At the target speed, wheels rolling freely, valves at the initial current, and settled: body and
+        wheels in static equilibrium on the road under the tyres (ride height on a flat start), so a road
+        that does not start at z = 0 gives no jolt at t = 0."""
         vp, sc = self.vehicle, self.scenario
         x = np.zeros(L.N_STATE)
         x[L.S_X] = sc.start_x_m + vp.cog_to_rear_m
@@ -90,7 +113,15 @@ class Simulator:
         x[L.S_OM:L.S_OM + 4] = sc.speed_mps / (vp.wheel_radius_m - defl0 / 3.0)
         i0 = self.fail_safe_current_a if sc.initial_current_a is None else sc.initial_current_a
         x[L.S_I:L.S_I + 4] = i0
+        if self._road_mode == ROAD_GRID:
+            x[L.S_Z], x[L.S_PHI], x[L.S_TH], *zu = settled_on(vp, self._start_heights(x))
+            x[L.S_ZU:L.S_ZU + 4] = zu
         return x
+
+    def _start_heights(self, x: np.ndarray) -> np.ndarray:
+        """Effective road height [m] under each wheel at the start (the kernel's own lookup)."""
+        return np.array([_road_lookup(self._zg, self._sg, self._geo, x[L.S_X] + self._C[L.C_XV, i],
+                                      x[L.S_Y] + self._C[L.C_Y, i])[0] for i in range(4)])
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Back to t = 0 (or to a given state at t = 0)."""
@@ -100,11 +131,16 @@ class Simulator:
         self.contact_losses = np.zeros(4, dtype=np.int64)
         self._icmd = self.state[L.S_I:L.S_I + 4].copy()
         self._rng = self.sensor_errors.generator() if self.sensor_errors else None
+        if self._driver is not None:
+            self._driver.reset()
 
     # ------------------------------------------------------------------ inputs
     def _inputs(self, first_step: int, n_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = (first_step + np.arange(n_steps + 1)) * self.config.dt_internal_s
-        steer, rate = self.scenario.steering.angle_and_rate(t)
+        if self.scenario.steering.closed_loop:  # the in-loop driver sets it, period by period
+            steer, rate = np.zeros_like(t), np.zeros_like(t)
+        else:
+            steer, rate = self.scenario.steering.angle_and_rate(t)
         if self._road_mode == ROAD_POSTS:
             assert isinstance(self.road, PostRigInput)
             posts = self.road.sample(t)
@@ -113,13 +149,34 @@ class Simulator:
         return steer, rate, posts
 
     def _advance(self, n_out: int, currents_a: np.ndarray) -> np.ndarray:
+        if self._driver is not None:  # the driver acts between periods: one period per kernel call
+            return np.concatenate([self._advance_driven(currents_a, self._driver) for _ in range(n_out)])
+        steer, rate, posts = self._inputs(self._step_index, n_out * self.config.substeps)
+        return self._integrate(n_out, currents_a, steer, rate, posts)
+
+    def _advance_driven(self, currents_a: np.ndarray, driver: InLoopDriver) -> np.ndarray:
+        n_sub, period = self.config.substeps, self.config.dt_output_s
+        steer, rate, posts = self._inputs(self._step_index, n_sub)
+        if driver.path is not None:
+            steer, rate = driver.steering(self.state, n_sub, period)
+        target = driver.speed_target(self.time_s + 0.5 * period)
+        if target is not None:
+            self._P[L.P_VTARGET], self._P[L.P_AFF] = target
+        return self._integrate(1, currents_a, steer, rate, posts)
+
+    def _integrate(self, n_out: int, currents_a: np.ndarray, steer: np.ndarray, rate: np.ndarray,
+                   posts: np.ndarray) -> np.ndarray:
         n_sub = self.config.substeps
-        steer, rate, posts = self._inputs(self._step_index, n_out * n_sub)
         out = np.empty((n_out, L.N_CHANNEL))
         integrate(self.state, self._P, self._C, self._zg, self._sg, self._geo, self._road_mode, posts, steer, rate,
                   currents_a, self.config.dt_internal_s, n_sub, out, self.contact_losses)
         self._step_index += n_out * n_sub
         self.time_s = self._step_index * self.config.dt_internal_s
+        s = self.state
+        if not (np.isfinite(s).all() and abs(s[L.S_PHI]) < MAX_BODY_ANGLE_RAD and abs(s[L.S_TH]) < MAX_BODY_ANGLE_RAD):
+            raise ScenarioError(f"the vehicle left the model's range by t = {self.time_s:.2f} s (roll "
+                                f"{s[L.S_PHI]:.2g} rad, pitch {s[L.S_TH]:.2g} rad): the road or the manoeuvre is "
+                                "beyond what this car can drive at this speed")
         if self.sensor_errors is not None and self._rng is not None:
             self.sensor_errors.apply(out, self._rng)
         return out
@@ -177,6 +234,7 @@ class Simulator:
             "road": getattr(self.road, "name", "post-rig"),
             "road_description": getattr(self.road, "description", ""),
             "speed_kmh": sc.speed_kmh, "duration_s": sc.duration_s, "steering": sc.steering.kind,
+            "closed_loop_steering": sc.steering.closed_loop, "speed_profile": sc.speed_profile.name,
             "damper_mode": sc.damper_mode, "internal_rate_hz": self.config.internal_rate_hz,
             "output_rate_hz": self.config.output_rate_hz,
             "contact_losses": [int(v) for v in self.contact_losses],

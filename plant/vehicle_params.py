@@ -25,6 +25,14 @@ from plant.errors import ParameterError
 
 G_MPS2 = 9.80665
 
+PAYLOAD_X_FROM_FRONT_AXLE_M = 2.90
+"""Default payload position along the car: 0.24 m behind the rear axle (estimate). Rear-seat
+occupants of a mid-size SUV sit 0.2-0.3 m ahead of the rear axle, the boot's load centre is
+0.6-0.7 m behind it; 2.90 m is a mix of passengers and luggage, centred left to right."""
+PAYLOAD_HEIGHT_M = 0.90
+"""Default payload centroid height above ground (estimate): an SUV's seat cushions and boot
+floor are 0.65-0.75 m up, and people and luggage have their centroids about 0.2 m above them."""
+
 
 @dataclass(frozen=True)
 class VehicleParams:
@@ -153,6 +161,59 @@ class VehicleParams:
         uf = self.unsprung_front_kg * G_MPS2
         ur = self.unsprung_rear_kg * G_MPS2
         return s[0] + uf, s[1] + uf, s[2] + ur, s[3] + ur
+
+    def with_payload(self, payload_kg: float, x_from_front_axle_m: float = PAYLOAD_X_FROM_FRONT_AXLE_M,
+                     height_m: float = PAYLOAD_HEIGHT_M) -> VehicleParams:
+        """This car carrying a point mass ``payload_kg`` on its centre line (0 = this car, unchanged).
+
+        The payload joins the sprung mass (parallel-axis theorem; a point mass has no inertia of
+        its own). With m_s, a_s, h the sprung mass, its CoG behind the front axle and its height,
+        and m_p, x_p, z_p the payload's:
+
+            m_s' = m_s + m_p,  a_s' = (m_s a_s + m_p x_p) / m_s',  h' = (m_s h + m_p z_p) / m_s'
+            I_yy' = I_yy + m_s ((a_s - a_s')^2 + (h - h')^2) + m_p ((x_p - a_s')^2 + (z_p - h')^2)
+            I_xx' = I_xx + m_s (h - h')^2 + m_p (z_p - h')^2
+            I_zz' = I_zz + m (a - a')^2 + m_p (x_p - a')^2      (whole car about its CoG)
+
+        stored as m' = m + m_p and a' = (m a + m_p x_p) / m' (the sprung CoG derived from them is
+        a_s' above). The springs are unchanged, so the static loads grow; the states and the
+        bump and rebound clearances stay measured from the (loaded) ride height, as for a car
+        with a self-levelling rear axle. Without levelling, 300 kg at the default position would
+        sag the rear springs 53 mm into their 80 mm bump travel: lower ``bump_clearance_m`` for that.
+        """
+        values = (payload_kg, x_from_front_axle_m, height_m)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values) or payload_kg < 0 \
+                or height_m < 0:
+            raise ParameterError(f"payload must be a finite mass >= 0 kg at a finite position above ground, got "
+                                 f"{payload_kg!r} kg at x = {x_from_front_axle_m!r} m, z = {height_m!r} m")
+        if payload_kg == 0:
+            return self
+        mp, xp, zp = float(payload_kg), float(x_from_front_axle_m), float(height_m)
+        ms, a_s, h = self.sprung_mass_kg, self.sprung_cog_to_front_m, self.cog_height_m
+        ms1 = ms + mp
+        a_s1 = (ms * a_s + mp * xp) / ms1
+        h1 = (ms * h + mp * zp) / ms1
+        m, a = self.mass_kg, self.cog_to_front_m
+        a1 = (m * a + mp * xp) / (m + mp)
+        return self.with_changes(
+            mass_kg=m + mp, cog_to_front_m=a1, cog_height_m=h1,
+            pitch_inertia_kgm2=self.pitch_inertia_kgm2 + ms * ((a_s - a_s1) ** 2 + (h - h1) ** 2)
+            + mp * ((xp - a_s1) ** 2 + (zp - h1) ** 2),
+            roll_inertia_kgm2=self.roll_inertia_kgm2 + ms * (h - h1) ** 2 + mp * (zp - h1) ** 2,
+            yaw_inertia_kgm2=self.yaw_inertia_kgm2 + m * (a - a1) ** 2 + mp * (xp - a1) ** 2)
+
+    def with_tyre_stiffness_factor(self, factor: float) -> VehicleParams:
+        """Tyre vertical stiffness scaled by ``factor`` (1 = this car): inflation pressure or tyre type.
+
+        Roughly, +-0.5 bar of inflation changes a passenger tyre's vertical stiffness by +-15-20 %;
+        only the stiffness changes (the static deflection, rolling radius and wheel hop follow).
+        """
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not math.isfinite(factor) \
+                or factor <= 0:
+            raise ParameterError(f"tyre stiffness factor must be a positive number, got {factor!r}")
+        if factor == 1:
+            return self
+        return self.with_changes(tyre_stiffness_npm=self.tyre_stiffness_npm * factor)
 
     def with_changes(self, **changes: object) -> VehicleParams:
         """A copy with some fields replaced (validated like a loaded file)."""

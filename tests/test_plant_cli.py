@@ -124,7 +124,11 @@ def test_road_too_short_for_the_run_is_reported(tmp_path: Path) -> None:
     from plant.roads.crg import write_crg
     write_crg(make_road("parallel", length_m=30.0), crg)
     assert_one_line_error(plant("simulate", "--road", str(crg), "--speed", "25", "--duration", "30", "--out",
-                                "x.parquet", cwd=tmp_path), "short", "longer road")
+                                "x.parquet", "--road-repeat", "off", cwd=tmp_path), "short.crg", "30.00 m long",
+                          "needs", "--road-repeat")
+    # by default a short file is repeated (mirrored) until the run is covered
+    ok = plant("simulate", "--road", str(crg), "--speed", "25", "--duration", "30", "--out", "x.parquet", cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
 
 
 def test_steering_series_from_csv(tmp_path: Path) -> None:

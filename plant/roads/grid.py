@@ -30,6 +30,8 @@ class RoadGrid:
         lead_in_m: length of the flat lead-in at the start of the road [m]; data
             recorded on it is what the thesis discards.
         description: one line saying what the road is and how it was made.
+        period_m: the length after which the profile past the lead-in repeats exactly (a placed
+            patch: two copies, one mirrored), so an endless run laps it without a step; 0 = none.
     """
 
     name: str
@@ -40,6 +42,7 @@ class RoadGrid:
     z_m: np.ndarray = field(repr=False)
     lead_in_m: float = 0.0
     description: str = ""
+    period_m: float = 0.0
 
     def __post_init__(self) -> None:
         z = np.ascontiguousarray(self.z_m, dtype=np.float64)

@@ -43,9 +43,9 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-import scipy.signal
 
 from plant.errors import RoadError
+from plant.roads.family import Family, register
 from plant.roads.grid import RoadGrid
 
 #: ISO 8608 reference spatial frequency [cycles/m].
@@ -259,5 +259,13 @@ def profile_psd(z_m: np.ndarray, dx_m: float, nperseg: int | None = None) -> tup
     if z.ndim != 1 or z.size < 16:
         raise RoadError(f"profile_psd: need a 1-D profile of at least 16 samples, got shape {z.shape}")
     segment = min(z.size, 2**15) if nperseg is None else min(z.size, int(nperseg))
+    import scipy.signal  # here: scipy.signal is 88 MB of a plant process that never estimates a PSD
+
     n, gd = scipy.signal.welch(z, fs=1.0 / dx_m, window="hann", nperseg=segment, detrend="constant")
     return n[1:], gd[1:]
+
+
+for _letter in ISO8608_CLASSES:
+    register(Family(f"iso8608-{_letter}", Iso8608Road,
+                    f"ISO 8608 random road, class {_letter} mean roughness, partially coherent tracks",
+                    preset={"gd_n0_m3": ISO8608_CLASSES[_letter]}))

@@ -1,9 +1,13 @@
-"""The road registry: one place that turns a road name or file into a :class:`RoadGrid`.
+"""The road registry: one place that turns a road spec into a :class:`RoadGrid`.
 
-Names are the four thesis test roads (``parallel``, ``angled``, ``cleats``,
-``fatigue``) and the class-mean ISO 8608 random roads ``iso8608-A`` ..
-``iso8608-H``; anything ending in ``.crg``, or any other existing file, is read
-as OpenCRG. Names are matched case-insensitively.
+A spec is a family name with optional parameters (``cleats``, ``iso8608-C:seed=3``,
+``waves:wavelength_m=12``; :mod:`plant.roads.spec`) or a path to an OpenCRG file. Files are placed
+for the run (:mod:`plant.roads.placement`: after a flat lead-in, repeated to length) unless they
+already cover it with a lead-in of their own, as the files ``plant roads export`` writes do.
+
+Importing this module registers every family: the thesis roads (:mod:`plant.roads.synthetic`), ISO
+8608 (:mod:`plant.roads.iso8608`), :mod:`plant.roads.profiles`, :mod:`plant.roads.obstacles` and
+:mod:`plant.roads.mixed`.
 """
 
 from __future__ import annotations
@@ -11,43 +15,23 @@ from __future__ import annotations
 import math
 import numbers
 import os
-from collections.abc import Callable
-from pathlib import Path
 
+import plant.roads.mixed
+import plant.roads.obstacles
+import plant.roads.profiles
+import plant.roads.synthetic  # noqa: F401  (these register the families)
 from plant.errors import RoadError
+from plant.roads import family as families
 from plant.roads.crg import read_crg
 from plant.roads.grid import RoadGrid
-from plant.roads.iso8608 import DEFAULT_SEED, ISO8608_CLASSES, iso8608_road
-from plant.roads.synthetic import AngledCorrugations, Cleats, FatigueRoad, ParallelCorrugations
+from plant.roads.placement import Placement, drives_as_is, parse_repeat, place_patch
+from plant.roads.spec import parse_road_spec
 
-_Builder = Callable[[float, int | None], RoadGrid]
-
-
-def _iso_builder(letter: str) -> _Builder:
-    def build(length_m: float, seed: int | None) -> RoadGrid:
-        return iso8608_road(letter, length_m, seed=DEFAULT_SEED if seed is None else seed)
-
-    return build
-
-
-def _fatigue(length_m: float, seed: int | None) -> RoadGrid:
-    params = FatigueRoad() if seed is None else FatigueRoad(seed=seed)
-    return params.build(length_m)
-
-
-_BUILDERS: dict[str, _Builder] = {
-    # deterministic roads ignore the seed
-    "parallel": lambda length_m, _seed: ParallelCorrugations().build(length_m),
-    "angled": lambda length_m, _seed: AngledCorrugations().build(length_m),
-    "cleats": lambda length_m, _seed: Cleats().build(length_m),
-    "fatigue": _fatigue,
-    **{f"iso8608-{letter}": _iso_builder(letter) for letter in ISO8608_CLASSES},
-}
-
-#: Every road name :func:`make_road` accepts.
-ROAD_NAMES: tuple[str, ...] = tuple(_BUILDERS)
-_BY_LOWER = {name.lower(): name for name in ROAD_NAMES}
-
+_THESIS = ("parallel", "angled", "cleats", "fatigue")
+#: Every road family a spec may name: the thesis roads, ISO 8608 classes, then the others.
+_OTHERS = [n for n in families.names() if n not in _THESIS]
+ROAD_NAMES: tuple[str, ...] = (*_THESIS, *(n for n in _OTHERS if n.startswith("iso8608")),
+                               *(n for n in _OTHERS if not n.startswith("iso8608")))
 
 ROAD_MARGIN_M = 20.0
 
@@ -61,26 +45,46 @@ def road_length_for(speed_kmh: float, duration_s: float, wheelbase_m: float = 2.
     return 1.0 + wheelbase_m + speed_kmh / 3.6 * duration_s * 1.02 + ROAD_MARGIN_M
 
 
-def make_road(spec: str | os.PathLike[str], *, length_m: float = 250.0, seed: int | None = None) -> RoadGrid:
-    """Build the road ``spec`` (a name from :data:`ROAD_NAMES` or an OpenCRG file path).
+DEFAULT_LENGTH_M = 250.0
+
+
+def make_road(spec: str | os.PathLike[str], *, length_m: float | None = None, seed: int | None = None,
+              repeat: str | int = "auto", placement: Placement = Placement()) -> RoadGrid:
+    """Build the road ``spec`` names.
 
     Args:
-        spec: road name, or a path ending in ``.crg`` / naming an existing file.
-        length_m: road length including the lead-in [m]; ignored for files.
-        seed: random seed for the random roads (``None``: their default); ignored otherwise.
+        spec: ``FAMILY[:KEY=VALUE,...]`` or a path to an OpenCRG file.
+        length_m: road length including the lead-in [m]; a file is placed for a run of this length (at
+            least this long). None: 250 m for a family, a file exactly as read (its own u and datum).
+        seed: seed of a random family when its spec sets none (``None``: the family's default).
+        repeat: how a file shorter than the run is repeated: ``auto``, ``off`` or a number of copies.
+        placement: lead-in and ramp of a placed file.
     """
     try:
-        length = float(length_m)
+        length = float(DEFAULT_LENGTH_M if length_m is None else length_m)
     except (TypeError, ValueError):
         length = math.nan
     if not (math.isfinite(length) and length > 0):
         raise RoadError(f"road '{spec}': length_m must be a positive number of metres, got {length_m!r}")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0):
         raise RoadError(f"road '{spec}': seed must be a whole number >= 0, got {seed!r}")
-    text = os.fspath(spec)
-    name = _BY_LOWER.get(text.strip().lower())
-    if name is None and (text.lower().endswith(".crg") or Path(text).is_file()):
-        return read_crg(text)
-    if name is None:
-        raise RoadError(f"unknown road '{text}': use one of {', '.join(ROAD_NAMES)} or a path to a .crg file")
-    return _BUILDERS[name](length, seed)
+    repeat = parse_repeat(repeat)
+    parsed = parse_road_spec(spec)
+    if parsed.path is not None:
+        road = read_crg(parsed.path)
+        if length_m is None or (drives_as_is(road, length) and repeat == "auto"):
+            return road
+        try:
+            return place_patch(road, length, repeat, placement)
+        except RoadError as exc:
+            raise RoadError(f"road file '{parsed.path}': {exc}") from None
+    fam = parsed.family
+    assert fam is not None
+    values = dict(parsed.values)
+    if seed is not None and fam.seeded:
+        values.setdefault("seed", int(seed))
+    try:
+        params = fam.make(values)
+    except RoadError as exc:
+        raise RoadError(f"road '{parsed.text}': {str(exc).split(': ', 1)[-1]}") from None
+    return params.build(length)

@@ -25,9 +25,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.ndimage
 
 from plant.errors import RoadError
+from plant.roads.family import Family, register
 from plant.roads.grid import RoadGrid
 from plant.roads.iso8608 import DEFAULT_SEED, ISO8608_CLASSES, GridLayout, Iso8608Road
 
@@ -248,6 +248,8 @@ class FatigueRoad(GridLayout):
         heights = rng.uniform(-self.block_amplitude_m, self.block_amplitude_m, size=(col.max() + 1, row.max() + 1))
         blocks = heights[col, row[None, :]]
         sigma = (0.5 * self.edge_rounding_m / self.dx_m, 0.5 * self.edge_rounding_m / self.dy_m)
+        import scipy.ndimage  # here: 40 MB that only the fatigue road needs
+
         return scipy.ndimage.gaussian_filter(blocks, sigma=sigma, mode="nearest")
 
     def build(self, length_m: float) -> RoadGrid:
@@ -261,3 +263,9 @@ class FatigueRoad(GridLayout):
             f"with {self.edge_rounding_m * 1e3:g} mm rounded edges, seed {self.seed}, {self.lead_in_m:g} m flat lead-in"
         )
         return self.grid(self.name, z, description)
+
+
+register(Family("parallel", ParallelCorrugations, "the thesis's parallel corrugations: 25 mm ridges across the road"))
+register(Family("angled", AngledCorrugations, "the thesis's angled corrugations: ridge lines swinging left and right"))
+register(Family("cleats", Cleats, "the thesis's cleats: short trapezoidal obstacles across the road"))
+register(Family("fatigue", FatigueRoad, "the thesis's fatigue road: ISO 8608 class E plus cobblestones"))

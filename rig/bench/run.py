@@ -38,6 +38,8 @@ class BenchOptions:
     rt_priority: int = 0
     params: str | None = None
     """TOML file with the controller's parameters."""
+    road_repeat: str | int = "auto"
+    """How a road file shorter than the run is repeated (``plant run --road-repeat``)."""
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,8 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False) -> BenchOutcome:
             plant_args += ["--record", opt.record]
         if opt.seed is not None:
             plant_args += ["--seed", str(opt.seed)]
+        if opt.road_repeat != "auto":
+            plant_args += ["--road-repeat", str(opt.road_repeat)]
         plant = bench.start("plant", plant_args)
         plant.wait_ready("READY", READY_TIMEOUT_S)
         while plant.proc.poll() is None and not should_stop():

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from dbc.contract import default_contract
+from plant.roads.cli_args import add_road_repeat_argument
 from rig.bench.hub import tcp_port
 from rig.comfort.matrix import run_matrix, thesis_matrix, write_summary
 
@@ -61,7 +62,7 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
                        oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
-                       rt_priority=args.rt_priority)
+                       rt_priority=args.rt_priority, road_repeat=args.road_repeat)
     if args.rt_priority and not rt_priority_allowed(args.rt_priority):
         print(f"rig: warning: SCHED_FIFO priority {args.rt_priority} is not permitted here; normal scheduling",
               file=sys.stderr)
@@ -110,6 +111,7 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--log", help="bus log file (.log = candump -l format, .asc, .blf)")
     p.add_argument("--record", help="plant truth of every step (Parquet)")
     p.add_argument("--seed", type=int, default=None, help="seed of random roads")
+    add_road_repeat_argument(p)
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
                    help="run the bench processes under SCHED_FIFO priority N (1-99; needs root or CAP_SYS_NICE); "
                         "0 = normal scheduling (default)")

@@ -9,6 +9,7 @@ from pathlib import Path
 from common.cli import positive_float
 from ecu.controllers import controller_names
 from ecu.virtual_sensor import SHIPPED_MODEL
+from plant.roads.cli_args import add_road_repeat_argument
 
 SHIPPED_MODELS = SHIPPED_MODEL
 
@@ -77,7 +78,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.road:
-        rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out)
+        rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out, args.road_repeat)
         title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
     else:
         from rig.sensor.dataset import DatasetSpec, build_dataset, load_dataset
@@ -190,6 +191,7 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped)")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
     ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
+    add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,
                     help="run length for --road [s] (default 30)")

@@ -41,9 +41,9 @@ def evaluate_on_dataset(sensor: VirtualSensor, data: dict[str, np.ndarray]) -> l
 
 
 def evaluate_on_road(sensor: VirtualSensor, road_spec: str, speed_kmh: float, duration_s: float,
-                     out: Path) -> list[CornerMetrics]:
+                     out: Path, road_repeat: str | int = "auto") -> list[CornerMetrics]:
     """A fresh passive run; every sample after 10 s counts (there is no split: the road is new data)."""
-    road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s))
+    road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s), repeat=road_repeat)
     res = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run().window(10.0)
     cols = {n: res[n] for n in res.names}
     est = predict(sensor, cols)
