@@ -43,6 +43,20 @@ def positive_float(text: str) -> float:
     return v
 
 
+def whole_number(minimum: int = 0) -> Callable[[str], int]:
+    """argparse type: a whole number >= ``minimum`` (a one-line error otherwise)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"must be a whole number >= {minimum}, got {text}")
+        return v
+
+    return parse
+
+
 class OneLineArgumentParser(argparse.ArgumentParser):
     """argparse, but a usage error is one line that points at --help."""
 

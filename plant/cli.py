@@ -16,7 +16,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import fields
 
-from common.cli import OneLineArgumentParser, positive_float, run_cli
+from common.cli import OneLineArgumentParser, positive_float, run_cli, whole_number
 from dbc.bus.config import BusConfigError
 from dbc.contract import default_contract
 from dbc.errors import DbcError
@@ -42,14 +42,7 @@ from plant.vehicle_params import VehicleParams
 _ROAD_HELP = ROAD_HELP
 
 
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
-    return v
+_seed = whole_number(0)
 
 
 def _speed(text: str) -> float:

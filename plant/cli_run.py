@@ -70,7 +70,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = Scenario(speed_kmh=args.speed, duration_s=length_s, damper_mode="semi-active",
                         steering=steering_from_args(args), speed_profile=speed_profile_from_args(args, args.speed))
     road = make_road(args.road, length_m=road_length_for(scenario.max_speed_kmh, length_s, vehicle.wheelbase_m),
-                     seed=args.seed, repeat=args.road_repeat)
+                     seed=args.seed, repeat=args.road_repeat, lazy=not endless)  # only the road around the car
     sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate), endless=endless)
     contract = load_contract()
     bus_cfg = bus_config_from_args(args)

@@ -20,6 +20,7 @@ import numpy as np
 
 from plant.errors import RoadError
 from plant.roads.grid import RoadGrid
+from plant.roads.lazy import LazyRoad
 
 MAX_GRADE = 0.45
 """Steepest effective grade a tyre may climb [-] (0.45 = 24 deg)."""
@@ -27,14 +28,15 @@ MAX_CROSS_SLOPE = 0.35
 """Steepest cross slope between the wheel tracks [-] (0.35 = 19 deg)."""
 
 
-def check_drivable(road: RoadGrid, height_m: np.ndarray, slope: np.ndarray, track_m: float) -> None:
-    """RoadError if the effective road ``height_m`` / ``slope`` (on ``road``'s grid) is out of range."""
+def check_drivable(road: RoadGrid | LazyRoad, height_m: np.ndarray, slope: np.ndarray, track_m: float,
+                   row0: int = 0) -> None:
+    """RoadError if the effective road ``height_m`` / ``slope`` (rows ``row0 ..`` of ``road``) is out of range."""
     y = road.y_m
     cols = [int(np.argmin(np.abs(y - s * 0.5 * track_m))) for s in (-1.0, 1.0)]
     grades = np.abs(slope[:, cols])
     worst = np.unravel_index(int(np.argmax(grades)), grades.shape)
     if grades[worst] > MAX_GRADE:
-        x = road.x0_m + worst[0] * road.dx_m
+        x = road.x0_m + (row0 + worst[0]) * road.dx_m
         raise RoadError(f"road '{road.name}': its effective grade reaches {100 * grades[worst]:.0f} % at x = "
                         f"{x:.1f} m, beyond what the vehicle model covers ({100 * MAX_GRADE:.0f} %): the road is "
                         "not drivable (small-angle body, single-contact tyres); use a smoother road")
@@ -43,6 +45,7 @@ def check_drivable(road: RoadGrid, height_m: np.ndarray, slope: np.ndarray, trac
         cross = np.abs(height_m[:, cols[1]] - height_m[:, cols[0]]) / span
         i = int(np.argmax(cross))
         if cross[i] > MAX_CROSS_SLOPE:
+            x = road.x0_m + (row0 + i) * road.dx_m
             raise RoadError(f"road '{road.name}': its cross slope between the wheel tracks reaches "
-                            f"{100 * cross[i]:.0f} % at x = {road.x0_m + i * road.dx_m:.1f} m, beyond what the "
-                            f"vehicle model covers ({100 * MAX_CROSS_SLOPE:.0f} %): the road is not drivable")
+                            f"{100 * cross[i]:.0f} % at x = {x:.1f} m, beyond what the vehicle model covers "
+                            f"({100 * MAX_CROSS_SLOPE:.0f} %): the road is not drivable")

@@ -14,7 +14,6 @@ output period): straight with ``lane_keeping`` (keep y = 0), the ISO 3888-1
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 from plant.errors import ScenarioError
 from plant.lane_keeper import LaneKeeper, ReferencePath
 from plant.paths import CirclePath, LaneChangePath, StraightPath
+from plant.time_table import read_time_table
 
 STEERING_KINDS = ("straight", "sine", "lane-change", "circle", "series")
 PATH_KINDS = ("lane-change", "circle")
@@ -131,19 +131,7 @@ class Steering:
 
 def load_steering_csv(path: str | Path) -> Steering:
     """A ``series`` steering programme from a CSV file with columns ``time_s,angle_deg``."""
-    path = Path(path)
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read steering file ({exc.strerror})") from None
-    if not rows or not {"time_s", "angle_deg"} <= set(rows[0]):
-        raise ScenarioError(f"{path}: steering file needs a header 'time_s,angle_deg' and at least two rows")
-    try:
-        t = tuple(float(r["time_s"]) for r in rows)
-        a = tuple(float(r["angle_deg"]) for r in rows)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{path}: steering file has a value that is not a number") from None
+    path, t, a = read_time_table(path, "angle_deg", "steering file")
     try:
         return Steering(kind="series", series_time_s=t, series_angle_deg=a)
     except ScenarioError as exc:

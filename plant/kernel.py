@@ -172,14 +172,15 @@ _O_ZU_FL = CH["zu_fl"]
 def _road_lookup(zg, sg, geo, xq, yq):
     """Bilinear effective height h, its x slope (tandem cam) and its y slope at (xq, yq).
 
-    ``geo`` = (x0, dx, y0, dy, wrap_start, wrap_length); a positive wrap_length maps x
-    beyond wrap_start + wrap_length back into that lap (endless real-time runs).
+    ``geo`` = (x0, dx, y0, dy, wrap_start, wrap_length, row0); a positive wrap_length maps x
+    beyond wrap_start + wrap_length back into that lap (endless real-time runs); ``zg`` holds rows
+    row0 .. of the road (a window of a long road, :mod:`plant.road_window`).
     """
     x0, dx, y0, dy = geo[0], geo[1], geo[2], geo[3]
     nx, ny = zg.shape
     if geo[5] > 0.0 and xq > geo[4] + geo[5]:  # endless run: drive the road's profile again, lap after lap
         xq = geo[4] + (xq - geo[4]) % geo[5]
-    fx = (xq - x0) / dx
+    fx = (xq - x0) / dx - geo[6]  # geo[6]: the first row of a windowed grid (an integer; 0 for a whole road)
     fy = (yq - y0) / dy
     if not fx >= 0.0:  # also NaN: a diverged state must not index outside the grid (the simulator reports it)
         fx = 0.0

@@ -12,14 +12,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from common.atomic_io import atomic_path
 from common.stats import rms
 from dbc.contract import default_contract
 from dbc.vocabulary import CORNERS
-from plant.layout import UNITS
+from plant.layout import CHANNELS, UNITS
 
 
 def channel_unit(name: str) -> str:
@@ -40,6 +38,13 @@ class SimResult:
 
     def __len__(self) -> int:
         return int(self.columns["time"].size)
+
+    @classmethod
+    def from_rows(cls, rows: np.ndarray, dt_s: float, metadata: dict[str, object]) -> SimResult:
+        """A table from output rows (one per period, :data:`plant.layout.CHANNELS` order) at ``dt_s`` [s]."""
+        data = np.asarray(rows, dtype=np.float64).reshape(-1, len(CHANNELS))
+        time = np.arange(1, data.shape[0] + 1) * dt_s
+        return cls({"time": time, **{name: data[:, i] for i, name in enumerate(CHANNELS)}}, metadata)
 
     @property
     def sample_rate_hz(self) -> float:
@@ -82,6 +87,9 @@ class SimResult:
 
     def to_parquet(self, path: str | Path) -> Path:
         """Write the table atomically; metadata (JSON) holds units, scenario and summary."""
+        import pyarrow as pa  # here: 43 MB a long-running plant node without a record never needs
+        import pyarrow.parquet as pq
+
         table = pa.table({k: pa.array(np.asarray(v, dtype=np.float64)) for k, v in self.columns.items()})
         meta = {
             "units": {k: channel_unit(k) for k in self.columns},
@@ -97,6 +105,8 @@ class SimResult:
 
 def read_parquet(path: str | Path) -> SimResult:
     """Read a table written by :meth:`SimResult.to_parquet`."""
+    import pyarrow.parquet as pq
+
     table = pq.read_table(path)
     raw = (table.schema.metadata or {}).get(b"plant")
     meta = json.loads(raw) if raw else {}

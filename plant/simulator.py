@@ -28,7 +28,9 @@ from plant.kernel import ROAD_GRID, ROAD_POSTS, _road_lookup, integrate
 from plant.lane_keeper import InLoopDriver
 from plant.linear_model import settled_on
 from plant.param_pack import pack_parameters
+from plant.road_window import RoadWindow
 from plant.roads.grid import RoadGrid
+from plant.roads.lazy import LazyRoad
 from plant.scenario import PostRigInput, Scenario, SimConfig
 from plant.sensor_errors import SensorErrors
 from plant.sim_result import SimResult
@@ -43,10 +45,14 @@ MAX_BODY_ANGLE_RAD = 0.5
 class Simulator:
     """A vehicle on a road (or a four-post rig) under one scenario."""
 
-    def __init__(self, road: RoadGrid | PostRigInput, scenario: Scenario | None = None,
+    def __init__(self, road: RoadGrid | LazyRoad | PostRigInput, scenario: Scenario | None = None,
                  vehicle: VehicleParams | None = None, config: SimConfig | None = None,
-                 sensor_errors: SensorErrors | None = None, endless: bool = False) -> None:
+                 sensor_errors: SensorErrors | None = None, endless: bool = False, road_window_m: float = 40.0) -> None:
+        if isinstance(road, LazyRoad) and endless:  # a lap wraps inside the kernel: it needs the whole road
+            road = road.materialize()
         self.road = road
+        self.road_window: RoadWindow | None = None
+        """The effective road around the car, for a :class:`LazyRoad` (``road_window_m`` long)."""
         self.scenario = scenario or Scenario()
         self.vehicle = vehicle or VehicleParams()
         self.vehicle.validate()
@@ -61,12 +67,21 @@ class Simulator:
             self._road_mode = ROAD_POSTS
             self._zg = np.zeros((2, 2))
             self._sg = np.zeros((2, 2))
-            self._geo = np.array([0.0, 1.0, 0.0, 1.0, 0.0, 0.0])
+            self._geo = np.array([0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         else:
             self._road_mode = ROAD_GRID
             vp = self.vehicle
-            self._zg, self._sg = effective_road(road, vp.cam_half_length_m, vp.wheel_radius_m, vp.cam_spacing_m)
-            check_drivable(road, self._zg, self._sg, vp.track_front_m)
+            if isinstance(road, LazyRoad):
+                self.road_window = RoadWindow(road, vp.cam_half_length_m, vp.wheel_radius_m, vp.cam_spacing_m,
+                                              window_m=road_window_m)
+                self._zg, self._sg = self.road_window.height, self.road_window.slope  # views; _cover renews them
+                # the farthest wheel from the CoG, whatever the heading, plus the cam's reach
+                self._reach_m = math.hypot(max(vp.cog_to_front_m, vp.cog_to_rear_m),
+                                           0.5 * max(vp.track_front_m, vp.track_rear_m)) + vp.cam_half_length_m + 1.0
+            else:
+                self._zg, self._sg = effective_road(road, vp.cam_half_length_m, vp.wheel_radius_m,
+                                                    vp.cam_spacing_m)
+                check_drivable(road, self._zg, self._sg, vp.track_front_m)
             wrap_start, wrap_length = 0.0, 0.0
             if endless:
                 # laps over the profile after the lead-in, ending a cam's reach before the grid does
@@ -78,7 +93,7 @@ class Simulator:
                     raise ScenarioError(f"road '{road.name}' is too short for an endless run")
             else:
                 self._check_road_length(road)
-            self._geo = np.array([road.x0_m, road.dx_m, road.y0_m, road.dy_m, wrap_start, wrap_length])
+            self._geo = np.array([road.x0_m, road.dx_m, road.y0_m, road.dy_m, wrap_start, wrap_length, 0.0])
         self._P, self._C = pack_parameters(
             self.vehicle, passive=sc.damper_mode == "passive", target_speed_mps=sc.speed_mps,
             drive_on=sc.speed_kmh > 0 or not sc.speed_profile.is_constant, kp_per_s=sc.speed_controller.kp_per_s,
@@ -118,8 +133,28 @@ class Simulator:
             x[L.S_ZU:L.S_ZU + 4] = zu
         return x
 
+    def _cover(self, x: np.ndarray, n_out: int) -> None:
+        """Move the road window so that it holds every wheel for the next ``n_out`` periods."""
+        w = self.road_window
+        if w is None:
+            return
+        reach = self._reach_m + n_out * self.config.dt_output_s * (abs(x[L.S_U]) + abs(x[L.S_V]) + 5.0)
+        x0, dx = self._geo[0], self._geo[1]
+        if w.ensure(math.floor((x[L.S_X] - reach - x0) / dx), math.ceil((x[L.S_X] + reach - x0) / dx) + 2):
+            self._zg, self._sg, self._geo[6] = w.height, w.slope, float(w.start)
+            check_drivable(w.road, w.height, w.slope, self.vehicle.track_front_m, row0=w.start)
+
+    def _periods_per_window(self) -> int:
+        """How many output periods one kernel call may cover so that the car stays inside the window."""
+        w = self.road_window
+        if w is None:
+            return 1 << 30
+        half = 0.5 * (w.rows_n - 8) * self._geo[1] - self._reach_m  # 8 rows: the rounding at both ends
+        return max(1, int(half / (self.config.dt_output_s * (abs(self.state[L.S_U]) + abs(self.state[L.S_V]) + 5.0))))
+
     def _start_heights(self, x: np.ndarray) -> np.ndarray:
         """Effective road height [m] under each wheel at the start (the kernel's own lookup)."""
+        self._cover(x, 0)
         return np.array([_road_lookup(self._zg, self._sg, self._geo, x[L.S_X] + self._C[L.C_XV, i],
                                       x[L.S_Y] + self._C[L.C_Y, i])[0] for i in range(4)])
 
@@ -166,6 +201,11 @@ class Simulator:
 
     def _integrate(self, n_out: int, currents_a: np.ndarray, steer: np.ndarray, rate: np.ndarray,
                    posts: np.ndarray) -> np.ndarray:
+        if n_out > (n_max := self._periods_per_window()):  # a long chunk on a windowed road: in parts
+            return np.concatenate([self._integrate(min(n_max, n_out - k), currents_a,
+                                                   *(a[k * self.config.substeps:] for a in (steer, rate, posts)))
+                                   for k in range(0, n_out, n_max)])
+        self._cover(self.state, n_out)
         n_sub = self.config.substeps
         out = np.empty((n_out, L.N_CHANNEL))
         integrate(self.state, self._P, self._C, self._zg, self._sg, self._geo, self._road_mode, posts, steer, rate,

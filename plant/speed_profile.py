@@ -16,7 +16,6 @@ speed holder has no parking brake: braking to a stop it rolls back at up to
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from plant.errors import ScenarioError
+from plant.time_table import read_time_table
 
 MAX_SPEED_KMH = 250.0
 ACCELERATE_MPS2 = 2.0
@@ -115,19 +115,7 @@ class SpeedProfile:
 
 def load_speed_csv(path: str | Path) -> SpeedProfile:
     """A speed table from a CSV file with header ``time_s,speed_kmh`` (the first time 0)."""
-    path = Path(path)
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read speed profile ({exc.strerror})") from None
-    if len(rows) < 2 or not {"time_s", "speed_kmh"} <= set(rows[0]):
-        raise ScenarioError(f"{path}: speed profile needs a header 'time_s,speed_kmh' and at least two rows")
-    try:
-        t = tuple(float(r["time_s"]) for r in rows)
-        v = tuple(float(r["speed_kmh"]) for r in rows)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{path}: speed profile has a value that is not a number") from None
+    path, t, v = read_time_table(path, "speed_kmh", "speed profile", min_rows=2)
     try:
         return SpeedProfile(t, v, path.name)
     except ScenarioError as exc:

@@ -35,21 +35,26 @@ def _cam_heights(z, dx, half_length, radius):
     for k in range(-k_max, k_max + 1):
         xi = k * dx
         profile[k + k_max] = radius - math.sqrt(max(radius * radius - xi * xi, 0.0))
-    cam = np.empty_like(z)
-    for j in range(ny):
-        for i in range(nx):
-            best = -1e30
-            for k in range(-k_max, k_max + 1):
-                ii = i + k
-                if ii < 0:
-                    ii = 0
-                elif ii >= nx:
-                    ii = nx - 1
-                val = z[ii, j] - profile[k + k_max]
-                if val > best:
-                    best = val
-            cam[i, j] = best
+    # rows outermost and columns innermost: the grid is row-major, so the inner loop runs along memory
+    # (a max is exact whatever the order, so this is the same result as any other loop order)
+    cam = np.full_like(z, -1e30)
+    for i in range(nx):
+        for k in range(-k_max, k_max + 1):
+            ii = i + k
+            if ii < 0:
+                ii = 0
+            elif ii >= nx:
+                ii = nx - 1
+            lift = profile[k + k_max]
+            for j in range(ny):
+                val = z[ii, j] - lift
+                if val > cam[i, j]:
+                    cam[i, j] = val
     return cam
+
+
+#: The cam heights of a block of rows (the windowed effective road computes them tile by tile).
+cam_heights = _cam_heights
 
 
 def _shift(a: np.ndarray, offset_cells: float) -> np.ndarray:

@@ -6,7 +6,6 @@ bad values are one line on stderr and exit code 2, as in tests/test_bad_input.py
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -14,23 +13,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plant.cli import build_parser, main
+from plant.cli import build_parser
 from plant.cli_driving import speed_profile_from_args, steering_from_args, vehicle_from_args
 from plant.scenario_file import load_scenario_file
 from plant.sim_result import read_parquet
 from plant.vehicle_params import G_MPS2, VehicleParams
+from tests.test_bad_input import run_in_process
 
 
 def plant(argv: list[str], capfd: pytest.CaptureFixture[str]) -> tuple[object, str]:
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse's usage errors
-        code = exc.code
-    finally:
-        for s, handler in saved.items():
-            signal.signal(s, handler)
-    return code, capfd.readouterr().err
+    return run_in_process("plant", argv, capfd)
 
 
 def simulate(tmp_path: Path, capfd: pytest.CaptureFixture[str], *args: str):

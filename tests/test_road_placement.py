@@ -116,3 +116,36 @@ def test_every_opencrg_sample_loads_and_drives(path: Path):
     assert all(np.all(first[f"tyre_contact_{c}"] == 1.0) for c in CORNERS)
     assert np.all(np.isfinite(res["az_cog"])) and res["time"][-1] == pytest.approx(30.0)
     assert math.isfinite(res.summary()["az_cog_rms_mps2"])
+
+
+def test_a_measured_file_with_an_offset_reference_line_drives_from_the_command_line(tmp_path: Path):
+    """The file a new user has: 10 m of road from u = 730 m at 2.1 m elevation (plant simulate, end to end)."""
+    import subprocess
+    import sys
+
+    path = write_crg(_offset_patch(), tmp_path / "survey.crg")
+    proc = subprocess.run([sys.executable, "-m", "plant", "simulate", "--road", str(path), "--speed", "20",
+                           "--duration", "30", "--out", str(tmp_path / "run.parquet")], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    from plant.sim_result import read_parquet
+
+    res = read_parquet(tmp_path / "run.parquet")
+    assert np.max(np.abs(res.window(0.0, 1.0)["az_cog"])) < 0.5
+    assert "from u = 730 m" in res.metadata["road_description"]
+    refused = subprocess.run([sys.executable, "-m", "plant", "simulate", "--road", str(path), "--speed", "20",
+                              "--duration", "30", "--road-repeat", "off", "--out", str(tmp_path / "x.parquet")],
+                             capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 2 and "10.00 m long" in refused.stderr and "Traceback" not in refused.stderr
+
+
+def test_endless_lap_on_a_repeated_patch_has_no_step():
+    road = make_road(SAMPLES / "handmade_sloped.crg", length_m=road_length_for(20, 60))
+    sim = Simulator(road, Scenario(speed_kmh=20, duration_s=60, damper_mode="semi-active"), endless=True)
+    geo = sim._geo
+    lap_start, lap = geo[4], geo[5]
+    assert lap > 0 and lap % road.period_m == pytest.approx(0.0, abs=1e-9)
+    i0, i1 = round((lap_start - road.x0_m) / road.dx_m), round((lap_start + lap - road.x0_m) / road.dx_m)
+    np.testing.assert_allclose(road.z_m[i1], road.z_m[i0], atol=1e-12)  # the lap closes on itself
+    for _ in range(200):
+        sim.step()

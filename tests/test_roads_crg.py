@@ -10,10 +10,11 @@ import pytest
 
 from plant.errors import RoadError
 from plant.roads.crg import read_crg, write_crg
+from plant.roads.fatigue import FatigueRoad
 from plant.roads.grid import RoadGrid
 from plant.roads.iso8608 import iso8608_road
 from plant.roads.registry import make_road
-from plant.roads.synthetic import AngledCorrugations, Cleats, FatigueRoad, ParallelCorrugations
+from plant.roads.synthetic import AngledCorrugations, Cleats, ParallelCorrugations
 
 SHORT_M = 40.0
 

@@ -9,10 +9,11 @@ import pytest
 import scipy.signal
 
 from plant.errors import RoadError
+from plant.roads.fatigue import FatigueRoad
 from plant.roads.iso8608 import iso8608_sigma_m
 from plant.roads.plot import plot_height_map
 from plant.roads.registry import ROAD_NAMES, make_road
-from plant.roads.synthetic import AngledCorrugations, Cleats, FatigueRoad, ParallelCorrugations
+from plant.roads.synthetic import AngledCorrugations, Cleats, ParallelCorrugations
 
 LENGTH_M = 100.0
 TRACK_Y_M = 0.8

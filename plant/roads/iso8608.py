@@ -47,6 +47,8 @@ import numpy as np
 from plant.errors import RoadError
 from plant.roads.family import Family, register
 from plant.roads.grid import RoadGrid
+from plant.roads.grid_layout import GridLayout
+from plant.roads.lazy import LazyRoad
 
 #: ISO 8608 reference spatial frequency [cycles/m].
 N0_CPM = 0.1
@@ -55,72 +57,6 @@ DEFAULT_SEED = 8608
 
 #: Geometric mean of Gd(n0) per ISO 8608 class [m^3]; each class spans x0.5..x2 of it.
 ISO8608_CLASSES: Mapping[str, float] = MappingProxyType({letter: 16e-6 * 4.0**i for i, letter in enumerate("ABCDEFGH")})
-
-
-@dataclass(frozen=True, kw_only=True)
-class GridLayout:
-    """Grid and lead-in shared by every generated road.
-
-    The road spans ``x = 0 .. length_m``; it is flat (z = 0) on the lead-in, so
-    the vehicle settles before the profile starts, then a raised-cosine taper
-    of ``taper_m`` blends the profile in without a step.
-
-    Attributes:
-        dx_m: grid spacing along travel [m].
-        dy_m: grid spacing across the road [m].
-        half_width_m: the grid spans y = -half_width_m .. +half_width_m [m].
-        lead_in_m: flat lead-in at the start [m].
-        taper_m: length of the raised-cosine blend after the lead-in [m].
-    """
-
-    dx_m: float = 0.01
-    dy_m: float = 0.05
-    half_width_m: float = 2.0
-    lead_in_m: float = 15.0
-    taper_m: float = 2.0
-
-    def __post_init__(self) -> None:
-        if not (self.dx_m > 0 and self.dy_m > 0 and self.half_width_m > 0):
-            raise RoadError(
-                f"road grid: dx_m={self.dx_m}, dy_m={self.dy_m} and half_width_m={self.half_width_m} must be > 0"
-            )
-        if not (self.lead_in_m >= 0 and self.taper_m >= 0):
-            raise RoadError(f"road grid: lead_in_m={self.lead_in_m} and taper_m={self.taper_m} must be >= 0")
-
-    def x_axis(self, name: str, length_m: float) -> np.ndarray:
-        """Grid x [m] from 0 to ``length_m``; the road must be longer than lead-in + taper."""
-        if not (math.isfinite(length_m) and length_m > self.lead_in_m + self.taper_m):
-            raise RoadError(
-                f"road '{name}': length {length_m} m must exceed lead-in + taper "
-                f"({self.lead_in_m + self.taper_m:g} m); pass a longer length"
-            )
-        return self.dx_m * np.arange(round(length_m / self.dx_m) + 1)
-
-    def y_axis(self) -> np.ndarray:
-        """Grid y [m], right edge first (y grows to the left)."""
-        ny = round(2.0 * self.half_width_m / self.dy_m) + 1
-        return -self.half_width_m + self.dy_m * np.arange(ny)
-
-    def window(self, x_m: np.ndarray) -> np.ndarray:
-        """Profile weight [-]: 0 on the lead-in, raised cosine over the taper, then 1."""
-        s = np.asarray(x_m, dtype=np.float64) - self.lead_in_m
-        if self.taper_m == 0:
-            return (s >= 0).astype(np.float64)
-        t = np.clip(s / self.taper_m, 0.0, 1.0)
-        return 0.5 * (1.0 - np.cos(np.pi * t))
-
-    def grid(self, name: str, z_m: np.ndarray, description: str) -> RoadGrid:
-        """Wrap a height map built on :meth:`x_axis` x :meth:`y_axis` into a :class:`RoadGrid`."""
-        return RoadGrid(
-            name=name,
-            x0_m=0.0,
-            dx_m=self.dx_m,
-            y0_m=-self.half_width_m,
-            dy_m=self.dy_m,
-            z_m=z_m,
-            lead_in_m=self.lead_in_m,
-            description=description,
-        )
 
 
 def iso8608_class_gd(letter: str) -> float:
@@ -228,18 +164,28 @@ class Iso8608Road(GridLayout):
         w = self.window(x)
         return x, w * left, w * right
 
+    def _blend(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+        """Elevations [m] across the road from the two tracks' (linear between them, held outside)."""
+        weight_left = np.clip((self.y_axis() + 0.5 * self.track_m) / self.track_m, 0.0, 1.0)
+        return right[:, None] + (left - right)[:, None] * weight_left[None, :]
+
     def build(self, length_m: float) -> RoadGrid:
         """The height map [m] over ``0 .. length_m`` [m]."""
         _, left, right = self.tracks(length_m)
-        y = self.y_axis()
-        weight_left = np.clip((y + 0.5 * self.track_m) / self.track_m, 0.0, 1.0)
-        z = right[:, None] + (left - right)[:, None] * weight_left[None, :]
-        description = (
+        return self.grid(self.name, self._blend(left, right), self.describe())
+
+    def lazy(self, length_m: float) -> LazyRoad:
+        """As :meth:`build`, rows when asked: the two tracks are whole (1-D, small), the blend per block."""
+        _, left, right = self.tracks(length_m)
+        return self.lazy_grid(left.size, self.y_axis().size, lambda i0, i1: self._blend(left[i0:i1], right[i0:i1]),
+                              self.describe())
+
+    def describe(self) -> str:
+        return (
             f"ISO 8608 random road, Gd(n0)={self.gd_n0_m3 * 1e6:g}e-6 m^3, band {self.n1_cpm:g}-{self.n2_cpm:g} "
             f"cycles/m, RMS {self.sigma_m * 1e3:.1f} mm, tracks +-{0.5 * self.track_m:g} m "
             f"coherence exp(-{self.coherence_decay:g} n track), seed {self.seed}, {self.lead_in_m:g} m flat lead-in"
         )
-        return self.grid(self.name, z, description)
 
 
 def iso8608_road(road_class: str, length_m: float, seed: int = DEFAULT_SEED) -> RoadGrid:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+import plant.roads.fatigue
 import plant.roads.obstacles
 import plant.roads.profiles
 import plant.roads.synthetic  # noqa: F401  (these register the families a mix may draw from)
@@ -20,7 +21,8 @@ from plant.errors import RoadError
 from plant.roads import family as families
 from plant.roads.family import Family, register
 from plant.roads.grid import RoadGrid
-from plant.roads.iso8608 import DEFAULT_SEED, GridLayout
+from plant.roads.grid_layout import GridLayout
+from plant.roads.iso8608 import DEFAULT_SEED
 
 DEFAULT_MIX = "iso8608-B+iso8608-C+iso8608-D+waves+bump+pothole+corrugations+cleats"
 

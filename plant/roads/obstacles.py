@@ -22,8 +22,7 @@ import numpy as np
 
 from plant.errors import RoadError
 from plant.roads.family import Family, register
-from plant.roads.grid import RoadGrid
-from plant.roads.iso8608 import GridLayout
+from plant.roads.grid_layout import GridLayout
 
 POTHOLE_SIDES = ("right", "left", "both")
 
@@ -74,17 +73,17 @@ class SpeedBump(GridLayout):
         if not 0 < self.height_m < 0.5 * self.length_m:
             raise RoadError(f"road '{self.name}': need 0 < height_m < length_m / 2 (got {self.height_m:g})")
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         xi = _positions(x - self.lead_in_m, self.first_m, self.spacing_m)
         profile = self.window(x) * watts_profile(xi, self.length_m, self.height_m)
         z = np.repeat(profile[:, None], y.size, axis=1)
+        return z
+
+    def describe(self) -> str:
         every = f"every {self.spacing_m:g} m" if self.spacing_m else "once"
-        description = (f"speed bump: Watts profile {self.height_m * 1e3:g} mm x {self.length_m:g} m, first "
-                       f"{self.first_m:g} m after the {self.lead_in_m:g} m flat lead-in, {every}")
-        return self.grid(self.name, z, description)
+        return (f"speed bump: Watts profile {self.height_m * 1e3:g} mm x {self.length_m:g} m, first "
+                f"{self.first_m:g} m after the {self.lead_in_m:g} m flat lead-in, {every}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -131,19 +130,19 @@ class Potholes(GridLayout):
             weight = np.maximum(weight, np.where(d <= 0.5 * self.width_m, 0.5 * (1.0 + np.cos(math.pi * edge)), 0.0))
         return weight
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         xi = _positions(x - self.lead_in_m, self.first_m, self.spacing_m)
         inside = (xi >= 0) & (xi <= self.length_m)
         along = np.where(inside, 0.5 * (1.0 - np.cos(2.0 * math.pi * xi / self.length_m)), 0.0)
         z = -self.depth_m * (self.window(x) * along)[:, None] * self.across(y)[None, :]
+        return z
+
+    def describe(self) -> str:
         every = f"every {self.spacing_m:g} m" if self.spacing_m else "once"
-        description = (f"potholes: {self.depth_m * 1e3:g} mm deep, {self.length_m:g} m long, {self.width_m:g} m "
-                       f"wide on the {self.side} track(s), first {self.first_m:g} m after the {self.lead_in_m:g} m "
-                       f"flat lead-in, {every}")
-        return self.grid(self.name, z, description)
+        return (f"potholes: {self.depth_m * 1e3:g} mm deep, {self.length_m:g} m long, {self.width_m:g} m "
+                f"wide on the {self.side} track(s), first {self.first_m:g} m after the {self.lead_in_m:g} m "
+                f"flat lead-in, {every}")
 
 
 register(Family("bump", SpeedBump, "speed bumps of the Watts profile (a circular-arc hump)"))

@@ -26,6 +26,7 @@ import numpy as np
 
 from plant.errors import RoadError
 from plant.roads.grid import RoadGrid
+from plant.roads.lazy import LazyRoad
 
 REPEAT_CHOICES = ("auto", "off")
 
@@ -75,8 +76,9 @@ def _resampled(patch: RoadGrid, max_dx_m: float) -> tuple[np.ndarray, float]:
 
 
 def place_patch(patch: RoadGrid, length_m: float, repeat: str | int = "auto",
-                placement: Placement = Placement()) -> RoadGrid:
-    """``patch`` as a road over at least ``0 .. length_m`` [m] (see the module docstring)."""
+                placement: Placement = Placement(), lazy: bool = False) -> RoadGrid | LazyRoad:
+    """``patch`` as a road over at least ``0 .. length_m`` [m] (see the module docstring); ``lazy``:
+    rows computed when asked (a long run repeats a short patch without holding the copies)."""
     repeat = parse_repeat(repeat)
     z, dx = _resampled(patch, placement.max_dx_m)
     datum = float(np.mean(z[0]))
@@ -93,18 +95,31 @@ def place_patch(patch: RoadGrid, length_m: float, repeat: str | int = "auto",
                         f"{'y' if copies == 1 else 'ies'}: {copies * patch_len:.2f} m) but the run needs "
                         f"{needed:.2f} m after the {start_m:g} m lead-in and ramp; use --road-repeat auto "
                         f"or a number of copies, or a shorter run ({how} refuses it)")
-    pieces = [z if k % 2 == 0 else z[::-1] for k in range(copies)]
-    body = np.concatenate([pieces[0], *(p[1:] for p in pieces[1:])])  # the join rows coincide
     w = 0.5 * (1.0 - np.cos(np.pi * np.arange(1, n_ramp + 1) / n_ramp))
-    ramp = w[:, None] * z[0][None, :]
-    full = np.concatenate([np.zeros((n_lead + 1, z.shape[1])), ramp[:-1], body])
+    head = np.concatenate([np.zeros((n_lead + 1, z.shape[1])), (w[:, None] * z[0][None, :])[:-1]])
+    n_body = z.shape[0] + (copies - 1) * (z.shape[0] - 1)  # the join rows coincide
+
+    def rows(i0: int, i1: int) -> np.ndarray:
+        """Rows of the placed road: the lead-in and ramp, then copy k of the patch (odd k mirrored)."""
+        r = np.arange(i0, i1)
+        b = r - head.shape[0]
+        k = np.where(b < z.shape[0], 0, 1 + (b - z.shape[0]) // max(z.shape[0] - 1, 1))
+        j = np.where(b < z.shape[0], b, 1 + (b - z.shape[0]) % max(z.shape[0] - 1, 1))
+        src = np.where(k % 2 == 0, j, z.shape[0] - 1 - j)
+        out = z[np.clip(src, 0, z.shape[0] - 1)]
+        before = b < 0
+        if before.any():
+            out[before] = head[r[before]]
+        return out
+
     mirrored = " (every other copy mirrored)" if copies > 1 else ""
     description = (f"{patch.description}; placed after a {placement.lead_in_m:g} m flat lead-in and a "
                    f"{placement.ramp_m:g} m ramp, {copies} cop{'y' if copies == 1 else 'ies'} of "
                    f"{patch_len:.2f} m{mirrored}, its datum {datum:+.3f} m removed"
                    + (f", reference line from u = {patch.x0_m:g} m" if patch.x0_m else ""))
-    return RoadGrid(name=patch.name, x0_m=0.0, dx_m=dx, y0_m=patch.y0_m, dy_m=patch.dy_m, z_m=full,
-                    lead_in_m=start_m, description=description, period_m=2.0 * patch_len if copies > 1 else 0.0)
+    road = LazyRoad(patch.name, 0.0, dx, patch.y0_m, patch.dy_m, head.shape[0] + n_body, z.shape[1], rows, start_m,
+                    description, 2.0 * patch_len if copies > 1 else 0.0)
+    return road if lazy else road.materialize()
 
 
 def drives_as_is(road: RoadGrid, length_m: float, start_x_m: float = 1.0) -> bool:

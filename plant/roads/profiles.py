@@ -18,8 +18,7 @@ import numpy as np
 
 from plant.errors import RoadError
 from plant.roads.family import Family, register
-from plant.roads.grid import RoadGrid
-from plant.roads.iso8608 import GridLayout
+from plant.roads.grid_layout import GridLayout
 from plant.roads.synthetic import _check_ridges, raised_cosine_ridges
 
 
@@ -54,19 +53,19 @@ class Waves(GridLayout):
             raise RoadError(f"road '{self.name}': need wavelength_m >= 4 dx_m ({4 * self.dx_m:g} m), "
                             f"amplitude_m >= 0 and track_m > 0")
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         s = x - self.lead_in_m
         arg = 2.0 * np.pi * s / self.wavelength_m
         right = self.amplitude_m * np.sin(arg)
         left = self.amplitude_m * np.sin(arg + math.radians(self.phase_lr_deg))
         w = self.window(x)[:, None]
         z = w * (right[:, None] + (left - right)[:, None] * track_blend(y, self.track_m)[None, :])
-        description = (f"waves: {self.amplitude_m * 1e3:g} mm amplitude, {self.wavelength_m:g} m wavelength, "
-                       f"left track {self.phase_lr_deg:g} deg after the right, {self.lead_in_m:g} m flat lead-in")
-        return self.grid(self.name, z, description)
+        return z
+
+    def describe(self) -> str:
+        return (f"waves: {self.amplitude_m * 1e3:g} mm amplitude, {self.wavelength_m:g} m wavelength, "
+                f"left track {self.phase_lr_deg:g} deg after the right, {self.lead_in_m:g} m flat lead-in")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -92,16 +91,16 @@ class Corrugations(GridLayout):
         if not -60.0 < self.angle_deg < 60.0:
             raise RoadError(f"road '{self.name}': angle_deg={self.angle_deg:g} must lie within -60 .. 60")
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         s = x - self.lead_in_m
         phase = (s[:, None] - y[None, :] * math.tan(math.radians(self.angle_deg))) / self.spacing_m
         z = self.window(x)[:, None] * raised_cosine_ridges(phase, self.spacing_m, self.ridge_length_m, self.height_m)
-        description = (f"corrugations: {self.height_m * 1e3:g} mm ridges {self.ridge_length_m:g} m long every "
-                       f"{self.spacing_m:g} m at {self.angle_deg:g} deg, {self.lead_in_m:g} m flat lead-in")
-        return self.grid(self.name, z, description)
+        return z
+
+    def describe(self) -> str:
+        return (f"corrugations: {self.height_m * 1e3:g} mm ridges {self.ridge_length_m:g} m long every "
+                f"{self.spacing_m:g} m at {self.angle_deg:g} deg, {self.lead_in_m:g} m flat lead-in")
 
 
 register(Family("waves", Waves, "long sinusoidal undulations that excite the body modes"))

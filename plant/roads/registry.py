@@ -16,6 +16,7 @@ import math
 import numbers
 import os
 
+import plant.roads.fatigue
 import plant.roads.mixed
 import plant.roads.obstacles
 import plant.roads.profiles
@@ -24,6 +25,7 @@ from plant.errors import RoadError
 from plant.roads import family as families
 from plant.roads.crg import read_crg
 from plant.roads.grid import RoadGrid
+from plant.roads.lazy import LazyRoad, lazy_from_grid
 from plant.roads.placement import Placement, drives_as_is, parse_repeat, place_patch
 from plant.roads.spec import parse_road_spec
 
@@ -49,7 +51,8 @@ DEFAULT_LENGTH_M = 250.0
 
 
 def make_road(spec: str | os.PathLike[str], *, length_m: float | None = None, seed: int | None = None,
-              repeat: str | int = "auto", placement: Placement = Placement()) -> RoadGrid:
+              repeat: str | int = "auto", placement: Placement = Placement(), lazy: bool = False
+              ) -> RoadGrid | LazyRoad:
     """Build the road ``spec`` names.
 
     Args:
@@ -59,6 +62,7 @@ def make_road(spec: str | os.PathLike[str], *, length_m: float | None = None, se
         seed: seed of a random family when its spec sets none (``None``: the family's default).
         repeat: how a file shorter than the run is repeated: ``auto``, ``off`` or a number of copies.
         placement: lead-in and ramp of a placed file.
+        lazy: a :class:`LazyRoad` (rows computed when asked, bit for bit the same road) for long runs.
     """
     try:
         length = float(DEFAULT_LENGTH_M if length_m is None else length_m)
@@ -73,9 +77,9 @@ def make_road(spec: str | os.PathLike[str], *, length_m: float | None = None, se
     if parsed.path is not None:
         road = read_crg(parsed.path)
         if length_m is None or (drives_as_is(road, length) and repeat == "auto"):
-            return road
+            return lazy_from_grid(road) if lazy else road
         try:
-            return place_patch(road, length, repeat, placement)
+            return place_patch(road, length, repeat, placement, lazy=lazy)
         except RoadError as exc:
             raise RoadError(f"road file '{parsed.path}': {exc}") from None
     fam = parsed.family
@@ -87,4 +91,4 @@ def make_road(spec: str | os.PathLike[str], *, length_m: float | None = None, se
         params = fam.make(values)
     except RoadError as exc:
         raise RoadError(f"road '{parsed.text}': {str(exc).split(': ', 1)[-1]}") from None
-    return params.build(length)
+    return params.lazy(length) if lazy else params.build(length)

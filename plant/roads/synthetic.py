@@ -28,8 +28,7 @@ import numpy as np
 
 from plant.errors import RoadError
 from plant.roads.family import Family, register
-from plant.roads.grid import RoadGrid
-from plant.roads.iso8608 import DEFAULT_SEED, ISO8608_CLASSES, GridLayout, Iso8608Road
+from plant.roads.grid_layout import GridLayout
 
 
 def raised_cosine_ridges(phase: np.ndarray, spacing_m: float, ridge_length_m: float, height_m: float) -> np.ndarray:
@@ -66,20 +65,20 @@ class ParallelCorrugations(GridLayout):
         super().__post_init__()
         _check_ridges(self.name, self.height_m, self.ridge_length_m, self.spacing_m)
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         s = x - self.lead_in_m
         profile = self.window(x) * raised_cosine_ridges(
             s / self.spacing_m, self.spacing_m, self.ridge_length_m, self.height_m
         )
         z = np.repeat(profile[:, None], y.size, axis=1)
-        description = (
+        return z
+
+    def describe(self) -> str:
+        return (
             f"parallel corrugations: {self.height_m * 1e3:g} mm raised-cosine ridges {self.ridge_length_m:g} m long "
             f"every {self.spacing_m:g} m, full width, {self.lead_in_m:g} m flat lead-in"
         )
-        return self.grid(self.name, z, description)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -126,19 +125,19 @@ class AngledCorrugations(GridLayout):
         """Ridge angle [rad] at distance ``s_m`` [m] after the lead-in."""
         return math.radians(self.beta_max_deg) * np.sin(2.0 * np.pi * np.asarray(s_m) / self.angle_period_m)
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         s = x - self.lead_in_m
         phase = (s[:, None] - y[None, :] * np.tan(self.beta_rad(s))[:, None]) / self.spacing_m
         z = self.window(x)[:, None] * raised_cosine_ridges(phase, self.spacing_m, self.ridge_length_m, self.height_m)
-        description = (
+        return z
+
+    def describe(self) -> str:
+        return (
             f"angled corrugations: {self.height_m * 1e3:g} mm ridges {self.ridge_length_m:g} m long every "
             f"{self.spacing_m:g} m, angle +-{self.beta_max_deg:g} deg swinging over {self.angle_period_m:g} m, "
             f"{self.lead_in_m:g} m flat lead-in"
         )
-        return self.grid(self.name, z, description)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,105 +166,22 @@ class Cleats(GridLayout):
                 f"2 ramps + top ({base:g} m) < spacing_m ({self.spacing_m:g} m)"
             )
 
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        x = self.x_axis(self.name, length_m)
-        y = self.y_axis()
+    def surface(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Elevations [m] on the rows at ``x`` (a slice of :meth:`x_axis`) and the columns ``y``."""
         xi = np.mod(x - self.lead_in_m, self.spacing_m)
         r, t, h = self.ramp_length_m, self.top_length_m, self.height_m
         profile = self.window(x) * np.interp(xi, [0.0, r, r + t, 2.0 * r + t], [0.0, h, h, 0.0], right=0.0)
         z = np.repeat(profile[:, None], y.size, axis=1)
-        description = (
-            f"cleats: {h * 1e3:g} mm high, {t * 1e3:g} mm top, {r * 1e3:g} mm ramps, every {self.spacing_m:g} m, "
+        return z
+
+    def describe(self) -> str:
+        return (
+            f"cleats: {self.height_m * 1e3:g} mm high, {self.top_length_m * 1e3:g} mm top, "
+            f"{self.ramp_length_m * 1e3:g} mm ramps, every {self.spacing_m:g} m, "
             f"full width, {self.lead_in_m:g} m flat lead-in"
         )
-        return self.grid(self.name, z, description)
-
-
-@dataclass(frozen=True, kw_only=True)
-class FatigueRoad(GridLayout):
-    """Continuous roughness for durability runs: ISO 8608 field plus cobblestones.
-
-    The cobblestone layer is a field of rectangular blocks with independent
-    uniform random heights, alternate lateral rows offset by half a block (as
-    laid setts are), whose edges are rounded by a gaussian filter of standard
-    deviation ``edge_rounding_m / 2``. Laterally the 0.05 m grid cannot resolve
-    that rounding, so block sides there are as sharp as the grid allows.
-
-    Attributes:
-        gd_n0_m3: ``Gd(n0)`` of the ISO 8608 layer [m^3] (default: class E mean).
-        track_m: wheel track of the ISO 8608 layer's coherence model [m].
-        block_length_m: cobblestone length along x [m].
-        block_width_m: cobblestone width along y [m].
-        block_amplitude_m: block heights are uniform in +-this [m].
-        edge_rounding_m: length over which a block edge is rounded [m].
-        stagger: offset alternate block rows by half a block length.
-        seed: seed of both random layers.
-    """
-
-    name: str = "fatigue"
-    gd_n0_m3: float = ISO8608_CLASSES["E"]
-    track_m: float = 1.6
-    block_length_m: float = 0.20
-    block_width_m: float = 0.20
-    block_amplitude_m: float = 0.012
-    edge_rounding_m: float = 0.02
-    stagger: bool = True
-    seed: int = DEFAULT_SEED
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not (
-            self.block_length_m > 0
-            and self.block_width_m > 0
-            and self.block_amplitude_m >= 0
-            and self.edge_rounding_m >= 0
-        ):
-            raise RoadError(f"road '{self.name}': block sizes must be > 0 and block_amplitude_m, edge_rounding_m >= 0")
-
-    def roughness(self) -> Iso8608Road:
-        """The ISO 8608 layer's parameters (same grid and lead-in as this road)."""
-        return Iso8608Road(
-            name=self.name,
-            gd_n0_m3=self.gd_n0_m3,
-            track_m=self.track_m,
-            seed=self.seed,
-            dx_m=self.dx_m,
-            dy_m=self.dy_m,
-            half_width_m=self.half_width_m,
-            lead_in_m=self.lead_in_m,
-            taper_m=self.taper_m,
-        )
-
-    def cobblestones(self, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
-        """The cobblestone layer [m] on the grid ``x_m`` x ``y_m`` (lead-in taper not applied)."""
-        row = np.floor((y_m - y_m[0]) / self.block_width_m + 1e-9).astype(np.int64)
-        offset = 0.5 * self.block_length_m * (row % 2) if self.stagger else np.zeros(row.size)
-        col = np.floor((x_m[:, None] - self.lead_in_m + offset[None, :]) / self.block_length_m + 1e-9)
-        col = col.astype(np.int64)
-        col -= col.min()
-        rng = np.random.default_rng((self.seed, 1))
-        heights = rng.uniform(-self.block_amplitude_m, self.block_amplitude_m, size=(col.max() + 1, row.max() + 1))
-        blocks = heights[col, row[None, :]]
-        sigma = (0.5 * self.edge_rounding_m / self.dx_m, 0.5 * self.edge_rounding_m / self.dy_m)
-        import scipy.ndimage  # here: 40 MB that only the fatigue road needs
-
-        return scipy.ndimage.gaussian_filter(blocks, sigma=sigma, mode="nearest")
-
-    def build(self, length_m: float) -> RoadGrid:
-        """The height map [m] over ``0 .. length_m`` [m]."""
-        base = self.roughness().build(length_m)
-        x, y = base.x_m, base.y_m
-        z = base.z_m + self.window(x)[:, None] * self.cobblestones(x, y)
-        description = (
-            f"fatigue road: ISO 8608 Gd(n0)={self.gd_n0_m3 * 1e6:g}e-6 m^3 plus "
-            f"{self.block_length_m:g} x {self.block_width_m:g} m cobblestones +-{self.block_amplitude_m * 1e3:g} mm "
-            f"with {self.edge_rounding_m * 1e3:g} mm rounded edges, seed {self.seed}, {self.lead_in_m:g} m flat lead-in"
-        )
-        return self.grid(self.name, z, description)
 
 
 register(Family("parallel", ParallelCorrugations, "the thesis's parallel corrugations: 25 mm ridges across the road"))
 register(Family("angled", AngledCorrugations, "the thesis's angled corrugations: ridge lines swinging left and right"))
 register(Family("cleats", Cleats, "the thesis's cleats: short trapezoidal obstacles across the road"))
-register(Family("fatigue", FatigueRoad, "the thesis's fatigue road: ISO 8608 class E plus cobblestones"))
