@@ -15,20 +15,26 @@ from dbc.codec import quantize
 from dbc.contract import Contract
 from ecu.core import EcuCore
 from ecu.frames import command_values
-from plant import layout as L
 from plant.can_frames import COMMAND_MESSAGE, NodeFlags, command_currents, message_values, plant_messages
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
 
 
-def run_closed_loop(sim: Simulator, core: EcuCore, contract: Contract, n_steps: int) -> SimResult:
-    """``n_steps`` output periods of plant + ECU; returns the plant's truth table."""
+def run_closed_loop(sim: Simulator, core: EcuCore, contract: Contract, n_steps: int,
+                    commands: list[np.ndarray] | None = None) -> SimResult:
+    """``n_steps`` output periods of plant + ECU; returns the plant's truth table.
+
+    ``commands``, if given, receives the currents applied in each period [A] (the ECU's command as the
+    bus carries it, or the fail-safe current the plant falls back to), one array of four per period.
+    """
     failsafe_current = np.full(4, sim.fail_safe_current_a)
     cmd_spec = contract.by_name(COMMAND_MESSAGE)
     messages = plant_messages(contract)
     in_failsafe = True
     failsafe_events = 0
     rows = [sim.step(failsafe_current)]
+    if commands is not None:
+        commands.append(failsafe_current.copy())
     signals: dict[str, float | None] = {}
     for k in range(n_steps - 1):
         flags = NodeFlags(step=k, sim_time_s=sim.time_s, damper_failsafe=in_failsafe,
@@ -46,7 +52,6 @@ def run_closed_loop(sim: Simulator, core: EcuCore, contract: Contract, n_steps: 
             in_failsafe = False
             applied = currents
         rows.append(sim.step(applied))
-    data = np.array(rows)
-    cols = {"time": np.arange(1, n_steps + 1) * sim.config.dt_output_s,
-            **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
-    return SimResult(cols, sim.describe())
+        if commands is not None:
+            commands.append(np.array(applied, dtype=np.float64))
+    return SimResult.from_rows(np.array(rows), sim.config.dt_output_s, sim.describe())

@@ -1,6 +1,7 @@
 """The ``rig`` command: one parser, each command group added by its module in :mod:`rig.cli`.
 
     bench    run, up, bus, decode, scenarios, matrix   (rig.cli.bench)
+    corpus   corpus                                     (rig.cli.corpus)
     sensor   dataset, train, evaluate-sensor, ...       (rig.cli.sensor)
     comfort  evaluate-comfort, tune                     (rig.cli.comfort)
     faults   inject, campaign                           (rig.cli.inject, rig.cli.campaign)
@@ -17,6 +18,7 @@ from plant.errors import PlantError
 from rig.cli.bench import add_bench_commands, add_matrix_commands
 from rig.cli.campaign import add_campaign_commands
 from rig.cli.comfort import add_comfort_commands
+from rig.cli.corpus import add_corpus_commands
 from rig.cli.inject import add_inject_commands
 from rig.cli.report import add_report_commands
 from rig.cli.sensor import add_sensor_commands
@@ -26,6 +28,7 @@ def _main(argv: Sequence[str] | None) -> int:
     parser = OneLineArgumentParser(prog="rig", description="The bench: scenarios, datasets, evaluation.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
     add_bench_commands(sub)
+    add_corpus_commands(sub)
     add_sensor_commands(sub)
     add_comfort_commands(sub)
     add_inject_commands(sub)
@@ -41,9 +44,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ecu.errors import EcuError
     from rig.bench.decode import LogError
     from rig.bench.launcher import ChildUsageError, LaunchError
+    from rig.corpus.build import CorpusError
     from rig.sensor.dataset import DatasetError
 
-    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError, DatasetError, ChildUsageError), "rig",
+    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError, DatasetError, ChildUsageError,
+                                 CorpusError), "rig",
                    runtime_errors=(LaunchError,))
 
 

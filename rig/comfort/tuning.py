@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+from rig.dist.cluster import dask_client
 
 FIELDS = ("alpha", "d_min", "d_max", "road", "speed_kmh", "az_rms", "rms_change_pct")
 DEFAULT_GRID = {"alpha": (0.2, 0.4, 0.6, 0.8, 1.0), "d_min": (1000.0, 1500.0, 2000.0),
@@ -72,20 +73,15 @@ def tune(settings: Sequence[Setting], out_dir: Path, roads: Sequence[str] = THES
          speeds: Sequence[float] = THESIS_SPEEDS_KMH, scheduler: str | None = None, workers: int = 2,
          progress: Callable[[int, int], None] | None = None) -> list[dict[str, str]]:
     """Run every missing (setting, scenario); return all rows of ``tune_runs.csv``."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "tune_runs.csv"
     done = {_key(r["alpha"], r["d_min"], r["d_max"], r["road"], r["speed_kmh"]) for r in _done(path)}
     scenarios = [(r, v) for r in roads for v in speeds]
     todo = [(s, r, v) for s in settings for r, v in scenarios if _key(s.alpha, s.d_min, s.d_max, r, v) not in done]
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-                               processes=True)
-    client = Client(cluster if cluster is not None else scheduler)
     new_file = not path.exists()
-    try:
+    with dask_client(scheduler, workers) as client:
         refs = dict(zip(scenarios, client.gather(client.map(passive_rms, *zip(*scenarios, strict=True))),
                         strict=True))
         futures = [client.submit(run_one, s, r, v, refs[(r, v)], pure=False) for s, r, v in todo]
@@ -98,10 +94,6 @@ def tune(settings: Sequence[Setting], out_dir: Path, roads: Sequence[str] = THES
                 fh.flush()  # resumable: every finished run is on disk
                 if progress:
                     progress(n, len(futures))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
     return _done(path)
 
 

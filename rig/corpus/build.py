@@ -1,0 +1,107 @@
+"""``rig corpus``: draw N scenarios, simulate them on dask.distributed, keep a resumable manifest.
+
+Layout of ``DIR``: ``scenarios/00000.parquet`` .. one file per scenario, and ``manifest.json`` with
+the corpus's seed, the distribution's version, the duration, and per finished scenario its spec
+(everything needed to run it again), file, row count and content hash. The manifest is rewritten
+atomically after every finished scenario, so a corpus stopped at any moment (Ctrl-C, a lost
+worker) resumes where it stopped: scenarios in the manifest whose file is there are not run again.
+A larger ``--scenarios`` extends a corpus; the same seed gives the same corpus, bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from common.atomic_io import atomic_path
+from rig.corpus.distribution import VERSION, draw_scenario
+
+MANIFEST = "manifest.json"
+SCENARIO_DIR = "scenarios"
+
+
+class CorpusError(ValueError):
+    """The folder holds another corpus (other seed, duration or distribution); one line for the user."""
+
+
+@dataclass(frozen=True)
+class CorpusOptions:
+    out: Path
+    scenarios: int
+    seed: int = 0
+    duration_s: float = 20.0
+    scheduler: str | None = None
+    workers: int = 2
+
+
+def file_name(index: int) -> str:
+    return f"{SCENARIO_DIR}/{index:05d}.parquet"
+
+
+def _laws() -> tuple[str, ...]:
+    from ecu.controllers import controller_names
+
+    return tuple(n for n in controller_names() if n != "passive")
+
+
+def read_manifest(out: Path) -> dict[str, Any] | None:
+    path = out / MANIFEST
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        raise CorpusError(f"{path}: not a corpus manifest (broken JSON); use another --out") from None
+
+
+def _write_manifest(out: Path, head: dict[str, Any], done: dict[int, dict[str, Any]]) -> None:
+    doc = head | {"scenarios": [done[i] for i in sorted(done)]}
+    with atomic_path(out / MANIFEST) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def build_corpus(opt: CorpusOptions, progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+                 should_stop: Callable[[], bool] = lambda: False) -> dict[str, Any]:
+    """Run every scenario of the corpus not yet in ``opt.out``; returns the manifest."""
+    from dask.distributed import as_completed
+
+    from rig.corpus.runner import write_draw
+    from rig.dist.cluster import dask_client
+
+    out = opt.out
+    (out / SCENARIO_DIR).mkdir(parents=True, exist_ok=True)
+    head = {"version": VERSION, "seed": opt.seed, "duration_s": opt.duration_s, "laws": list(_laws())}
+    old = read_manifest(out)
+    if old is not None:
+        theirs = {k: old.get(k) for k in head}
+        if theirs != head:
+            raise CorpusError(f"{out} holds a corpus of {json.dumps(theirs)}, not {json.dumps(head)}; "
+                              "use another --out or the same --seed and --duration")
+    done = {int(s["index"]): s for s in (old or {}).get("scenarios", [])
+            if s.get("failed") or (out / s["file"]).is_file()}
+    todo = [i for i in range(opt.scenarios) if i not in done]
+    total = len(done) + len(todo)
+    if not todo:
+        _write_manifest(out, head, done)
+        return head | {"scenarios": [done[i] for i in sorted(done)]}
+    laws = tuple(head["laws"])
+    with dask_client(opt.scheduler, opt.workers) as client:
+        futures = [client.submit(write_draw, draw_scenario(opt.seed, i, opt.duration_s, laws), str(out),
+                                 file_name(i), pure=False) for i in todo]
+        try:
+            for fut in as_completed(futures):
+                row = fut.result()
+                done[int(row["index"])] = row
+                _write_manifest(out, head, done)
+                if progress:
+                    progress(len(done), total, row)
+                if should_stop():
+                    break
+        finally:
+            for fut in futures:
+                fut.cancel()
+            _write_manifest(out, head, done)
+    return head | {"scenarios": [done[i] for i in sorted(done)]}

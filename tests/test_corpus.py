@@ -1,0 +1,78 @@
+"""The scenario corpus: seeded draws, bit-for-bit determinism, resume after a stop, what each file holds."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plant.roads.iso8608 import DEFAULT_SEED
+from plant.sim_result import read_parquet
+from rig.corpus.build import CorpusError, CorpusOptions, build_corpus, read_manifest
+from rig.corpus.distribution import draw_scenario
+from rig.corpus.runner import COMMAND_COLUMNS, run_draw
+
+LAWS = ("skyhook-2state", "skyhook-linear", "groundhook")
+DURATION_S = 3.0
+
+
+def test_draws_are_seeded_per_index_and_never_a_thesis_road():
+    a = [draw_scenario(7, i, 20.0, LAWS) for i in range(300)]
+    assert a == [draw_scenario(7, i, 20.0, LAWS) for i in range(300)]
+    assert a[5] == draw_scenario(7, 5, 20.0, LAWS)  # scenario i does not depend on how many there are
+    assert a != [draw_scenario(8, i, 20.0, LAWS) for i in range(300)]
+    assert all(f"seed={DEFAULT_SEED}" not in d.road for d in a)
+    assert all(d.road.split(":")[0] not in ("parallel", "angled") and ":" in d.road for d in a)
+    speeds = np.array([d.speed_kmh for d in a])
+    assert speeds.min() >= 5.0 and speeds.max() <= 100.0 and speeds.std() > 20
+    kinds = {d.policy for d in a}
+    assert kinds == {"passive", "constant", "random", "law"}
+    assert {d.law for d in a if d.policy == "law"} == set(LAWS)
+    assert {d.steer for d in a} == {"straight", "lane-change", "sine", "circle"}
+    for d in a:
+        if d.steer == "circle":  # lateral acceleration within 5 m/s^2
+            assert (d.speed_kmh / 3.6) ** 2 / d.steer_params["circle_radius_m"] <= 5.0 + 1e-9
+
+
+@pytest.mark.parametrize("policy", ["passive", "constant", "random", "law"])
+def test_each_policy_records_its_commands(policy: str):
+    draw = next(d for d in (draw_scenario(3, i, DURATION_S, LAWS) for i in range(200)) if d.policy == policy)
+    res = run_draw(draw)
+    cmd = np.column_stack([res[c] for c in COMMAND_COLUMNS])
+    assert cmd.shape == (300, 4)
+    if policy == "passive":
+        assert np.all(np.isnan(cmd))
+    else:
+        assert np.all((cmd >= 0.3 - 1e-9) & (cmd <= 1.6 + 1e-9))
+        applied = np.column_stack([res[f"damper_current_{c}"] for c in ("fl", "fr", "rl", "rr")])
+        lagged = cmd[:-1] - applied[1:]  # the valve follows the command of the period before (10 ms lag)
+        assert np.corrcoef(cmd[:-1].ravel(), applied[1:].ravel())[0, 1] > 0.8 if policy != "constant" \
+            else np.abs(lagged).max() < 1e-6
+    if policy == "constant":
+        assert np.all(cmd == draw.current_a)
+    if policy == "random":
+        assert len(np.unique(cmd[:, 0])) > 1
+    assert res.metadata["corpus"]["index"] == draw.index
+
+
+def test_corpus_is_deterministic_resumable_and_guards_its_folder(tmp_path: Path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    stops = iter([False, True])
+    first = build_corpus(CorpusOptions(a, 4, seed=11, duration_s=DURATION_S), should_stop=lambda: next(stops, True))
+    assert len(first["scenarios"]) == 2  # stopped after the second finished scenario: both on disk and listed
+    assert all((a / s["file"]).is_file() for s in first["scenarios"])
+    kept = {s["file"]: (a / s["file"]).stat().st_mtime_ns for s in first["scenarios"]}
+    full = build_corpus(CorpusOptions(a, 4, seed=11, duration_s=DURATION_S))
+    assert [s["index"] for s in full["scenarios"]] == [0, 1, 2, 3]
+    assert all((a / f).stat().st_mtime_ns == t for f, t in kept.items())  # not run again
+    other = build_corpus(CorpusOptions(b, 4, seed=11, duration_s=DURATION_S))
+    assert [s["content_hash"] for s in other["scenarios"]] == [s["content_hash"] for s in full["scenarios"]]
+    for s in full["scenarios"]:
+        assert (a / s["file"]).read_bytes() == (b / s["file"]).read_bytes()  # bit for bit
+        res = read_parquet(a / s["file"])
+        assert len(res) == s["rows"] == 300 and res.metadata["corpus"]["road"] == s["spec"]["road"]
+    assert read_manifest(a)["seed"] == 11 and json.loads((a / "manifest.json").read_text())["version"] == 1
+    with pytest.raises(CorpusError, match="holds a corpus"):
+        build_corpus(CorpusOptions(a, 4, seed=12, duration_s=DURATION_S))
