@@ -134,6 +134,14 @@ def _cmd_study(args: argparse.Namespace) -> int:
         jobs.append(("Table 2.7: sine steering on parallel corrugations (FL)", "table_2_7", sine, S.table_2_7(),
                      S.THESIS_2_7))
     total = sum(len(j[3]) for j in jobs) + (48 if "scenario" in args.only else 0) + (26 if "models" in args.only else 0)
+    if "baselines" in args.only:  # no training: the causal Kalman filter (+-10 % model error), the leak predictor
+        from rig.sensor.baselines import baseline_rows
+        from rig.sensor.baselines import markdown as baselines_markdown
+
+        r = baseline_rows(data)
+        rows += r
+        parts.append(baselines_markdown(r))
+        _write_study(out, parts, rows)
     bar = tqdm(total=total, unit="net", disable=not sys.stderr.isatty())
     try:
         for title, key, d, variants, thesis in jobs:
@@ -202,10 +210,12 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                         "scenarios left out in turn. Writes sensor_studies.md and .csv. Takes minutes.")
     st.add_argument("--out", required=True, help="output folder")
     st.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
-    st.add_argument("--only", nargs="+", choices=("ablations", "scenario", "models"),
-                    default=["ablations", "scenario", "models"],
+    st.add_argument("--only", nargs="+", choices=("ablations", "scenario", "models", "baselines"),
+                    default=["ablations", "scenario", "models", "baselines"],
                     help="ablations (Tables 2.5-2.7), scenario (thesis network, split by scenario), models (the "
-                    "four-output, temporal and Kalman baselines on both splits); default all")
+                    "four-output, temporal and Kalman baselines on both splits), baselines (the causal Kalman "
+                    "filter with true and +-10 %% parameters, and the input-free time-interpolation predictor that "
+                    "shows the random split's leak; seconds, no training); default all")
     st.add_argument("--export", help="also write the trained four-output and temporal models here (ONNX)")
     st.add_argument("--epochs", type=int, default=100, help="epochs per network (default 100, as the thesis)")
     st.set_defaults(func=_cmd_study)

@@ -16,20 +16,21 @@ from rig.sensor.studies import StudyRow, leave_one_scenario_out
 from rig.sensor.train import TrainConfig
 
 
-def kalman_rows(data: dict[str, np.ndarray]) -> list[StudyRow]:
+def kalman_rows(data: dict[str, np.ndarray], model_error: float = 0.0, name: str = "kalman") -> list[StudyRow]:
     """Random split: road noise chosen on the validation rows, scored on the test rows.
     By scenario: chosen on the other 11 scenarios, scored on the one left out.
-    The filter runs once per candidate noise level; every choice reads from those runs."""
+    The filter runs once per candidate noise level; every choice reads from those runs.
+    ``model_error``: the filter's masses, stiffnesses and damping off by that fraction."""
     rows = []
     scen = [int(s) for s in np.unique(data["scenario"])]
     truth = np.column_stack([data[f"zu_dot_{c}"] for c in CORNERS])
-    runs = {q: kalman.estimate(data, q) for q in kalman.ROAD_NOISE_GRID}
+    runs = {q: kalman.estimate(data, q, model_error=model_error) for q in kalman.ROAD_NOISE_GRID}
     val, test = data["split"] == "val", data["split"] == "test"
     q = min(runs, key=lambda k: rmse(truth[val], runs[k][val]))
     est = runs[q]
     for i, c in enumerate(CORNERS):
         y = truth[:, i]
-        rows.append(StudyRow("random split", "kalman", c, rmse(y[val], est[val, i]), rmse(y[test], est[test, i]),
+        rows.append(StudyRow("random split", name, c, rmse(y[val], est[val, i]), rmse(y[test], est[test, i]),
                              r2(y[test], est[test, i]), mae(y[test], est[test, i])))
     for sid in scen:
         held = data["scenario"] == sid
@@ -37,7 +38,7 @@ def kalman_rows(data: dict[str, np.ndarray]) -> list[StudyRow]:
         est = runs[q]
         for i, c in enumerate(CORNERS):
             y = truth[held, i]
-            rows.append(StudyRow(f"scenario {sid}", "kalman", c, float("nan"), rmse(y, est[held, i]),
+            rows.append(StudyRow(f"scenario {sid}", name, c, float("nan"), rmse(y, est[held, i]),
                                  r2(y, est[held, i]), mae(y, est[held, i])))
     return rows
 

@@ -7,8 +7,10 @@ process noise. Measurements: the body's vertical acceleration above the wheel
 from the rates, times the lever arms) and the body velocity from the ECU's
 leaky integrator. Steady-state gain from the discrete Riccati equation; the
 one free number, the road-velocity noise intensity, is chosen on the training
-scenarios' data. The model uses the reference vehicle's passive parameters,
-which makes it an optimistic baseline: a real ECU knows them only roughly.
+scenarios' data. Everything is causal (the roll and pitch accelerations from a
+backward difference), like the ECU. The model uses the reference vehicle's passive
+parameters, which makes it an optimistic baseline: a real ECU knows them only roughly;
+``model_error`` runs it with masses, stiffnesses and damping off by a given fraction.
 """
 
 from __future__ import annotations
@@ -73,12 +75,20 @@ def steady_state_filter(qc: QuarterCar, road_noise: float, meas_std: tuple[float
     return Ad, K, C
 
 
+def backward_rate(x: np.ndarray, dt_s: float = DT_S) -> np.ndarray:
+    """d/dt of a sampled signal from this sample and the one before (0 at the first): causal, as an ECU
+    must be. ``np.gradient``'s central difference reads the next sample, a look-ahead no ECU has."""
+    out = np.zeros_like(x, dtype=np.float64)
+    out[1:] = np.diff(x) / dt_s
+    return out
+
+
 def corner_measurements(data: dict[str, np.ndarray], idx: np.ndarray, i: int,
                         cal: EcuCalibration) -> np.ndarray:
-    """[body acceleration, body velocity] above corner i for the time-ordered rows ``idx``."""
+    """[body acceleration, body velocity] above corner i for the time-ordered rows ``idx`` (causal)."""
     x, y = cal.corner_x_m[i], cal.corner_y_m[i]
-    p_dot = np.gradient(data["roll_rate"][idx], DT_S)
-    q_dot = np.gradient(data["pitch_rate"][idx], DT_S)
+    p_dot = backward_rate(data["roll_rate"][idx])
+    q_dot = backward_rate(data["pitch_rate"][idx])
     acc = data["accel_z"][idx] + y * p_dot - x * q_dot
     heave, v = HeaveState(), np.empty(idx.size)
     for k, a in enumerate(data["accel_z"][idx]):
@@ -99,15 +109,22 @@ def run_filter(meas: np.ndarray, Ad: np.ndarray, K: np.ndarray, C: np.ndarray) -
     return out
 
 
+def with_model_error(qc: QuarterCar, error: float) -> QuarterCar:
+    """The quarter car as an ECU might believe it: masses and damping ``1 + error`` times, stiffnesses
+    ``1 - error`` times the truth (both directions of error make the model's modes wrong)."""
+    return QuarterCar(qc.sprung_kg * (1 + error), qc.unsprung_kg * (1 + error), qc.spring_npm * (1 - error),
+                      qc.damping_nspm * (1 + error), qc.tyre_npm * (1 - error))
+
+
 def estimate(data: dict[str, np.ndarray], road_noise: float, scenarios: Sequence[int] | None = None,
-             vp: VehicleParams | None = None) -> np.ndarray:
+             vp: VehicleParams | None = None, model_error: float = 0.0) -> np.ndarray:
     """zu_dot estimates (n, 4) for every row of the given scenarios (NaN elsewhere)."""
     vp = vp or VehicleParams()
     cal = EcuCalibration()
     est = np.full((data["time"].size, 4), np.nan)
     scen = np.unique(data["scenario"]) if scenarios is None else scenarios
     for i in range(4):
-        Ad, K, C = steady_state_filter(QuarterCar.corner(vp, i), road_noise)
+        Ad, K, C = steady_state_filter(with_model_error(QuarterCar.corner(vp, i), model_error), road_noise)
         for sid in scen:
             idx = np.flatnonzero(data["scenario"] == sid)
             est[idx, i] = run_filter(corner_measurements(data, idx, i, cal), Ad, K, C)
