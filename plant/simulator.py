@@ -98,7 +98,7 @@ class Simulator:
             self.vehicle, passive=sc.damper_mode == "passive", target_speed_mps=sc.speed_mps,
             drive_on=sc.speed_kmh > 0 or not sc.speed_profile.is_constant, kp_per_s=sc.speed_controller.kp_per_s,
             ki_per_s2=sc.speed_controller.ki_per_s2)
-        self.fail_safe_current_a = self.vehicle.damper.current_for_coefficient(self.vehicle.damping_front_nspm, False)
+        self.fail_safe_current_a = self.vehicle.passive_equivalent_current_a
         self._driver: InLoopDriver | None = None
         if sc.steering.closed_loop or not sc.speed_profile.is_constant:
             self._driver = InLoopDriver(sc.steering.path() if sc.steering.closed_loop else None,

@@ -135,6 +135,11 @@ class VehicleParams:
         return 2.0 * (self.unsprung_front_kg + self.unsprung_rear_kg)
 
     @property
+    def passive_equivalent_current_a(self) -> float:
+        """The semi-active damper current whose low-speed damping equals the passive front damper's."""
+        return self.damper.current_for_coefficient(self.damping_front_nspm, False)
+
+    @property
     def sprung_mass_kg(self) -> float:
         return self.mass_kg - self.unsprung_total_kg
 

@@ -52,3 +52,38 @@ def test_report_is_self_contained_html(tmp_path: Path) -> None:
     assert "<table><tr><th>a</th><th>b</th></tr><tr><td>1</td><td><code>x</code></td></tr></table>" in text
     assert "data:image/png;base64," in text and "<li>item</li>" in text and "Missing" not in text
     assert markdown_to_html("plain <b>") == "<p>plain &lt;b&gt;</p>"
+
+
+def test_passive_equivalent_is_the_semi_active_damper_held_at_its_current() -> None:
+    """The fair reference equals a constant-current run exactly, and it is the same hardware as every law."""
+    from plant.roads.registry import make_road, road_length_for
+    from plant.scenario import Scenario
+    from plant.simulator import Simulator
+    from rig.comfort.runs import LEAD_S, WINDOW_S, passive_equivalent
+
+    ref = passive_equivalent()
+    assert ref.constant_current_a == pytest.approx(0.815, abs=0.002)
+    res = simulate(ref, "cleats", 20.0)
+    length = road_length_for(20.0, LEAD_S + WINDOW_S)
+    direct = Simulator(make_road("cleats", length_m=length),
+                       Scenario(speed_kmh=20.0, duration_s=LEAD_S + WINDOW_S, damper_mode="semi-active",
+                                initial_current_a=ref.constant_current_a)).run()
+    for name in res.names:
+        np.testing.assert_array_equal(res[name], direct[name])
+    assert np.all(res["damper_current_fl"] == ref.constant_current_a)
+
+
+def test_rows_carry_the_set_limits_and_the_change_against_passive_equivalent() -> None:
+    from rig.comfort.runs import passive_equivalent
+    from rig.comfort.sets import EvalScenario
+
+    sc = [EvalScenario("iso8608-D:seed=104", 40.0, "tuning")]
+    rows = evaluate_matrix([System("passive", plant_passive=True), passive_equivalent(),
+                            System("soft", constant_current_a=0.3)], simulate, scenarios=sc)
+    assert [r.scenario_set for r in rows] == ["tuning"] * 3
+    pe = rows[1]
+    # on a rough random road at 40 km/h the body modes are excited: the softest damper is worse, not better,
+    # and pays in travel and road holding
+    assert pe.rms_change_pe_pct == 0.0 and rows[2].rms_change_pe_pct > 5.0
+    assert rows[2].peak_compression_m > pe.peak_compression_m and rows[2].tyre_liftoffs > pe.tyre_liftoffs
+    assert all(r.tyre_liftoffs >= 0 and r.peak_compression_m > 0 for r in rows)

@@ -9,6 +9,7 @@ from pathlib import Path
 from common.atomic_io import atomic_path
 from common.cli import positive_float
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+from rig.comfort.sets import SET_NAMES
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -17,15 +18,22 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ecu.controllers import load_controller_params
     from rig.comfort.evaluate import evaluate_matrix, goals, systems_table, thesis_tables, write_csv
     from rig.comfort.plots import plot_road
-    from rig.comfort.runs import default_systems, simulate
+    from rig.comfort.runs import default_systems, passive_equivalent, simulate
+    from rig.comfort.sets import scenarios
 
     systems = default_systems(load_controller_params(args.params, "skyhook-linear"))  # a bad file fails first
+    systems = [systems[0], passive_equivalent(), *systems[1:]]  # both references first
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     roads = [args.road] if args.road else list(THESIS_ROADS)
     speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
+    chosen = None
+    if args.set != "thesis":
+        if args.road or args.speed is not None:
+            args.parser.error("--set names its own roads and speeds: give --set or --road/--speed, not both")
+        chosen = list(scenarios(args.set))
     if args.systems:
-        wanted = set(args.systems) | {"passive"}
+        wanted = set(args.systems) | {"passive", "passive-equivalent"}
         systems = [s for s in systems if s.name in wanted]
     runner = simulate
     if args.over_bus:
@@ -37,13 +45,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         if system in ("passive", "proposed"):
             kept.setdefault(road, {})[(speed, system)] = res
 
-    bar = tqdm(total=len(roads) * len(speeds) * len(systems), unit="run", disable=not sys.stderr.isatty())
+    n_scen = len(chosen) if chosen is not None else len(roads) * len(speeds)
+    bar = tqdm(total=n_scen * len(systems), unit="run", disable=not sys.stderr.isatty())
     try:
-        rows = evaluate_matrix(systems, runner, roads, speeds, progress=lambda _s: bar.update(1), keep=keep)
+        rows = evaluate_matrix(systems, runner, roads, speeds, progress=lambda _s: bar.update(1), keep=keep,
+                               scenarios=chosen)
     finally:
         bar.close()
     write_csv(rows, out / "comfort.csv")
-    md = thesis_tables(rows) + "\n" + systems_table(rows) + "\n" + goals(rows)
+    md = (thesis_tables(rows) + "\n" if chosen is None or args.set == "thesis" else "") + systems_table(rows) + "\n" \
+        + goals(rows)
     with atomic_path(out / "comfort.md") as tmp:
         tmp.write_text(md)
     for road, runs in kept.items():
@@ -69,6 +80,15 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                     args.d_max or DEFAULT_GRID["d_max"])
     roads = [args.road] if args.road else list(THESIS_ROADS)
     speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
+    pairs = None
+    if args.set == "held-out":
+        args.parser.error("--set held-out is the headline's set: tuning on it would make every held-out figure "
+                          "in-sample; tune on --set tuning")
+    if args.set != "thesis":
+        if args.road or args.speed is not None:
+            args.parser.error("--set names its own roads and speeds: give --set or --road/--speed, not both")
+        from rig.comfort.sets import scenarios
+        pairs = [(s.road, s.speed_kmh) for s in scenarios(args.set)]
     out = Path(args.out)
     bar = tqdm(unit="run", disable=not sys.stderr.isatty())
 
@@ -77,7 +97,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         bar.update(1)
 
     try:
-        rows = tune(settings, out, roads, speeds, scheduler=args.scheduler, workers=args.workers, progress=progress)
+        rows = tune(settings, out, roads, speeds, scheduler=args.scheduler, workers=args.workers, progress=progress,
+                    pairs=pairs)
     finally:
         bar.close()
     per, glob = summarize(rows)
@@ -110,11 +131,15 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--road", help="only this road (name or .crg); default the four thesis roads")
     ev.add_argument("--speed", type=positive_float, default=None,
                     help="only this speed [km/h]; default 10, 20, 25")
-    ev.add_argument("--systems", nargs="+", help="only these systems (passive is always included)")
+    ev.add_argument("--set", choices=SET_NAMES, default="thesis",
+                    help="road set: thesis (the 12 thesis scenarios, Tables 4.2-4.5; default), tuning or held-out "
+                    "(disjoint fresh roads at 10-80 km/h; see rig/comfort/sets.py)")
+    ev.add_argument("--systems", nargs="+", help="only these systems (passive and passive-equivalent are always "
+                    "included)")
     ev.add_argument("--params", help="TOML with the linear skyhook's alpha, d_min, d_max ([controller] table)")
     ev.add_argument("--over-bus", action="store_true",
                     help="run each closed loop through the plant and ECU processes in lock-step over the hub")
-    ev.set_defaults(func=_cmd_evaluate)
+    ev.set_defaults(func=_cmd_evaluate, parser=ev)
     tu = sub.add_parser("tune", help="search the linear skyhook's alpha, d_min, d_max on dask.distributed",
                         description="Grid search per scenario (an upper bound) and for one setting over all "
                         "scenarios (the product). Runs on a LocalCluster bound to 127.0.0.1, or on --scheduler. "
@@ -127,4 +152,7 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     tu.add_argument("--d-max", type=_floats, help="d_max values [N s/m] (default 3000,4500,6000)")
     tu.add_argument("--road", help="only this road")
     tu.add_argument("--speed", type=positive_float, default=None, help="only this speed [km/h]")
-    tu.set_defaults(func=_cmd_tune)
+    tu.add_argument("--set", choices=SET_NAMES, default="thesis",
+                    help="road set to tune on: thesis (default, the 12 thesis scenarios) or tuning (the set meant "
+                    "for it); held-out is refused: tuning on it would make the headline in-sample")
+    tu.set_defaults(func=_cmd_tune, parser=tu)

@@ -26,7 +26,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         from rig.cli.comfort import _cmd_evaluate
         comfort = out / "comfort"
         _cmd_evaluate(argparse.Namespace(out=str(comfort), road=None, speed=None, systems=None, params=args.params,
-                                         over_bus=False))
+                                         over_bus=False, set="thesis"))
     study = Path(args.study) if args.study else None
     sections = [("Virtual sensor: model card of the shipped networks", SHIPPED_MODELS),
                 ("Virtual sensor: metrics", Path(sensor)),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import io
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +22,7 @@ from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
 from plant.sim_result import SimResult
 from rig.comfort.metrics import comfort_metrics, percent_change, rms
 from rig.comfort.runs import LEAD_S, System
+from rig.comfort.sets import EvalScenario
 
 ROAD_TITLES = {"parallel": "Parallel corrugations", "angled": "Angled corrugations", "cleats": "Cleats",
                "fatigue": "Fatigue surface"}
@@ -53,9 +54,17 @@ class ComfortRow:
     tyre_load_rms_rel: float
     travel_rms_m: float
     travel_peak_m: float
+    peak_compression_m: float = 0.0
+    """Largest suspension compression of any corner (bump stop at the vehicle's bump clearance, 80 mm)."""
+    tyre_liftoffs: int = 0
+    """Times a tyre left the road in the window (contact 1 -> 0), all corners."""
+    scenario_set: str = "thesis"
+    rms_change_pe_pct: float = float("nan")
+    """RMS az change against the passive-equivalent reference (the same damper at 0.815 A) [%]."""
 
 
-def score(result: SimResult, road: str, speed: float, system: str, passive_rms: float | None) -> ComfortRow:
+def score(result: SimResult, road: str, speed: float, system: str, passive_rms: float | None,
+          scenario_set: str = "thesis") -> ComfortRow:
     """Metrics of the evaluation window (after the lead) of one run."""
     w = result.window(LEAD_S + 1e-6)
     m = comfort_metrics(w["az_cog"], result.sample_rate_hz)
@@ -66,28 +75,35 @@ def score(result: SimResult, road: str, speed: float, system: str, passive_rms: 
     return ComfortRow(road=road, speed_kmh=speed, system=system, az_min=m.az_min, az_max=m.az_max,
                       az_rms=m.az_rms, rms_change_pct=change, a_w=m.a_w, vdv=m.vdv, mtvv=m.mtvv,
                       crest_factor=m.crest_factor, tyre_load_rms_rel=float(max(load)), travel_rms_m=rms(travel),
-                      travel_peak_m=float(np.max(np.abs(travel))))
+                      travel_peak_m=float(np.max(np.abs(travel))), peak_compression_m=float(max(travel.max(), 0.0)),
+                      tyre_liftoffs=sum(int(np.sum(np.diff(w[f"tyre_contact_{c}"]) < -0.5)) for c in CORNERS),
+                      scenario_set=scenario_set)
 
 
 def evaluate_matrix(systems: Sequence[System], run: Callable[[System, str, float], SimResult],
                     roads: Sequence[str] = THESIS_ROADS, speeds: Sequence[float] = THESIS_SPEEDS_KMH,
                     progress: Callable[[str], None] | None = None,
-                    keep: Callable[[str, float, str, SimResult], None] | None = None) -> list[ComfortRow]:
-    """Score every system on every road and speed; the first system must be the passive reference."""
+                    keep: Callable[[str, float, str, SimResult], None] | None = None,
+                    scenarios: Sequence[EvalScenario] | None = None) -> list[ComfortRow]:
+    """Score every system on every scenario (default: every road at every speed, the thesis set);
+    the first system must be the passive reference."""
+    todo = scenarios if scenarios is not None else [EvalScenario(r, v, "thesis") for r in roads for v in speeds]
     rows: list[ComfortRow] = []
-    for road in roads:
-        for speed in speeds:
-            passive_rms = None
-            for s in systems:
-                res = run(s, road, speed)
-                row = score(res, road, speed, s.name, passive_rms)
-                if passive_rms is None:
-                    passive_rms = row.az_rms
-                rows.append(row)
-                if keep:
-                    keep(road, speed, s.name, res)
-                if progress:
-                    progress(f"{road} {speed:g} {s.name}")
+    for sc in todo:
+        passive_rms = None
+        here: list[ComfortRow] = []
+        for s in systems:
+            res = run(s, sc.road, sc.speed_kmh)
+            row = score(res, sc.road, sc.speed_kmh, s.name, passive_rms, sc.scenario_set)
+            if passive_rms is None:
+                passive_rms = row.az_rms
+            here.append(row)
+            if keep:
+                keep(sc.road, sc.speed_kmh, s.name, res)
+            if progress:
+                progress(f"{sc.road} {sc.speed_kmh:g} {s.name}")
+        pe = next((r.az_rms for r in here if r.system == "passive-equivalent"), None)
+        rows += [replace(r, rms_change_pe_pct=percent_change(r.az_rms, pe)) if pe else r for r in here]
     return rows
 
 
@@ -125,13 +141,15 @@ def systems_table(rows: Sequence[ComfortRow]) -> str:
     """Every system: mean and worst RMS change, ISO a_w, road-holding cost (means over the scenarios)."""
     lines = ["### All systems (means over the evaluated scenarios)", "",
              "| system | mean % change RMS az | worst % change | mean a_w [m/s^2] | mean VDV | "
-             "mean tyre-load variation | mean RMS travel [mm] |", "|---|---|---|---|---|---|---|"]
+             "mean tyre-load variation | tyre lift-offs | mean RMS travel [mm] | peak compression [mm] |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name in dict.fromkeys(r.system for r in rows):
         sel = [r for r in rows if r.system == name]
         ch = [r.rms_change_pct for r in sel]
         lines.append(f"| {name} | {np.mean(ch):+.1f} | {max(ch):+.1f} | {np.mean([r.a_w for r in sel]):.3f} | "
                      f"{np.mean([r.vdv for r in sel]):.3f} | {np.mean([r.tyre_load_rms_rel for r in sel]):.3f} | "
-                     f"{1000 * np.mean([r.travel_rms_m for r in sel]):.1f} |")
+                     f"{sum(r.tyre_liftoffs for r in sel)} | {1000 * np.mean([r.travel_rms_m for r in sel]):.1f} | "
+                     f"{1000 * max(r.peak_compression_m for r in sel):.1f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -21,6 +21,7 @@ from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
+from plant.vehicle_params import VehicleParams
 from rig.bench.closed_loop import run_closed_loop
 
 LEAD_S = 10.0
@@ -37,6 +38,14 @@ class System:
     params: Mapping[str, float] = field(default_factory=dict)
     plant_passive: bool = False
     """True: the plant's own Table 2.1 linear dampers (the reference); no ECU."""
+    constant_current_a: float | None = None
+    """A number: the semi-active dampers held at this current, no ECU (the passive-equivalent and
+    best-constant references: the same hardware as every law, without control)."""
+
+
+def passive_equivalent() -> System:
+    """The semi-active damper at its passive-equivalent current (0.815 A): the fair reference."""
+    return System("passive-equivalent", constant_current_a=VehicleParams().passive_equivalent_current_a)
 
 
 def default_systems(params: Mapping[str, float] | None = None) -> list[System]:
@@ -60,6 +69,9 @@ def simulate(system: System, road_name: str, speed_kmh: float, model: str | Path
     road = make_road(road_name, length_m=road_length_for(speed_kmh, duration_s))
     if system.plant_passive:
         return Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run()
+    if system.constant_current_a is not None:
+        return Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active",
+                                        initial_current_a=system.constant_current_a)).run()
     sim = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"))
     sensor = VirtualSensor.load(model)
     core = EcuCore(sensor, system.controller, system.params, oracle=system.oracle)

@@ -71,14 +71,18 @@ def _key(alpha, d_min, d_max, road, speed) -> tuple:
 
 def tune(settings: Sequence[Setting], out_dir: Path, roads: Sequence[str] = THESIS_ROADS,
          speeds: Sequence[float] = THESIS_SPEEDS_KMH, scheduler: str | None = None, workers: int = 2,
-         progress: Callable[[int, int], None] | None = None) -> list[dict[str, str]]:
-    """Run every missing (setting, scenario); return all rows of ``tune_runs.csv``."""
+         progress: Callable[[int, int], None] | None = None,
+         pairs: Sequence[tuple[str, float]] | None = None) -> list[dict[str, str]]:
+    """Run every missing (setting, scenario); return all rows of ``tune_runs.csv``.
+
+    The scenarios are ``pairs`` of (road spec, speed) when given (a road set), else every road at
+    every speed."""
     from dask.distributed import as_completed
 
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "tune_runs.csv"
     done = {_key(r["alpha"], r["d_min"], r["d_max"], r["road"], r["speed_kmh"]) for r in _done(path)}
-    scenarios = [(r, v) for r in roads for v in speeds]
+    scenarios = list(pairs) if pairs is not None else [(r, v) for r in roads for v in speeds]
     todo = [(s, r, v) for s in settings for r, v in scenarios if _key(s.alpha, s.d_min, s.d_max, r, v) not in done]
     new_file = not path.exists()
     with dask_client(scheduler, workers) as client:
