@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -14,6 +15,12 @@ from plant.sim_result import SimResult
 from rig.comfort.evaluate import ROAD_TITLES
 from rig.comfort.metrics import welch_psd
 from rig.comfort.runs import LEAD_S
+
+
+def file_slug(road: str) -> str:
+    """A road spec as a portable file-name part: ``waves:wavelength_m=15`` -> ``waves_wavelength_m-15``."""
+    return re.sub(r"[^A-Za-z0-9.+-]+", "_", road.replace("=", "-")).strip("_") or "road"
+
 
 STYLE = {"passive": ("black", "reference (passive)"), "proposed": ("tab:orange", "proposed (virtual sensor + skyhook)")}
 
@@ -52,5 +59,5 @@ def plot_road(road: str, runs: Mapping[tuple[float, str], SimResult], out_dir: P
             ax.legend(fontsize=8, loc="upper right")
         axes[-1].set_xlabel("time [s]" if kind == "time" else "frequency [Hz]")
         fig.suptitle(f"{title}: sprung-mass vertical acceleration" + (" (Welch PSD)" if kind == "psd" else ""))
-        paths.append(_save(fig, out_dir / f"comfort_{road}_{kind}.png"))
+        paths.append(_save(fig, out_dir / f"comfort_{file_slug(road)}_{kind}.png"))
     return paths
