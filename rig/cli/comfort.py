@@ -9,6 +9,7 @@ from pathlib import Path
 from common.atomic_io import atomic_path
 from common.cli import positive_float
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+from rig.comfort.limits import MODES
 from rig.comfort.sets import SET_NAMES
 
 
@@ -71,6 +72,32 @@ def _floats(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'") from None
 
 
+def _cmd_tune_constant(args: argparse.Namespace, scenarios) -> int:
+    """``rig tune --law constant``: the best constant current per mode on the set, under its limits."""
+    import dataclasses
+    import json
+
+    from rig.comfort.constant import choose, sweep
+    from rig.comfort.evaluate import write_csv
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = sweep(scenarios, progress=lambda s: print(f"rig tune: {s}", file=sys.stderr, flush=True)
+                 if not sys.stderr.isatty() else None)
+    write_csv(rows, out / "constant_sweep.csv")
+    choices = {mode: dataclasses.asdict(choose(rows, mode)) for mode in args.mode}
+    doc = {"law": "constant", "set": args.set, "scenarios": len(scenarios), "reference": "passive-equivalent",
+           "modes": choices}
+    with atomic_path(out / "best_constant.json") as tmp:
+        tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    for mode, c in choices.items():
+        what = (f"{c['current_a']:g} A, mean a_w change {c['aw_change_pct_mean']:+.1f} % against passive-equivalent"
+                if c["meets_limits"] else "no constant current meets the limits on every scenario")
+        print(f"best constant current, {mode} mode, {args.set} set ({len(scenarios)} scenarios): {what}")
+    print(f"wrote {out / 'constant_sweep.csv'} and {out / 'best_constant.json'}")
+    return 0
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -89,6 +116,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             args.parser.error("--set names its own roads and speeds: give --set or --road/--speed, not both")
         from rig.comfort.sets import scenarios
         pairs = [(s.road, s.speed_kmh) for s in scenarios(args.set)]
+    if args.law == "constant":
+        from rig.comfort.sets import scenarios as set_scenarios
+        return _cmd_tune_constant(args, set_scenarios(args.set))
     out = Path(args.out)
     bar = tqdm(unit="run", disable=not sys.stderr.isatty())
 
@@ -155,4 +185,12 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     tu.add_argument("--set", choices=SET_NAMES, default="thesis",
                     help="road set to tune on: thesis (default, the 12 thesis scenarios) or tuning (the set meant "
                     "for it); held-out is refused: tuning on it would make the headline in-sample")
+    tu.add_argument("--law", choices=("skyhook-linear", "constant"), default="skyhook-linear",
+                    help="what to tune: skyhook-linear (the alpha, d_min, d_max grid; default) or constant (the best "
+                    "constant current per mode under its limits, the best-constant reference: constant_sweep.csv, "
+                    "best_constant.json)")
+    tu.add_argument("--mode", nargs="+", choices=MODES, default=list(MODES),
+                    help="operating modes whose limits the choice respects (with --law constant; default both): "
+                    "comfort (tyre-load variation +25 %%, lift-offs +50 %%, compression within 80 mm of bump "
+                    "clearance, against passive-equivalent) and balanced (no worse than passive-equivalent)")
     tu.set_defaults(func=_cmd_tune, parser=tu)
