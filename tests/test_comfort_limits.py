@@ -58,3 +58,13 @@ def pe_current() -> float:
     from rig.comfort.runs import passive_equivalent
 
     return passive_equivalent().constant_current_a
+
+
+def test_systems_table_counts_the_scenarios_within_each_modes_limits():
+    from rig.comfort.evaluate import systems_table
+
+    rows = []
+    for road, lifts in (("a", 10), ("b", 30)):  # on road b the law lifts a tyre three times as often
+        rows += [_row("passive-equivalent", road=road), _row("law", lifts=lifts, road=road)]
+    line = next(ln for ln in systems_table(rows).splitlines() if ln.startswith("| law |"))
+    assert line.endswith("| 1/2 | 1/2 |")

@@ -137,19 +137,30 @@ def thesis_tables(rows: Sequence[ComfortRow], proposed: str = "proposed") -> str
     return "\n".join(out)
 
 
+def _limits_met(sel: Sequence[ComfortRow], refs: dict[tuple[str, float], ComfortRow], mode: str) -> str:
+    """``k/n``: on how many scenarios a system meets ``mode``'s limits against passive-equivalent."""
+    from rig.comfort.limits import violations
+
+    met = sum(not violations(r, refs[(r.road, r.speed_kmh)], mode) for r in sel if (r.road, r.speed_kmh) in refs)
+    return f"{met}/{len(sel)}" if refs else "-"
+
+
 def systems_table(rows: Sequence[ComfortRow]) -> str:
-    """Every system: mean and worst RMS change, ISO a_w, road-holding cost (means over the scenarios)."""
+    """Every system: mean and worst RMS change, ISO a_w, road-holding cost (means over the scenarios), and
+    on how many scenarios it meets each mode's limits (when passive-equivalent was run)."""
+    refs = {(r.road, r.speed_kmh): r for r in rows if r.system == "passive-equivalent"}
     lines = ["### All systems (means over the evaluated scenarios)", "",
              "| system | mean % change RMS az | worst % change | mean a_w [m/s^2] | mean VDV | "
-             "mean tyre-load variation | tyre lift-offs | mean RMS travel [mm] | peak compression [mm] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "mean tyre-load variation | tyre lift-offs | mean RMS travel [mm] | peak compression [mm] | "
+             "comfort limits met | balanced limits met |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in dict.fromkeys(r.system for r in rows):
         sel = [r for r in rows if r.system == name]
         ch = [r.rms_change_pct for r in sel]
         lines.append(f"| {name} | {np.mean(ch):+.1f} | {max(ch):+.1f} | {np.mean([r.a_w for r in sel]):.3f} | "
                      f"{np.mean([r.vdv for r in sel]):.3f} | {np.mean([r.tyre_load_rms_rel for r in sel]):.3f} | "
                      f"{sum(r.tyre_liftoffs for r in sel)} | {1000 * np.mean([r.travel_rms_m for r in sel]):.1f} | "
-                     f"{1000 * max(r.peak_compression_m for r in sel):.1f} |")
+                     f"{1000 * max(r.peak_compression_m for r in sel):.1f} | {_limits_met(sel, refs, 'comfort')} | "
+                     f"{_limits_met(sel, refs, 'balanced')} |")
     return "\n".join(lines) + "\n"
 
 
