@@ -202,9 +202,10 @@ class Simulator:
     def _integrate(self, n_out: int, currents_a: np.ndarray, steer: np.ndarray, rate: np.ndarray,
                    posts: np.ndarray) -> np.ndarray:
         if n_out > (n_max := self._periods_per_window()):  # a long chunk on a windowed road: in parts
-            return np.concatenate([self._integrate(min(n_max, n_out - k), currents_a,
-                                                   *(a[k * self.config.substeps:] for a in (steer, rate, posts)))
-                                   for k in range(0, n_out, n_max)])
+            first = [k * self.config.substeps for k in range(0, n_out, n_max)]  # internal step of each part
+            return np.concatenate([self._integrate(min(n_max, n_out - k), currents_a, steer[i:], rate[i:],
+                                                   posts[:, i:]) for k, i in zip(range(0, n_out, n_max), first,
+                                                                                  strict=True)])
         self._cover(self.state, n_out)
         n_sub = self.config.substeps
         out = np.empty((n_out, L.N_CHANNEL))
