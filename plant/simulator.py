@@ -264,9 +264,7 @@ class Simulator:
             if bar is not None:
                 bar.close()
         data = np.concatenate(rows) if rows else np.empty((0, L.N_CHANNEL))
-        time = (np.arange(1, n_total + 1)) * self.config.dt_output_s
-        columns = {"time": time, **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
-        return SimResult(columns, self.describe())
+        return SimResult.from_rows(data, self.config.dt_output_s, self.describe())
 
     def describe(self) -> dict[str, object]:
         """What this run is (goes into result metadata)."""
