@@ -140,11 +140,12 @@ def clamp(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
     nearest 0 and counts as clamped, so a node can always transmit and report it.
     """
     spec = _spec(spec_or_name, contract)
-    _check_names(spec, values, complete=False)
     out: dict[str, float] = {}
     n_clamped = 0
     for name, value in values.items():
-        sig = spec.signal(name)
+        sig = spec.signal_or_none(name)
+        if sig is None:
+            _check_names(spec, values, complete=False)
         v = float(value)
         c = min(max(0.0 if math.isnan(v) else v, sig.minimum), sig.maximum)
         if c != v:  # NaN != anything, so NaN counts
@@ -161,11 +162,13 @@ def quantize(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
     E2E, so an in-process loop can apply exactly the CAN quantization.
     """
     spec = _spec(spec_or_name, contract)
-    clamped, _ = clamp(spec, values)
     out: dict[str, float] = {}
-    for name, value in clamped.items():
-        sig = spec.signal(name)
-        out[name] = sig.physical(sig.raw(value))
+    for name, value in values.items():  # one pass: this runs for every message of every in-process step
+        sig = spec.signal_or_none(name)
+        if sig is None:
+            _check_names(spec, values, complete=False)
+        v = float(value)
+        out[name] = sig.physical(sig.raw(0.0 if math.isnan(v) else v))  # raw() saturates to the range
     return out
 
 

@@ -87,13 +87,20 @@ class MessageSpec:
     db_message: Any = field(repr=False, compare=False)
     _by_name: Mapping[str, SignalSpec] = field(init=False, repr=False, compare=False)
 
+    _names: tuple[str, ...] = field(init=False, repr=False, compare=False)
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
+        object.__setattr__(self, "_names", tuple(s.name for s in self.signals))
 
     @property
     def signal_names(self) -> tuple[str, ...]:
         """Payload signal names in start-bit order."""
-        return tuple(s.name for s in self.signals)
+        return self._names
+
+    def signal_or_none(self, name: str) -> SignalSpec | None:
+        """The payload signal ``name``, or None (no exception: for per-frame hot paths)."""
+        return self._by_name.get(name)
 
     @property
     def limits(self) -> dict[str, tuple[float, float, float]]:
