@@ -1,0 +1,224 @@
+"""``rig tune --law NAME --mode M``: every control law tuned the same way, under the mode's limits.
+
+Why one search for all: a law tuned on a finer grid than its rivals, or against comfort alone,
+wins by its tuning, not by its idea. Each law gets the same treatment: its parameters live in a
+box that is the damper's whole range (front d_min and d_max within the soft and hard ends of the
+valve, 1000-6000 N s/m; alpha within 0-1; the mixed law's crossover within 0.5-8 Hz), the search
+starts from the box's corners and centre and then runs a compass search (Kolda, Lewis & Torczon
+2003): step along each parameter both ways (a quarter of its range at first), move to the best
+point that improves, halve the step when none does, stop below an eighth of the range or after
+six steps. A point's score on a set is the mean ISO 2631 a_w change against
+passive-equivalent; a point that breaks the mode's limits on any scenario is ranked below every
+point that meets them (by how many scenarios it breaks, then by its score). So the search can
+leave any edge of a start grid, and ends at a box edge only where the damper itself ends.
+
+Each (law, setting, scenario) run is one task on dask.distributed; every finished run is
+appended to ``tune_runs.csv`` at once. The search is deterministic, so rerunning the same command
+asks for the same points again and finds them on disk: an interrupted search resumes.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rig.comfort.limits import violations
+from rig.comfort.sets import EvalScenario
+from rig.errors import RigError
+
+SPACES: dict[str, dict[str, tuple[float, float]]] = {
+    "skyhook-linear": {"alpha": (0.0, 1.0), "d_min": (1000.0, 6000.0), "d_max": (1000.0, 6000.0)},
+    "skyhook-2state": {"d_min": (1000.0, 6000.0), "d_max": (1000.0, 6000.0)},
+    "groundhook": {"d_min": (1000.0, 6000.0), "d_max": (1000.0, 6000.0)},
+    "add": {"d_min": (1000.0, 6000.0), "d_max": (1000.0, 6000.0)},
+    "hybrid": {"alpha": (0.0, 1.0), "d_min": (1000.0, 6000.0), "d_max": (1000.0, 6000.0)},
+    "mixed-sh-add": {"crossover_hz": (0.5, 8.0), "d_min": (1000.0, 6000.0), "d_max": (1000.0, 6000.0)},
+}
+"""The box each law is searched in (front values; the rear axle scales by the law's rear_scale)."""
+TUNABLE_LAWS = tuple(SPACES)
+FIELDS = ("law", "params", "road", "speed_kmh", "a_w", "az_rms", "tyre_load_rms_rel", "tyre_liftoffs",
+          "peak_compression_m")
+REFERENCE = "passive-equivalent"
+
+
+class TuningError(RigError, ValueError):
+    """A result folder that belongs to another search (one line for the command-line user)."""
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """The best setting of one law in one mode, and how it was found."""
+
+    law: str
+    mode: str
+    params: dict[str, float]
+    aw_change_pct_mean: float
+    aw_change_pct_worst: float
+    meets_limits: bool
+    scenarios_breaking: int
+    points_evaluated: int
+    at_box_edge: tuple[str, ...]
+    """Parameters that ended on an edge of the box (an edge of the damper's range, not of a grid)."""
+
+
+def _params(law: str, u: Sequence[float]) -> dict[str, float]:
+    """Box coordinates in [0, 1] -> parameters; d_max is kept at or above d_min (the law's rule)."""
+    p = {k: round(lo + (hi - lo) * float(x), 6) for (k, (lo, hi)), x in zip(SPACES[law].items(), u, strict=True)}
+    if "d_max" in p:
+        p["d_max"] = max(p["d_max"], p["d_min"])
+    return p
+
+
+def _key(law: str, params: Mapping[str, float], road: str, speed: float) -> tuple:
+    return (law, json.dumps({k: round(float(v), 6) for k, v in sorted(params.items())}), road, round(float(speed), 3))
+
+
+def run_point(law: str, params: Mapping[str, float], road: str, speed: float) -> dict[str, object]:
+    """One closed-loop run (the shipped virtual sensor in the loop); runs on a dask worker."""
+    from rig.comfort.evaluate import score
+    from rig.comfort.runs import System, passive_equivalent, simulate
+
+    system = passive_equivalent() if law == REFERENCE else System(law, law, params=dict(params))
+    row = score(simulate(system, road, speed), road, speed, law, None)
+    return {"law": law, "params": _key(law, params, road, speed)[1], "road": road, "speed_kmh": speed,
+            "a_w": row.a_w, "az_rms": row.az_rms, "tyre_load_rms_rel": row.tyre_load_rms_rel,
+            "tyre_liftoffs": row.tyre_liftoffs, "peak_compression_m": row.peak_compression_m}
+
+
+@dataclass(frozen=True)
+class _Metrics:
+    a_w: float
+    tyre_load_rms_rel: float
+    tyre_liftoffs: int
+    peak_compression_m: float
+
+
+def _metrics(row: Mapping[str, str]) -> _Metrics:
+    return _Metrics(float(row["a_w"]), float(row["tyre_load_rms_rel"]), int(float(row["tyre_liftoffs"])),
+                    float(row["peak_compression_m"]))
+
+
+class RunCache:
+    """``tune_runs.csv``: every finished run, read back on a rerun; missing runs go to dask."""
+
+    def __init__(self, path: Path, client, progress: Callable[[int, int], None] | None = None) -> None:
+        self.path = path
+        self.client = client
+        self.progress = progress
+        self.rows: dict[tuple, _Metrics] = {}
+        if path.exists():
+            with path.open(newline="") as fh:
+                reader = csv.DictReader(fh)
+                if reader.fieldnames and list(reader.fieldnames) != list(FIELDS):
+                    raise TuningError(f"{path} holds other runs (columns {', '.join(reader.fieldnames)}): use "
+                                     "another --out")
+                for r in reader:
+                    self.rows[(r["law"], r["params"], r["road"], round(float(r["speed_kmh"]), 3))] = _metrics(r)
+
+    def ensure(self, jobs: Sequence[tuple[str, Mapping[str, float], str, float]]) -> None:
+        """Run every job not on disk yet, appending each result as it finishes."""
+        from dask.distributed import as_completed
+
+        todo = list({_key(*j): j for j in jobs if _key(*j) not in self.rows}.values())
+        if not todo:
+            return
+        new_file = not self.path.exists()
+        done = 0
+        futures = [self.client.submit(run_point, *j, pure=False) for j in todo]
+        with self.path.open("a", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=FIELDS)
+            if new_file:
+                w.writeheader()
+            for fut in as_completed(futures):
+                row = fut.result()
+                w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
+                fh.flush()  # resumable: every finished run is on disk
+                self.rows[(row["law"], row["params"], row["road"], round(float(row["speed_kmh"]), 3))] = \
+                    _metrics({k: str(v) for k, v in row.items()})
+                done += 1
+                if self.progress:
+                    self.progress(done, len(todo))
+
+    def get(self, law: str, params: Mapping[str, float], road: str, speed: float) -> _Metrics:
+        return self.rows[_key(law, params, road, speed)]
+
+
+def rank(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario], cache: RunCache,
+         mode: str) -> tuple[int, float, float]:
+    """(scenarios breaking the limits, mean a_w change %, worst change %) of one setting; lower is better."""
+    changes, breaking = [], 0
+    for sc in scenarios:
+        ref = cache.get(REFERENCE, {}, sc.road, sc.speed_kmh)
+        got = cache.get(law, params, sc.road, sc.speed_kmh)
+        changes.append(100.0 * (got.a_w / ref.a_w - 1.0))
+        breaking += bool(violations(got, ref, mode))
+    return breaking, float(np.mean(changes)), float(np.max(changes))
+
+
+def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCache,
+           min_step: float = 1.0 / 8.0, max_iterations: int = 6) -> SearchResult:
+    """Corners and centre of the box, then a compass search from the best of them."""
+    if law not in SPACES:
+        raise ValueError(f"law '{law}' cannot be tuned: use one of {', '.join(SPACES)}")
+    n = len(SPACES[law])
+    evaluated: dict[tuple[float, ...], tuple[int, float, float]] = {}
+
+    def evaluate(points: Sequence[tuple[float, ...]]) -> None:
+        fresh = [u for u in points if u not in evaluated]
+        cache.ensure([(REFERENCE, {}, s.road, s.speed_kmh) for s in scenarios]
+                     + [(law, _params(law, u), s.road, s.speed_kmh) for u in fresh for s in scenarios])
+        for u in fresh:
+            evaluated[u] = rank(law, _params(law, u), scenarios, cache, mode)
+
+    start = [tuple(c) for c in itertools.product((0.0, 1.0), repeat=n)] + [tuple([0.5] * n)]
+    evaluate(start)
+    best = min(start, key=lambda u: evaluated[u][:2])
+    step, iterations = 0.25, 0
+    while step >= min_step and iterations < max_iterations:
+        iterations += 1
+        around = {tuple(min(1.0, max(0.0, round(best[i] + s * step * (i == j), 6))) for i in range(n))
+                  for j in range(n) for s in (-1.0, 1.0)} - {best}
+        evaluate(sorted(around))
+        better = min(around, key=lambda u: evaluated[u][:2])
+        if evaluated[better][:2] < evaluated[best][:2]:
+            best = better
+        else:
+            step /= 2.0
+    breaking, mean, worst = evaluated[best]
+    edges = tuple(k for k, x in zip(SPACES[law], best, strict=True) if x in (0.0, 1.0))
+    return SearchResult(law, mode, _params(law, best), mean, worst, breaking == 0, breaking, len(evaluated), edges)
+
+
+def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[EvalScenario], set_name: str,
+              out_dir: Path, scheduler: str | None = None, workers: int = 2,
+              progress: Callable[[int, int], None] | None = None) -> dict:
+    """Search every law in every mode; merge the results into ``out_dir/tuned_laws.json`` and return it."""
+    from common.atomic_io import atomic_path
+    from rig.dist.cluster import dask_client
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "tuned_laws.json"
+    doc = json.loads(path.read_text()) if path.exists() else {}
+    scen = [{"road": s.road, "speed_kmh": s.speed_kmh} for s in scenarios]
+    if doc.get("scenarios", scen) != scen:
+        raise TuningError(f"{path} was tuned on other scenarios (set {doc.get('set')}): use another --out")
+    doc.update({"set": set_name, "reference": REFERENCE, "scenarios": scen})
+    with dask_client(scheduler, workers) as client:
+        cache = RunCache(out_dir / "tune_runs.csv", client, progress)
+        for law in laws:
+            for mode in modes:
+                res = search(law, mode, scenarios, cache)
+                doc.setdefault("laws", {}).setdefault(law, {})[mode] = {
+                    "params": res.params, "aw_change_pct_mean": res.aw_change_pct_mean,
+                    "aw_change_pct_worst": res.aw_change_pct_worst, "meets_limits": res.meets_limits,
+                    "scenarios_breaking": res.scenarios_breaking, "points_evaluated": res.points_evaluated,
+                    "at_box_edge": list(res.at_box_edge)}
+                with atomic_path(path) as tmp:  # after each law and mode: nothing lost on an interrupt
+                    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    return doc

@@ -1,0 +1,101 @@
+"""The law search (`rig tune --law NAME --mode M`): a compass search that leaves grid edges, honours the
+mode's limits as constraints, and resumes from its run file."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from rig.comfort.law_search import REFERENCE, RunCache, TuningError, _key, rank, search
+from rig.comfort.sets import EvalScenario
+
+SCEN = (EvalScenario("iso8608-C:seed=1", 30.0, "tuning"), EvalScenario("waves", 50.0, "tuning"))
+
+
+@dataclass(frozen=True)
+class _M:
+    a_w: float
+    tyre_load_rms_rel: float
+    tyre_liftoffs: int
+    peak_compression_m: float
+
+
+class AnalyticRuns:
+    """Stands in for the closed loop with known answers: a_w is a bowl with its minimum inside the box at
+    alpha 0.3, d_min 2300, d_max 4100 N s/m; tyre-load variation grows as the damper softens."""
+
+    def __init__(self) -> None:
+        self.asked: list[tuple] = []
+
+    def ensure(self, jobs) -> None:
+        self.asked += [_key(*j) for j in jobs]
+
+    def get(self, law, params, road, speed) -> _M:
+        if law == REFERENCE:
+            return _M(1.0, 0.10, 10, 0.02)
+        a_w = 0.5 + (params["alpha"] - 0.3) ** 2 + ((params["d_min"] - 2300) / 5000) ** 2 \
+            + ((params["d_max"] - 4100) / 5000) ** 2
+        load = 0.10 * (1.0 + (3000.0 - params["d_min"]) / 4000.0)
+        return _M(a_w, load, 10, 0.02)
+
+
+def test_search_finds_an_interior_optimum_away_from_every_grid_edge() -> None:
+    runs = AnalyticRuns()
+    res = search("skyhook-linear", "comfort", SCEN, runs)  # comfort: tyre load up to +25 % (d_min >= 2000)
+    assert res.meets_limits and res.at_box_edge == ()
+    assert res.params["alpha"] == pytest.approx(0.3, abs=0.07)
+    assert res.params["d_min"] == pytest.approx(2300, abs=400)
+    assert res.params["d_max"] == pytest.approx(4100, abs=400)
+    assert res.aw_change_pct_mean == pytest.approx(100 * (0.5 + (res.params["alpha"] - 0.3) ** 2
+                                                         + ((res.params["d_min"] - 2300) / 5000) ** 2
+                                                         + ((res.params["d_max"] - 4100) / 5000) ** 2 - 1))
+
+
+def test_the_modes_limits_are_constraints_not_penalties_on_comfort() -> None:
+    # balanced: tyre load no higher than the reference's, so d_min >= 3000 although comfort wants 2300
+    res = search("skyhook-linear", "balanced", SCEN, AnalyticRuns())
+    assert res.meets_limits and res.params["d_min"] >= 3000 - 1e-6
+    assert res.params["d_min"] == pytest.approx(3000, abs=700)
+    comfort_best = {"alpha": 0.3, "d_min": 2300.0, "d_max": 4100.0}
+    breaking, _, _ = rank("skyhook-linear", comfort_best, SCEN, AnalyticRuns(), "balanced")
+    assert breaking == len(SCEN)  # the comfort optimum breaks the balanced limits on every scenario
+
+
+def test_an_unknown_law_is_refused() -> None:
+    with pytest.raises(ValueError, match="cannot be tuned"):
+        search("passive", "comfort", SCEN, AnalyticRuns())
+
+
+def test_run_file_is_written_per_run_and_a_rerun_resumes(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    from rig.dist.cluster import dask_client
+
+    jobs = [(REFERENCE, {}, "cleats", 20.0), ("groundhook", {"d_min": 1000.0, "d_max": 6000.0}, "cleats", 20.0)]
+    path = tmp_path / "tune_runs.csv"
+    with dask_client(None, 1) as client:
+        RunCache(path, client).ensure(jobs)
+        with path.open(newline="") as fh:
+            first = list(csv.DictReader(fh))
+        assert [r["law"] for r in sorted(first, key=lambda r: r["law"])] == ["groundhook", REFERENCE]
+        calls = []
+        again = RunCache(path, client, progress=lambda n, total: calls.append(total))
+        again.ensure(jobs)
+        assert calls == []  # nothing rerun
+        g = again.get("groundhook", {"d_max": 6000.0, "d_min": 1000.0}, "cleats", 20.0)
+        pe = again.get(REFERENCE, {}, "cleats", 20.0)
+        assert g.a_w > 0 and pe.a_w > 0 and g.a_w != pe.a_w
+    path.write_text("alpha,d_min,d_max,road,speed_kmh,az_rms,rms_change_pct\n")
+    with pytest.raises(TuningError, match="holds other runs"):
+        RunCache(path, None)
+
+
+def test_tune_refuses_to_mix_scenario_sets_in_one_folder(tmp_path: Path) -> None:
+    from rig.comfort.law_search import tune_laws
+
+    (tmp_path / "tuned_laws.json").write_text(json.dumps({"set": "thesis", "scenarios": [{"road": "x"}]}))
+    with pytest.raises(TuningError, match="tuned on other scenarios"):
+        tune_laws(["groundhook"], ["comfort"], SCEN, "tuning", tmp_path)
