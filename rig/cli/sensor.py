@@ -49,6 +49,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     data, manifest = load_dataset(args.data)
     cfg = TrainConfig(hidden=args.hidden, epochs=args.epochs, seed=args.seed)
+    if args.leave_one_road_out:
+        from rig.sensor.leave_road_out import train_leave_one_road_out
+
+        folders = train_leave_one_road_out(data, manifest, args.out, cfg, on_road=lambda road: print(
+            f"rig train: the four corners without {road}", file=sys.stderr, flush=True))
+        print(f"wrote {', '.join(str(f) for f in folders)} (use with: rig evaluate-comfort --set thesis "
+              f"--leave-one-road-out {args.out})")
+        return 0
     bar = tqdm(total=4 * cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
 
     def on_epoch(corner: str, epoch: int, train_loss: float, val_loss: float) -> None:
@@ -77,6 +85,19 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     sensor = VirtualSensor.load(args.models)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.set:
+        if args.road or args.data:
+            print("rig evaluate-sensor: error: --set names its own roads: give --set, --road/--speed or --data "
+                  "(see 'rig evaluate-sensor --help')", file=sys.stderr)
+            return 2
+        from rig.sensor.set_eval import evaluate_on_set, write_set_report
+
+        rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
+            f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True))
+        md = write_set_report(rows, out)
+        print(md.read_text())
+        print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
+        return 0
     if args.road:
         rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out, args.road_repeat)
         title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
@@ -192,6 +213,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     "the thesis's text says 512,256,128)")
     tr.add_argument("--epochs", type=int, default=100, help="epochs (default 100)")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    tr.add_argument("--leave-one-road-out", action="store_true",
+                    help="for each road of the dataset, train the four networks on the other roads only and write "
+                    "them to OUT/without-ROAD/ (for rig evaluate-comfort --set thesis --leave-one-road-out OUT)")
     tr.set_defaults(func=_cmd_train)
     ev = sub.add_parser("evaluate-sensor", help="Table 2.4 for a model folder, or its accuracy on any road",
                         description="Evaluate a virtual-sensor model folder through the ECU's ONNX runtime.")
@@ -199,6 +223,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped)")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
     ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
+    ev.add_argument("--set", choices=("thesis", "tuning", "held-out"), default=None,
+                    help="evaluate on every scenario of this road set instead (fresh passive drives; "
+                    "sensor_metrics.csv with model, set, scenario, corner, rmse, r2, in_sample)")
     add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,

@@ -12,6 +12,7 @@ from dbc.vocabulary import CORNERS
 from rig.sensor import kalman as kalman
 from rig.sensor.metrics import mae, r2, rmse
 from rig.sensor.models import MODELS, export, train_by_scenario, train_random_split, write_card
+from rig.sensor.provenance import metadata_entries
 from rig.sensor.studies import StudyRow, leave_one_scenario_out
 from rig.sensor.train import TrainConfig
 
@@ -54,7 +55,8 @@ def compare(data: dict[str, np.ndarray], manifest: dict, models_out: Path | None
         if models_out is not None:
             (models_out / spec.name).mkdir(parents=True, exist_ok=True)
             export(w, spec, models_out / spec.name, {"dataset_hash": manifest.get("content_hash", ""),
-                                                     "split": "random"})
+                                                     "split": "random",
+                                                     **metadata_entries(manifest.get("scenarios", []))})
             write_card(models_out / spec.name, spec, r, manifest.get("content_hash", ""))
     if thesis_by_scenario is None:
         thesis_by_scenario = leave_one_scenario_out(data, cfg=cfg, progress=progress)

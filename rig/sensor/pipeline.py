@@ -28,6 +28,7 @@ from rig.sensor.metrics import (
     table_2_4_markdown,
     write_metrics_csv,
 )
+from rig.sensor.provenance import metadata_entries
 from rig.sensor.train import TrainConfig, torch_predict, train_mlp
 
 ORT_TOLERANCE = 1e-5
@@ -67,7 +68,8 @@ def train_corner_models(data: dict[str, np.ndarray], manifest: dict, out_dir: st
         rows.append(m)
         meta = {"corner": corner, "dataset_hash": manifest.get("content_hash", ""), "split": "random",
                 "metrics": {k: v for k, v in asdict(m).items() if isinstance(v, float)},
-                "best_epoch": w.best_epoch, "train_config": asdict(cfg)}
+                "best_epoch": w.best_epoch, "train_config": asdict(cfg),
+                **metadata_entries(manifest.get("scenarios", []))}  # the random split trains on every scenario
         path = save_onnx(mlp_to_onnx(w, inputs, [f"zu_dot_{corner}"], meta), out / f"{corner}.onnx")
         diff = float(np.max(np.abs(ort_predict(path, xte)[:, 0] - torch_predict(w, xte)[:, 0])))
         if diff > ORT_TOLERANCE:
