@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("common", "dbc", "plant", "ecu", "rig")
 MAX_LINES = 300
 LONG_ALLOWED = {"plant/kernel.py"}  # the equations of motion in one numba kernel
-RIG_TOP_ALLOWED = {"__init__.py", "__main__.py", "can_logger.py"}  # can_logger: the old `python -m` name
+RIG_TOP_ALLOWED = {"__init__.py", "__main__.py", "can_logger.py", "errors.py"}  # can_logger: the old `python -m`
+# name; errors: the root of the one error hierarchy every subpackage raises from
 
 
 def _modules() -> dict[str, Path]:

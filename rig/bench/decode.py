@@ -19,9 +19,10 @@ import pyarrow.parquet as pq
 from common.atomic_io import atomic_path
 from dbc.codec import Decoded, Receiver
 from dbc.contract import Contract, load_contract
+from rig.errors import RigError
 
 
-class LogError(Exception):
+class LogError(RigError):
     """The log file cannot be read."""
 
 

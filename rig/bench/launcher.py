@@ -24,12 +24,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rig.errors import RigError
+
 
 class LaunchError(Exception):
     """A process of the bench failed to start or to become ready."""
 
 
-class ChildUsageError(Exception):
+class ChildUsageError(RigError):
     """A bench process refused its arguments or input files (exit code 2) before it was ready.
 
     The bench passes the user's road, model and parameter files through to its processes, so this is

@@ -22,6 +22,7 @@ from rig.cli.corpus import add_corpus_commands
 from rig.cli.inject import add_inject_commands
 from rig.cli.report import add_report_commands
 from rig.cli.sensor import add_sensor_commands
+from rig.cli.tune import add_tune_command
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -31,6 +32,7 @@ def _main(argv: Sequence[str] | None) -> int:
     add_corpus_commands(sub)
     add_sensor_commands(sub)
     add_comfort_commands(sub)
+    add_tune_command(sub)
     add_inject_commands(sub)
     add_campaign_commands(sub)
     add_report_commands(sub)
@@ -42,13 +44,10 @@ def _main(argv: Sequence[str] | None) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     from dbc.errors import DbcError
     from ecu.errors import EcuError
-    from rig.bench.decode import LogError
-    from rig.bench.launcher import ChildUsageError, LaunchError
-    from rig.corpus.build import CorpusError
-    from rig.sensor.dataset import DatasetError
+    from rig.bench.launcher import LaunchError
+    from rig.errors import RigError
 
-    return run_cli(_main, argv, (PlantError, DbcError, EcuError, LogError, DatasetError, ChildUsageError,
-                                 CorpusError), "rig",
+    return run_cli(_main, argv, (PlantError, DbcError, EcuError, RigError), "rig",
                    runtime_errors=(LaunchError,))
 
 

@@ -22,18 +22,36 @@ def _cmd_report(args: argparse.Namespace) -> int:
         sensor = out / "sensor"
         write_report(evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), build_dataset(DatasetSpec())),
                      Path(sensor), "Table 2.4: shipped virtual sensor, random split", str(SHIPPED_MODELS))
+    from rig.cli.comfort import _cmd_evaluate
+
+    def evaluate(folder: Path, set_name: str, params) -> None:
+        _cmd_evaluate(argparse.Namespace(out=str(folder), road=None, speed=None, systems=None, params=params,
+                                         over_bus=False, set=set_name, model=None, leave_one_road_out=None,
+                                         tuned=args.tuned, scheduler=None, workers=2, parser=args.parser))
+
+    held_out = args.held_out
+    if held_out is None:
+        held_out = out / "held-out"
+        print("rig report: evaluating the held-out set (the headline)", flush=True)
+        evaluate(held_out, "held-out", None)
     if comfort is None:
-        from rig.cli.comfort import _cmd_evaluate
         comfort = out / "comfort"
-        _cmd_evaluate(argparse.Namespace(out=str(comfort), road=None, speed=None, systems=None, params=args.params,
-                                         over_bus=False, set="thesis"))
+        print("rig report: evaluating the thesis set (chapter 4's reproduction)", flush=True)
+        evaluate(comfort, "thesis", args.params)
     study = Path(args.study) if args.study else None
-    sections = [("Virtual sensor: model card of the shipped networks", SHIPPED_MODELS),
+    sections = [("Headline: the held-out set, against passive-equivalent", Path(held_out), "pareto_*.png"),
+                ("Virtual sensor: model card of the shipped networks", SHIPPED_MODELS),
                 ("Virtual sensor: metrics", Path(sensor)),
                 ("Virtual sensor: ablations, split by scenario, other models", study),
-                ("Ride comfort (thesis ch. 4 and more)", Path(comfort)),
+                ("Ride comfort: the thesis set (chapter 4's reproduction; the sensor was trained on these roads)",
+                 Path(comfort)),
                 ("Controller tuning", Path(args.tune) if args.tune else None)]
     page = build_report(sections, out / "report.html", "Ride comfort by virtual sensing of unsprung velocity")
+    if args.readme:
+        from rig.report.readme_headline import update_readme
+
+        update_readme(Path(args.readme), Path(held_out) / "headline.json")
+        print(f"updated the headline of {args.readme} from {Path(held_out) / 'headline.json'}")
     print(f"wrote {page} ({page.stat().st_size // 1024} kB, self-contained)")
     return 0
 
@@ -76,11 +94,16 @@ def add_report_commands(sub: argparse._SubParsersAction) -> None:
                         "figures (computed now unless given) and, if given, the studies and the tuning.")
     rp.add_argument("--out", required=True, help="output folder (report.html)")
     rp.add_argument("--sensor", help="folder from 'rig evaluate-sensor' (default: evaluate now)")
-    rp.add_argument("--comfort", help="folder from 'rig evaluate-comfort' (default: evaluate now)")
+    rp.add_argument("--comfort", help="folder from 'rig evaluate-comfort' on the thesis set (default: evaluate now)")
+    rp.add_argument("--held-out", help="folder from 'rig evaluate-comfort --set held-out', the headline (default: "
+                    "evaluate now, about 10 minutes on 2 cores)")
+    rp.add_argument("--tuned", help="tuned settings folder for the held-out evaluation (default: the shipped "
+                    "rig/comfort/tuned/)")
     rp.add_argument("--study", help="folder from 'rig sensor-study'")
     rp.add_argument("--tune", help="folder from 'rig tune'")
     rp.add_argument("--params", help="linear skyhook parameters TOML for the comfort evaluation")
-    rp.set_defaults(func=_cmd_report)
+    rp.add_argument("--readme", help="also rewrite this README's headline block from the held-out headline.json")
+    rp.set_defaults(func=_cmd_report, parser=rp)
     dm = sub.add_parser("demo", help="the headline: cleats at 20 km/h, passive vs proposed over the bus",
                         description="Passive reference, then plant and ECU as separate processes over the hub in "
                         "lock-step with the shipped virtual sensor and the linear skyhook; prints the comfort "

@@ -61,6 +61,16 @@ class ComfortRow:
     scenario_set: str = "thesis"
     rms_change_pe_pct: float = float("nan")
     """RMS az change against the passive-equivalent reference (the same damper at 0.815 A) [%]."""
+    aw_change_pe_pct: float = float("nan")
+    """ISO 2631 a_w change against passive-equivalent [%] (the headline's measure)."""
+    mode: str = "all"
+    """The operating mode whose tuning and limits the row belongs to; ``all`` for the references."""
+    reference: str = "passive-equivalent"
+    """What the ``*_pe_pct`` changes and the mode's limits are taken against."""
+    in_sample: bool = False
+    """True if the row's sensor was trained on this road or its law tuned on this scenario."""
+    source: str = ""
+    """For a ``bound`` row: the run it is (the preview controller's weights, or another system)."""
 
 
 def score(result: SimResult, road: str, speed: float, system: str, passive_rms: float | None,
@@ -102,9 +112,17 @@ def evaluate_matrix(systems: Sequence[System], run: Callable[[System, str, float
                 keep(sc.road, sc.speed_kmh, s.name, res)
             if progress:
                 progress(f"{sc.road} {sc.speed_kmh:g} {s.name}")
-        pe = next((r.az_rms for r in here if r.system == "passive-equivalent"), None)
-        rows += [replace(r, rms_change_pe_pct=percent_change(r.az_rms, pe)) if pe else r for r in here]
+        rows += with_pe_changes(here)
     return rows
+
+
+def with_pe_changes(here: Sequence[ComfortRow]) -> list[ComfortRow]:
+    """One scenario's rows with their RMS and a_w changes against its passive-equivalent row."""
+    pe = next((r for r in here if r.system == "passive-equivalent"), None)
+    if pe is None:
+        return list(here)
+    return [replace(r, rms_change_pe_pct=percent_change(r.az_rms, pe.az_rms), aw_change_pe_pct=percent_change(
+        r.a_w, pe.a_w)) for r in here]
 
 
 def write_csv(rows: Sequence[ComfortRow], path: Path) -> None:

@@ -18,12 +18,13 @@ from typing import Any
 
 from common.atomic_io import atomic_path
 from rig.corpus.distribution import VERSION, draw_scenario
+from rig.errors import RigError
 
 MANIFEST = "manifest.json"
 SCENARIO_DIR = "scenarios"
 
 
-class CorpusError(ValueError):
+class CorpusError(RigError, ValueError):
     """The folder holds another corpus (other seed, duration or distribution); one line for the user."""
 
 

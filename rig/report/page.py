@@ -69,16 +69,17 @@ def image_tag(path: Path) -> str:
     return f'<figure><img alt="{html.escape(path.name)}" src="data:image/png;base64,{data}"></figure>'
 
 
-def build_report(sections: Sequence[tuple[str, Path | None]], out_path: Path, title: str) -> Path:
-    """Each section: a title and a folder; its *.md files and *.png figures are inlined in name order."""
+def build_report(sections: Sequence[tuple], out_path: Path, title: str) -> Path:
+    """Each section: a title, a folder and optionally a figure pattern (default ``*.png``); the folder's
+    *.md files and matching figures are inlined in name order."""
     body = [f"<h1>{html.escape(title)}</h1>"]
-    for name, folder in sections:
+    for name, folder, *pattern in sections:
         if folder is None or not folder.is_dir():
             continue
         body.append(f"<h2>{html.escape(name)}</h2>")
         for md in sorted(folder.glob("*.md")):
             body.append(markdown_to_html(md.read_text()))
-        for png in sorted(folder.glob("*.png")):
+        for png in sorted(folder.glob(pattern[0] if pattern else "*.png")):
             body.append(image_tag(png))
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             f"<style>{_CSS}</style></head><body>{''.join(body)}</body></html>")

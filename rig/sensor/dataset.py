@@ -34,6 +34,7 @@ from plant.roads.registry import make_road
 from plant.scenario import THESIS_DURATIONS_S, Scenario, SimConfig
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
+from rig.errors import RigError
 
 EXTRA_CHANNELS = ("accel_x", "accel_y", "yaw_angle", "wheel_steer_angle_fl", "wheel_steer_angle_fr",
                   "vehicle_speed")
@@ -151,5 +152,5 @@ def load_dataset(data_dir: str | Path) -> tuple[dict[str, np.ndarray], dict]:
     return data, manifest
 
 
-class DatasetError(Exception):
+class DatasetError(RigError):
     """A dataset folder is missing, unreadable or inconsistent."""
