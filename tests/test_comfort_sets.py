@@ -47,6 +47,15 @@ def test_thesis_set_is_the_twelve_thesis_scenarios():
     (["tune", "--out", "{d}", "--set", "held-out"], "tuning on it would make every held-out figure in-sample"),
     (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--road", "cleats"], "give --set or --road/--speed"),
     (["evaluate-comfort", "--out", "{d}", "--set", "validation"], "invalid choice: 'validation'"),
+    (["tune", "--out", "{d}", "--law", "constant", "groundhook"], "--law constant is its own sweep"),
+    (["tune", "--out", "{d}", "--law", "groundhook", "--alpha", "0.2"], "with --law skyhook-linear only"),
+    (["tune", "--out", "{d}", "--set", "thesis", "--road", "cleats"], "the law search runs on a road set"),
+    (["tune", "--out", "{d}", "--law", "passive"], "invalid choice: 'passive'"),
+    (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--systems", "add"], "applies to --set thesis only"),
+    (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--tuned", "{d}/none"], "tuned_laws.json: not found"),
+    (["evaluate-comfort", "--out", "{d}", "--tuned", "{d}"], "--tuned applies to --set tuning|held-out"),
+    (["report", "--out", "{d}", "--held-out", "{d}", "--readme", "{d}/none.md"], "none.md: not found"),
+    (["report", "--out", "{d}", "--held-out", "{d}"], "no headline.json"),
 ])
 def test_set_misuse_is_one_line(argv, says, tmp_path, capfd):
     from tests.test_bad_input import assert_one_line_error, run_in_process

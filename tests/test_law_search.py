@@ -99,3 +99,14 @@ def test_tune_refuses_to_mix_scenario_sets_in_one_folder(tmp_path: Path) -> None
     (tmp_path / "tuned_laws.json").write_text(json.dumps({"set": "thesis", "scenarios": [{"road": "x"}]}))
     with pytest.raises(TuningError, match="tuned on other scenarios"):
         tune_laws(["groundhook"], ["comfort"], SCEN, "tuning", tmp_path)
+
+
+def test_a_run_cut_off_mid_line_is_dropped_and_the_rest_kept(tmp_path: Path) -> None:
+    path = tmp_path / "tune_runs.csv"
+    good = "groundhook,\"{\"\"d_max\"\": 6000.0, \"\"d_min\"\": 1000.0}\",cleats,20,0.5,0.6,0.2,3,0.03\n"
+    path.write_text(",".join(("law", "params", "road", "speed_kmh", "a_w", "az_rms", "tyre_load_rms_rel",
+                              "tyre_liftoffs", "peak_compression_m")) + "\n" + good + "groundhook,\"{\"\"d_ma")
+    cache = RunCache(path, None)
+    assert len(cache.rows) == 1
+    assert cache.get("groundhook", {"d_min": 1000.0, "d_max": 6000.0}, "cleats", 20.0).tyre_liftoffs == 3
+    assert path.read_text().endswith(good)  # the fragment is gone, so the next run starts on its own line

@@ -9,9 +9,17 @@ from rig.cli.sensor import SHIPPED_MODELS
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from rig.errors import RigError
     from rig.report.page import build_report
 
     out = Path(args.out)
+    if args.readme:  # checked before minutes of evaluation, not after
+        from rig.report.readme_headline import current_block
+
+        current_block(Path(args.readme))
+    if args.held_out and not (Path(args.held_out) / "headline.json").is_file():
+        raise RigError(f"{args.held_out}: no headline.json; make it with 'rig evaluate-comfort --set held-out "
+                       f"--out {args.held_out}'")
     out.mkdir(parents=True, exist_ok=True)
     sensor, comfort = args.sensor, args.comfort
     if sensor is None:
@@ -27,19 +35,27 @@ def _cmd_report(args: argparse.Namespace) -> int:
     def evaluate(folder: Path, set_name: str, params) -> None:
         _cmd_evaluate(argparse.Namespace(out=str(folder), road=None, speed=None, systems=None, params=params,
                                          over_bus=False, set=set_name, model=None, leave_one_road_out=None,
-                                         tuned=args.tuned, scheduler=None, workers=2, parser=args.parser))
+                                         tuned=args.tuned if set_name != "thesis" else None, scheduler=None,
+                                         workers=2, parser=args.parser))
 
     held_out = args.held_out
     if held_out is None:
         held_out = out / "held-out"
         print("rig report: evaluating the held-out set (the headline)", flush=True)
         evaluate(held_out, "held-out", None)
+    tuning_set = args.tuning_set
+    if tuning_set is None:
+        tuning_set = out / "tuning"
+        print("rig report: evaluating the tuning set (in-sample for the tuned settings, by design)", flush=True)
+        evaluate(tuning_set, "tuning", None)
     if comfort is None:
         comfort = out / "comfort"
         print("rig report: evaluating the thesis set (chapter 4's reproduction)", flush=True)
         evaluate(comfort, "thesis", args.params)
     study = Path(args.study) if args.study else None
     sections = [("Headline: the held-out set, against passive-equivalent", Path(held_out), "pareto_*.png"),
+                ("The tuning set (the tuned settings are in-sample here, and marked so)", Path(tuning_set),
+                 "pareto_*.png"),
                 ("Virtual sensor: model card of the shipped networks", SHIPPED_MODELS),
                 ("Virtual sensor: metrics", Path(sensor)),
                 ("Virtual sensor: ablations, split by scenario, other models", study),
@@ -97,6 +113,7 @@ def add_report_commands(sub: argparse._SubParsersAction) -> None:
     rp.add_argument("--comfort", help="folder from 'rig evaluate-comfort' on the thesis set (default: evaluate now)")
     rp.add_argument("--held-out", help="folder from 'rig evaluate-comfort --set held-out', the headline (default: "
                     "evaluate now, about 10 minutes on 2 cores)")
+    rp.add_argument("--tuning-set", help="folder from 'rig evaluate-comfort --set tuning' (default: evaluate now)")
     rp.add_argument("--tuned", help="tuned settings folder for the held-out evaluation (default: the shipped "
                     "rig/comfort/tuned/)")
     rp.add_argument("--study", help="folder from 'rig sensor-study'")

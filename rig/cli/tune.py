@@ -34,7 +34,8 @@ def _cmd_tune_constant(args: argparse.Namespace, scenarios) -> int:
     rows = sweep(scenarios, progress=lambda s: print(f"rig tune: {s}", file=sys.stderr, flush=True)
                  if not sys.stderr.isatty() else None)
     write_csv(rows, out / "constant_sweep.csv")
-    choices = {mode: dataclasses.asdict(choose(rows, mode)) for mode in args.mode}
+    choices = {mode: {k: (None if isinstance(v, float) and v != v else v)  # JSON has no NaN: null
+                      for k, v in dataclasses.asdict(choose(rows, mode)).items()} for mode in args.mode}
     doc = {"law": "constant", "set": args.set, "scenarios": len(scenarios), "reference": "passive-equivalent",
            "modes": choices}
     with atomic_path(out / "best_constant.json") as tmp:
@@ -79,7 +80,7 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
             r = doc["laws"][law][mode]
             setting = ", ".join(f"{k} {v:g}" for k, v in r["params"].items())
             limits = "limits met" if r["meets_limits"] else f"limits broken on {r['scenarios_breaking']} scenarios"
-            edge = f"; at the damper's range: {', '.join(r['at_box_edge'])}" if r["at_box_edge"] else ""
+            edge = f"; at an end of its range: {', '.join(r['at_box_edge'])}" if r["at_box_edge"] else ""
             print(f"  {law:15s} {mode:9s} {setting}: mean {r['aw_change_pct_mean']:+.1f} %, worst "
                   f"{r['aw_change_pct_worst']:+.1f} %, {limits} ({r['points_evaluated']} settings{edge})")
     print(f"wrote {out / 'tune_runs.csv'} and {out / 'tuned_laws.json'} "
@@ -161,11 +162,13 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
     tu.add_argument("--out", required=True, help="output folder (resumes if it holds tune_runs.csv)")
     tu.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://HOST:8786 (default: a local cluster)")
     tu.add_argument("--workers", type=int, default=2, help="local cluster workers (default 2)")
-    tu.add_argument("--alpha", type=_floats, help="alpha values (default 0.2,0.4,0.6,0.8,1.0)")
-    tu.add_argument("--d-min", type=_floats, help="d_min values [N s/m] (default 1000,1500,2000)")
-    tu.add_argument("--d-max", type=_floats, help="d_max values [N s/m] (default 3000,4500,6000)")
-    tu.add_argument("--road", help="only this road")
-    tu.add_argument("--speed", type=positive_float, default=None, help="only this speed [km/h]")
+    tu.add_argument("--alpha", type=_floats, help="the thesis-era grid instead of the search: alpha values "
+                    "(default 0.2,0.4,0.6,0.8,1.0)")
+    tu.add_argument("--d-min", type=_floats, help="the thesis-era grid: d_min values [N s/m] (default 1000,1500,2000)")
+    tu.add_argument("--d-max", type=_floats, help="the thesis-era grid: d_max values [N s/m] (default 3000,4500,6000)")
+    tu.add_argument("--road", help="the thesis-era grid only: this road (with --set thesis)")
+    tu.add_argument("--speed", type=positive_float, default=None,
+                    help="the thesis-era grid only: this speed [km/h] (with --set thesis)")
     tu.add_argument("--set", choices=SET_NAMES, default="tuning",
                     help="road set to tune on: tuning (default, the set meant for it) or thesis (the 12 thesis "
                     "scenarios); held-out is refused: tuning on it would make the headline in-sample")

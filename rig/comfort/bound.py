@@ -5,9 +5,9 @@ achievable. The bound of one scenario and mode is the lowest ISO 2631 a_w among 
 the mode's limits: the clipped-optimal preview controller (:mod:`rig.comfort.preview_lqr`, full
 truth state and the road under each tyre 0.6 s ahead, no sensor, no bus) over a grid of its cost
 weights, chosen per scenario (it knows the road it is on), and every other run of the same
-scenario, since each is a current sequence the same damper produced on the same road. So no
-controller that meets the limits can beat the bound; where one equals it, the preview controller
-did not find better, and ``bound_source`` says so. It is an achievable reference found by search,
+scenario, since each is a current sequence the same damper produced on the same road. So no run
+of the evaluation that meets the limits beats the bound; where one equals it, the preview
+controller did not find better, and the row's ``source`` says so. It is an achievable reference found by search,
 not a proven optimum: a better optimiser could lower it, which would lower every fraction of it.
 
 The preview controller drives the plant in-process with exact truth (``rig.comfort.runs``'s
@@ -64,7 +64,8 @@ def run_preview(road_spec: str, speed_kmh: float, duration_s: float, heights: np
     soft = np.array([dm.soft_front_nspm] * 2 + [dm.soft_rear_nspm] * 2)
     hard = np.array([dm.hard_front_nspm] * 2 + [dm.hard_rear_nspm] * 2)
     n_steps = round(duration_s * sim.config.output_rate_hz)
-    padded = np.vstack([heights[:n_steps], np.zeros((n_prev + 1, 4))])
+    last = heights[min(n_steps, len(heights)) - 1]
+    padded = np.vstack([heights[:n_steps], np.tile(last, (n_prev + 1, 1))])  # the road ahead of the end: as it was
     zu_i, tr_i, zud_i, zsd_i = _cols("zu"), _cols("susp_travel"), _cols("zu_dot"), _cols("zs_dot")
     rows = [sim.step(np.full(4, sim.fail_safe_current_a))]
     zu0, tr0 = rows[0][zu_i], rows[0][tr_i]

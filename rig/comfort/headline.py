@@ -11,8 +11,9 @@ with, per mode, M = {"law", "aw_change_pct_mean", "aw_change_pct_worst", "limits
 "best_constant_aw_change_pct_mean", "bound_aw_change_pct_mean", "fraction_of_bound_gain",
 "oracle_gap_pct_max"}: a_w changes in % against passive-equivalent, over the set's scenarios;
 ``limits_met`` true only if the proposed system meets the mode's limits on every scenario;
-``fraction_of_bound_gain`` the proposed system's mean gain over the bound's (over the scenarios
-that have a bound); the oracle gap in % of the oracle's a_w, worst scenario. A figure that cannot
+``bound_aw_change_pct_mean`` and ``fraction_of_bound_gain`` (the proposed system's mean gain over
+the bound's) over the scenarios that have a bound (one where no run meets the limits has none);
+the oracle gap in % of the oracle's a_w, worst scenario. A figure that cannot
 be computed (no constant current meets the limits; no scenario has a bound) is null.
 """
 

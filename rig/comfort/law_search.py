@@ -10,7 +10,8 @@ point that improves, halve the step when none does, stop below an eighth of the 
 six steps. A point's score on a set is the mean ISO 2631 a_w change against
 passive-equivalent; a point that breaks the mode's limits on any scenario is ranked below every
 point that meets them (by how many scenarios it breaks, then by its score). So the search can
-leave any edge of a start grid, and ends at a box edge only where the damper itself ends.
+leave any edge of a start grid. Where the box's d_max coordinate falls below d_min the setting
+is d_max = d_min: that part of the box is one setting per d_min, and a step there changes nothing.
 
 Each (law, setting, scenario) run is one task on dask.distributed; every finished run is
 appended to ``tune_runs.csv`` at once. The search is deterministic, so rerunning the same command
@@ -20,6 +21,7 @@ asks for the same points again and finds them on disk: an interrupted search res
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 from collections.abc import Callable, Mapping, Sequence
@@ -64,7 +66,8 @@ class SearchResult:
     scenarios_breaking: int
     points_evaluated: int
     at_box_edge: tuple[str, ...]
-    """Parameters that ended on an edge of the box (an edge of the damper's range, not of a grid)."""
+    """Parameters whose final value is an end of their box: for d_min and d_max an end of the damper's
+    range, for alpha an end of its definition, for the crossover an end of the 0.5-8 Hz searched."""
 
 
 def _params(law: str, u: Sequence[float]) -> dict[str, float]:
@@ -113,13 +116,16 @@ class RunCache:
         self.progress = progress
         self.rows: dict[tuple, _Metrics] = {}
         if path.exists():
-            with path.open(newline="") as fh:
-                reader = csv.DictReader(fh)
-                if reader.fieldnames and list(reader.fieldnames) != list(FIELDS):
-                    raise TuningError(f"{path} holds other runs (columns {', '.join(reader.fieldnames)}): use "
-                                     "another --out")
-                for r in reader:
-                    self.rows[(r["law"], r["params"], r["road"], round(float(r["speed_kmh"]), 3))] = _metrics(r)
+            text = path.read_text()
+            if text and not text.endswith("\n"):  # a run cut off mid-line by a kill: drop the fragment
+                text = text[:text.rfind("\n") + 1]
+                path.write_text(text)
+            reader = csv.DictReader(io.StringIO(text))
+            if reader.fieldnames and list(reader.fieldnames) != list(FIELDS):
+                raise TuningError(f"{path} holds other runs (columns {', '.join(reader.fieldnames)}): use "
+                                  "another --out")
+            for r in reader:
+                self.rows[(r["law"], r["params"], r["road"], round(float(r["speed_kmh"]), 3))] = _metrics(r)
 
     def ensure(self, jobs: Sequence[tuple[str, Mapping[str, float], str, float]]) -> None:
         """Run every job not on disk yet, appending each result as it finishes."""
@@ -128,19 +134,20 @@ class RunCache:
         todo = list({_key(*j): j for j in jobs if _key(*j) not in self.rows}.values())
         if not todo:
             return
-        new_file = not self.path.exists()
+        new_file = not self.path.exists() or self.path.stat().st_size == 0
         done = 0
         futures = [self.client.submit(run_point, *j, pure=False) for j in todo]
-        with self.path.open("a", newline="") as fh:
+        with self.path.open("w" if new_file else "a", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=FIELDS)
             if new_file:
                 w.writeheader()
+                fh.flush()
             for fut in as_completed(futures):
-                row = fut.result()
-                w.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
+                # the row kept in memory is the row on disk, digit for digit: a resumed search ranks the same
+                row = {k: (f"{v:.9g}" if isinstance(v, float) else str(v)) for k, v in fut.result().items()}
+                w.writerow(row)
                 fh.flush()  # resumable: every finished run is on disk
-                self.rows[(row["law"], row["params"], row["road"], round(float(row["speed_kmh"]), 3))] = \
-                    _metrics({k: str(v) for k, v in row.items()})
+                self.rows[(row["law"], row["params"], row["road"], round(float(row["speed_kmh"]), 3))] = _metrics(row)
                 done += 1
                 if self.progress:
                     self.progress(done, len(todo))
@@ -191,8 +198,9 @@ def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCac
         else:
             step /= 2.0
     breaking, mean, worst = evaluated[best]
-    edges = tuple(k for k, x in zip(SPACES[law], best, strict=True) if x in (0.0, 1.0))
-    return SearchResult(law, mode, _params(law, best), mean, worst, breaking == 0, breaking, len(evaluated), edges)
+    params = _params(law, best)
+    edges = tuple(k for k, (lo, hi) in SPACES[law].items() if params[k] in (lo, hi))
+    return SearchResult(law, mode, params, mean, worst, breaking == 0, breaking, len(evaluated), edges)
 
 
 def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[EvalScenario], set_name: str,

@@ -51,7 +51,7 @@ def _continuous(vp: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     Su[:3, :] = T.T
     Su[3:, :] = -np.eye(4)
     Sr = np.zeros((7, 4))
-    Sr[3:, :] = vp.tyre_stiffness_npm * np.eye(4)
+    Sr[3:, :] = vp.tyre_stiffness_npm * np.eye(4)  # the tyre damping's road term ct r' is left out: ~2 % of kt
     Minv = np.linalg.inv(M)
     A = np.block([[np.zeros((7, 7)), np.eye(7)], [-Minv @ K, -Minv @ C]])
     Bu = np.vstack([np.zeros((7, 4)), Minv @ Su])

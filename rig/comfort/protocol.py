@@ -45,12 +45,16 @@ def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPE
     """Every system of the protocol on one scenario (runs on a dask worker)."""
     memo: dict[tuple, tuple[ComfortRow, object]] = {}
     tuned_here = tuned.covers(sc.road, sc.speed_kmh)
+    passive_rms: list[float] = []  # the thesis's rms_change_pct is against the first run, the passive one
 
     def run(system: System, mode: str, sensor: bool) -> ComfortRow:
         key = _key(system)
         if key not in memo:
             res = simulate(system, sc.road, sc.speed_kmh, model)
-            memo[key] = (score(res, sc.road, sc.speed_kmh, system.name, None, sc.scenario_set), res)
+            row = score(res, sc.road, sc.speed_kmh, system.name, passive_rms[0] if passive_rms else None,
+                        sc.scenario_set)
+            passive_rms.append(row.az_rms)
+            memo[key] = (row, res)
         row = memo[key][0]
         in_sample = (sensor and sensor_in_sample) or (mode != "all" and tuned_here)
         return replace(row, system=system.name, mode=mode, in_sample=in_sample)
@@ -72,14 +76,14 @@ def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPE
             kept["proposed"] = memo[_key(System(best, best, params=tuned.params(best, mode)))][1]
         rows.append(run(System(f"oracle-{best}", best, oracle=True, params=tuned.params(best, mode)), mode, False))
     previews = [replace(score(res, sc.road, sc.speed_kmh, f"preview tyre {w.tyre_per_m2:g} force {w.force_per_n2:g}",
-                              None, sc.scenario_set), mode="all")
+                              passive_rms[0], sc.scenario_set), mode="all")
                 for w, res in preview_candidates(sc.road, sc.speed_kmh, LEAD_S + WINDOW_S, pe_res, preview_grid)]
     semi_active = [r for r in rows if r.system != "passive"] + previews
     for mode in modes:
         chosen = choose_bound(semi_active, pe_row, mode)
         if chosen is not None:
             source = chosen.system + (f" ({chosen.mode} mode)" if chosen.mode != "all" else "")
-            rows.append(replace(chosen, system="bound", mode=mode, in_sample=False, source=source))
+            rows.append(replace(chosen, system="bound", mode=mode, source=source))  # in-sample if its run is
     return ScenarioRuns(with_pe_changes(rows), kept)
 
 

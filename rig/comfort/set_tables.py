@@ -105,16 +105,16 @@ def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path
             if p:
                 ax.plot(*p, marker, color=colours[law], mfc=colours[law] if mode == "comfort" else "none", ms=8,
                         label=f"{law}" if mode == "comfort" else None)
-        for name, style in ((f"oracle-{proposed[mode]}", "x"), ("bound", "*")):
+        for name, style in ((f"oracle-{proposed[mode]}", "X"), ("bound", "*")):
             p = point(name, mode)
             if p:
-                ax.plot(*p, style, color="k", ms=10 if style == "*" else 8,
+                ax.plot(*p, style, color="k", mfc="k" if mode == "comfort" else "none", ms=12 if style == "*" else 9,
                         label=f"{name.split('-')[0]} ({mode})")
     ax.axhline(1.0, color="0.85", lw=0.8, zorder=0)
     ax.axvline(1.0, color="0.85", lw=0.8, zorder=0)
     ax.set_xlabel("tyre-load variation / passive-equivalent (mean over scenarios)")
     ax.set_ylabel("ISO 2631 a_w / passive-equivalent (mean over scenarios)")
-    ax.set_title(f"{title}: circles comfort mode, triangles balanced mode")
+    ax.set_title(f"{title}: filled = comfort mode, hollow = balanced mode")
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(alpha=0.3)
     fig.tight_layout()

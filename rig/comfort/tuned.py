@@ -41,9 +41,13 @@ class Tuned:
         return dict(self.laws[law][mode]["params"])
 
     def proposed_law(self, mode: str) -> str:
-        """The best law of ``mode`` on the tuning set: limits met first, then the lowest mean a_w change."""
-        return min(self.laws, key=lambda law: (not self.laws[law][mode]["meets_limits"],
-                                               self.laws[law][mode]["aw_change_pct_mean"]))
+        """The best law of ``mode`` on the tuning set: fewest scenarios breaking the limits (the search's own
+        ranking), then the lowest mean a_w change."""
+        def rank(law: str) -> tuple[int, float]:
+            r = self.laws[law][mode]
+            return r.get("scenarios_breaking", 0 if r["meets_limits"] else 1), r["aw_change_pct_mean"]
+
+        return min(self.laws, key=rank)
 
     def covers(self, road: str, speed_kmh: float) -> bool:
         """True if this scenario was one the settings were tuned on."""

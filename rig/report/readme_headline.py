@@ -29,11 +29,15 @@ def block(doc: dict) -> str:
 
 
 def current_block(readme: Path) -> str:
-    text = readme.read_text()
-    if START not in text or END not in text:
+    """The README's headline block as it stands (ReadmeError if the file or its markers are missing)."""
+    if not Path(readme).is_file():
+        raise ReadmeError(f"{readme}: not found; give the README whose headline block to rewrite")
+    text = Path(readme).read_text()
+    if START not in text or END not in text[text.find(START):]:
         raise ReadmeError(f"{readme}: no headline block (the lines '{START}' and '{END}'); add them where the "
                           "headline belongs")
-    return text[text.index(START):text.index(END) + len(END)]
+    start = text.index(START)
+    return text[start:text.index(END, start) + len(END)]
 
 
 def update_readme(readme: Path, headline_json: Path) -> None:

@@ -15,8 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
+from rig.comfort.plots import file_slug
 from rig.errors import RigError
 from rig.sensor.train import TrainConfig
+
+LEFT_OUT = "left_out_road.txt"
 
 
 class LeaveRoadOutError(RigError, ValueError):
@@ -25,7 +28,10 @@ class LeaveRoadOutError(RigError, ValueError):
 
 def without_road(data: dict[str, np.ndarray], manifest: dict, road: str) -> tuple[dict[str, np.ndarray], dict]:
     """The dataset without the scenarios on ``road`` (and a manifest listing only the rest)."""
-    keep_ids = [s["id"] for s in manifest["scenarios"] if s["road"] != road]
+    from rig.sensor.provenance import road_realisation
+
+    gone = road_realisation(road)
+    keep_ids = [s["id"] for s in manifest["scenarios"] if road_realisation(s["road"]) != gone]
     if len(keep_ids) == len(manifest["scenarios"]):
         raise LeaveRoadOutError(f"the dataset has no scenario on road '{road}'")
     mask = np.isin(data["scenario"], keep_ids)
@@ -44,8 +50,9 @@ def train_leave_one_road_out(data: dict[str, np.ndarray], manifest: dict, out_di
         if on_road:
             on_road(road)
         sub, sub_manifest = without_road(data, manifest, road)
-        folder = Path(out_dir) / f"without-{road}"
+        folder = Path(out_dir) / f"without-{file_slug(road)}"
         train_corner_models(sub, sub_manifest, folder, cfg)
+        (folder / LEFT_OUT).write_text(road + "\n")  # which road, as its spec (a slug can be ambiguous)
         out.append(folder)
     return out
 
@@ -56,7 +63,8 @@ def model_without(folder: str | Path, road: str) -> Path:
 
     target = road_realisation(road)
     for sub in sorted(Path(folder).glob("without-*")):
-        if road_realisation(sub.name.removeprefix("without-")) == target:
+        left_out = sub / LEFT_OUT
+        if left_out.is_file() and road_realisation(left_out.read_text().strip()) == target:
             return sub
     raise LeaveRoadOutError(f"{folder}: no model trained without road '{road}'; make them with 'rig train --data "
                             f"DATA --leave-one-road-out --out {folder}'")

@@ -65,7 +65,10 @@ def training_set(model: str | Path) -> TrainingSet:
 
     roads: set[str] = set()
     fams: set[str] = set()
-    for f in _files(model):
+    files = _files(model)
+    if not files:
+        return TrainingSet(None, None)
+    for f in files:
         meta = ort.InferenceSession(str(f), providers=["CPUExecutionProvider"]).get_modelmeta().custom_metadata_map
         if "training_scenarios" not in meta:
             return TrainingSet(None, None)

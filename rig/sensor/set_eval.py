@@ -78,13 +78,14 @@ def write_set_report(rows: list[SetSensorRow], out: Path) -> Path:
     with atomic_path(out / "sensor_metrics.csv") as tmp:
         tmp.write_text(buf.getvalue())
     lines = [f"### Virtual sensor on the {rows[0].set} set ({rows[0].model})", "",
-             "| scenario | RMSE [m/s] (mean of corners) | R^2 (mean of corners) | in-sample |", "|---|---|---|---|"]
+             "| scenario | RMSE [m/s] (mean of corners) | R^2 (median of corners) | in-sample |", "|---|---|---|---|"]
     for scen in dict.fromkeys(r.scenario for r in rows):
         sel = [r for r in rows if r.scenario == scen]
-        lines.append(f"| {scen} | {np.mean([r.rmse for r in sel]):.4f} | {np.mean([r.r2 for r in sel]):.3f} | "
+        lines.append(f"| {scen} | {np.mean([r.rmse for r in sel]):.4f} | {np.median([r.r2 for r in sel]):.3f} | "
                      f"{'yes' if sel[0].in_sample else 'no'} |")
-    lines += ["", f"Mean over the set: RMSE {np.mean([r.rmse for r in rows]):.4f} m/s, R^2 "
-              f"{np.mean([r.r2 for r in rows]):.3f}; in-sample scenarios "
+    r2s = np.array([r.r2 for r in rows])  # a median: a corner with almost no motion has an R^2 of -1e5
+    lines += ["", f"Over the set: RMSE mean {np.mean([r.rmse for r in rows]):.4f} m/s, R^2 median "
+              f"{np.median(r2s):.3f}, corners with R^2 > 0: {int(np.sum(r2s > 0))} of {r2s.size}; in-sample scenarios "
               f"{sum(r.in_sample for r in rows) // len(CORNERS)} of {len(rows) // len(CORNERS)}.", ""]
     dest = out / "sensor_metrics.md"
     with atomic_path(dest) as tmp:
