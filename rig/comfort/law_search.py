@@ -10,8 +10,8 @@ point that improves, halve the step when none does, stop below an eighth of the 
 six steps. A point's score on a set is the mean ISO 2631 a_w change against
 passive-equivalent; a point that breaks the mode's limits on any scenario is ranked below every
 point that meets them (by how many scenarios it breaks, then by its score). So the search can
-leave any edge of a start grid. Where the box's d_max coordinate falls below d_min the setting
-is d_max = d_min: that part of the box is one setting per d_min, and a step there changes nothing.
+leave any edge of a start grid. The d_max coordinate runs from d_min (0: a constant-coefficient
+law) to the damper's hard end (1), so every point is a valid setting and none is another's twin.
 
 Each (law, setting, scenario) run is one task on dask.distributed; every finished run is
 appended to ``tune_runs.csv`` at once. The search is deterministic, so rerunning the same command
@@ -71,10 +71,12 @@ class SearchResult:
 
 
 def _params(law: str, u: Sequence[float]) -> dict[str, float]:
-    """Box coordinates in [0, 1] -> parameters; d_max is kept at or above d_min (the law's rule)."""
+    """Box coordinates in [0, 1] -> parameters. d_max's coordinate spans d_min .. the box's top, so every
+    point of the box is a setting the law accepts (d_min <= d_max) and no two points are one setting."""
     p = {k: round(lo + (hi - lo) * float(x), 6) for (k, (lo, hi)), x in zip(SPACES[law].items(), u, strict=True)}
     if "d_max" in p:
-        p["d_max"] = max(p["d_max"], p["d_min"])
+        top = SPACES[law]["d_max"][1]
+        p["d_max"] = round(p["d_min"] + (top - p["d_min"]) * float(u[list(SPACES[law]).index("d_max")]), 6)
     return p
 
 
