@@ -92,7 +92,16 @@ def test_rows_tuned_on_the_scenario_are_in_sample_and_references_are_not(one_sce
     res, _ = one_scenario
     flags = {(r.system, r.mode): r.in_sample for r in res.rows}
     assert flags[("passive", "all")] is False and flags[("passive-equivalent", "all")] is False
-    assert flags[("bound", "comfort")] is False and flags[("constant-0.3A", "all")] is False
+    assert flags[("constant-0.3A", "all")] is False
+    for mode in ("comfort", "balanced"):  # the bound is a run of the scenario: in-sample exactly when that run is
+        bound = next(r for r in res.rows if r.system == "bound" and r.mode == mode)
+        if bound.source.startswith("preview"):  # the preview controller: no sensor, no tuned setting
+            assert bound.in_sample is False
+        else:
+            name, _, rest = bound.source.partition(" (")
+            src_mode = rest.removesuffix(" mode)") if rest else "all"
+            source = next(r for r in res.rows if r.system == name and r.mode == src_mode)
+            assert source.a_w == bound.a_w and bound.in_sample is source.in_sample
     assert flags[("skyhook-linear", "comfort")] is True and flags[("groundhook", "balanced")] is True
     assert flags[("best-constant", "comfort")] is True  # the constant was chosen on the tuning set too
 

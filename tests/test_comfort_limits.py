@@ -51,6 +51,8 @@ def test_the_reference_current_is_a_candidate_and_meets_balanced_exactly():
     assert own.a_w == pe.a_w and own.tyre_liftoffs == pe.tyre_liftoffs  # the same run
     assert violations(own, pe, "balanced") == []  # so every mode has a constant that meets its limits
     assert choose(rows, "balanced").meets_limits
+    only_own = [r for r in rows if r.system != "constant-0.3A"]
+    assert choose(only_own, "balanced").current_a == pe_current()  # exactly: a run at it is the reference's run
     assert float(own.system.removeprefix("constant-").removesuffix("A")) == pytest.approx(pe_current(), abs=1e-6)
 
 

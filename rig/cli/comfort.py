@@ -82,7 +82,7 @@ def _cmd_evaluate_set(args: argparse.Namespace, out: Path) -> int:
         tmp.write_text(md)
     plot_pareto(rows, proposed, out / f"pareto_{args.set}.png", f"{args.set} set")
     for sc, res in zip(chosen, results, strict=True):
-        plot_road(sc.road, {(sc.speed_kmh, "passive"): res.kept["passive"],
+        plot_road(sc.road, {(sc.speed_kmh, "passive-equivalent"): res.kept["passive-equivalent"],
                             (sc.speed_kmh, "proposed"): res.kept["proposed"]}, out)
     print(md)
     print(f"wrote {out / 'comfort.csv'}, {out / 'comfort.md'}, {out / 'headline.json'}, "

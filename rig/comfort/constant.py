@@ -59,6 +59,9 @@ def choose(rows: Sequence[ComfortRow], mode: str) -> ConstantChoice:
             continue
         change = float(np.mean([aw_change_pct(r, refs[(r.road, r.speed_kmh)]) for r in sel]))
         current = float(name.removeprefix("constant-").removesuffix("A"))
+        pe_current = passive_equivalent().constant_current_a
+        if abs(current - pe_current) < 5e-7:  # the name rounds to 6 digits: the reference's own current, exactly
+            current = pe_current
         if best is None or change < best[1]:
             best = (current, change)
     if best is None:

@@ -89,7 +89,7 @@ def headline_text(doc: dict) -> str:
     for mode, m in doc["modes"].items():
         def pct(v):
             return "n/a" if v is None else f"{v:+.1f} %"
-        frac = "n/a" if m["fraction_of_bound_gain"] is None else f"{100 * m['fraction_of_bound_gain']:.0f} %"
+        frac = "n/a" if m["fraction_of_bound_gain"] is None else f"{100 * m['fraction_of_bound_gain']:.1f} %"
         lines.append(f"- **{mode} mode**, proposed = virtual sensor + {m['law']}: mean a_w change "
                      f"{pct(m['aw_change_pct_mean'])}, worst scenario {pct(m['aw_change_pct_worst'])}, limits "
                      f"{'met on every scenario' if m['limits_met'] else 'NOT met on every scenario'}; best constant "

@@ -22,7 +22,9 @@ def file_slug(road: str) -> str:
     return re.sub(r"[^A-Za-z0-9.+-]+", "_", road.replace("=", "-")).strip("_") or "road"
 
 
-STYLE = {"passive": ("black", "reference (passive)"), "proposed": ("tab:orange", "proposed (virtual sensor + skyhook)")}
+STYLE = {"passive": ("black", "reference (passive)"),
+         "passive-equivalent": ("black", "reference (passive-equivalent)"),
+         "proposed": ("tab:orange", "proposed (virtual sensor + control law)")}
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -56,7 +58,7 @@ def plot_road(road: str, runs: Mapping[tuple[float, str], SimResult], out_dir: P
                     ax.set_ylabel("PSD [(m/s²)²/Hz]")
             ax.set_title(f"{v:g} km/h", fontsize=10)
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8, loc="upper right")
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.005, 1.0))  # beside the data, not on it
         axes[-1].set_xlabel("time [s]" if kind == "time" else "frequency [Hz]")
         fig.suptitle(f"{title}: sprung-mass vertical acceleration" + (" (Welch PSD)" if kind == "psd" else ""))
         paths.append(_save(fig, out_dir / f"comfort_{file_slug(road)}_{kind}.png"))

@@ -29,7 +29,8 @@ from rig.comfort.tuned import Tuned
 
 @dataclass(frozen=True)
 class ScenarioRuns:
-    """One scenario's rows, and the runs kept for its figures (passive and the comfort mode's proposed)."""
+    """One scenario's rows, and the runs kept for its figures (passive-equivalent and the comfort mode's
+    proposed system)."""
 
     rows: list[ComfortRow]
     kept: dict[str, object]
@@ -64,7 +65,7 @@ def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPE
     rows.append(run(pe_system, "all", False))
     pe_row, pe_res = memo[_key(pe_system)]
     rows += [run(constant_system(i), "all", False) for i in CURRENTS_A]  # the Pareto figure's curve
-    kept = {"passive": memo[_key(System("passive", plant_passive=True))][1]}
+    kept = {"passive-equivalent": pe_res}
     for mode in modes:
         current = tuned.constant_a[mode]
         if current is not None:

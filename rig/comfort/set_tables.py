@@ -105,6 +105,10 @@ def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path
             if p:
                 ax.plot(*p, marker, color=colours[law], mfc=colours[law] if mode == "comfort" else "none", ms=8,
                         label=f"{law}" if mode == "comfort" else None)
+        p = point(proposed[mode], mode)
+        if p:
+            ax.annotate(f"proposed ({mode})", p, fontsize=7, xytext=(8, -12 if mode == "comfort" else 8),
+                        textcoords="offset points", arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6})
         for name, style in ((f"oracle-{proposed[mode]}", "X"), ("bound", "*")):
             p = point(name, mode)
             if p:

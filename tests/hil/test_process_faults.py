@@ -72,7 +72,7 @@ def test_kill_9_ecu_plant_fails_safe_within_3_cycles_and_a_restarted_ecu_takes_o
     gaps = np.diff(steps_of_commands)
     k = int(np.argmax(gaps))
     last_before, first_after = steps_of_commands[k], steps_of_commands[k + 1]
-    assert 50 <= gaps[k] <= 250, gaps[k]  # the ECU was away 1-2 s
+    assert 50 <= gaps[k] <= 400, gaps[k]  # away 1 s plus the new ECU's start-up (1-2.6 s seen on 2 cores)
     rec = read_parquet(rec_path)
     flag = np.asarray(rec["damper_failsafe"])
     # record row i is the step integrated with what was applied after publishing step i - 1
