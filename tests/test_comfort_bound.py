@@ -126,3 +126,31 @@ def test_headline_has_exactly_its_keys_and_counts_in_sample_runs(one_scenario) -
         oracle = next(r for r in res.rows if r.system == "oracle-skyhook-linear" and r.mode == mode)
         assert m["oracle_gap_pct_max"] == pytest.approx(100 * (pro.a_w / oracle.a_w - 1))
     assert "comfort mode" in headline_text(doc)
+
+
+def test_thesis_tables_get_best_constant_and_the_bound_per_mode() -> None:
+    from rig.comfort.bound import WEIGHT_GRID
+    from rig.comfort.evaluate import evaluate_matrix, systems_table
+    from rig.comfort.limits import violations
+    from rig.comfort.runs import System, passive_equivalent, simulate
+    from rig.comfort.thesis_refs import add_references
+    from rig.comfort.tuned import load_tuned
+
+    pe_runs = {}
+
+    def keep(road, speed, system, res):
+        if system == "passive-equivalent":
+            pe_runs[(road, speed)] = res
+
+    systems = [System("passive", plant_passive=True), passive_equivalent(), System("proposed", "skyhook-linear")]
+    rows = evaluate_matrix(systems, simulate, ("cleats",), (20.0,), keep=keep)
+    rows = add_references(rows, pe_runs, load_tuned(), grid=WEIGHT_GRID[:1])
+    pe = next(r for r in rows if r.system == "passive-equivalent")
+    for mode in ("comfort", "balanced"):
+        bc = next(r for r in rows if r.system == "best-constant" and r.mode == mode)
+        assert bc.a_w == pe.a_w  # the tuned best constant is the passive-equivalent current: the same run
+        bound = next(r for r in rows if r.system == "bound" and r.mode == mode)
+        assert all(r.a_w >= bound.a_w for r in rows if r.system not in ("passive", "bound")
+                   and not violations(r, pe, mode))
+    table = systems_table(rows)
+    assert "| bound (comfort mode) |" in table and "| best-constant (balanced mode) |" in table

@@ -127,16 +127,30 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     kept: dict[str, dict] = {}
 
+    pe_runs: dict[tuple[str, float], object] = {}
+
     def keep(road, speed, system, res) -> None:
         if system in ("passive", "proposed"):
             kept.setdefault(road, {})[(speed, system)] = res
+        if system == "passive-equivalent":
+            pe_runs[(road, speed)] = res
 
-    bar, step = _progress_bar(len(roads) * len(speeds) * len(systems), "run")
+    references = not args.systems  # a full table gets best-constant and the bound too
+    n_scen = len(roads) * len(speeds)
+    bar, step = _progress_bar(n_scen * len(systems) + (n_scen if references else 0), "run")
     try:
         rows = evaluate_matrix(systems, runner, roads, speeds, progress=step, keep=keep)
+        if references:
+            from rig.comfort.thesis_refs import add_references
+            from rig.comfort.tuned import SHIPPED_TUNED, load_tuned
+
+            rows = add_references(rows, pe_runs, load_tuned(SHIPPED_TUNED), progress=step)
     finally:
         bar.close()
-    rows = [replace(r, in_sample=r.system in sensor_systems and in_sample_for(r.road)) for r in rows]
+    def uses_sensor(r) -> bool:  # a bound row is the run it came from
+        return (r.source.split(" (")[0] if r.system == "bound" else r.system) in sensor_systems
+
+    rows = [replace(r, in_sample=uses_sensor(r) and in_sample_for(r.road)) for r in rows]
     write_csv(rows, out / "comfort.csv")
     n_in = sum(r.in_sample for r in rows)
     loro = ("The sensor on each road was trained without that road (--leave-one-road-out): in-sample runs "

@@ -171,8 +171,9 @@ def systems_table(rows: Sequence[ComfortRow]) -> str:
              "| system | mean % change RMS az | worst % change | mean a_w [m/s^2] | mean VDV | "
              "mean tyre-load variation | tyre lift-offs | mean RMS travel [mm] | peak compression [mm] | "
              "comfort limits met | balanced limits met |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for name in dict.fromkeys(r.system for r in rows):
-        sel = [r for r in rows if r.system == name]
+    for system, mode in dict.fromkeys((r.system, r.mode) for r in rows):
+        sel = [r for r in rows if r.system == system and r.mode == mode]
+        name = system if mode == "all" else f"{system} ({mode} mode)"
         ch = [r.rms_change_pct for r in sel]
         lines.append(f"| {name} | {np.mean(ch):+.1f} | {max(ch):+.1f} | {np.mean([r.a_w for r in sel]):.3f} | "
                      f"{np.mean([r.vdv for r in sel]):.3f} | {np.mean([r.tyre_load_rms_rel for r in sel]):.3f} | "
