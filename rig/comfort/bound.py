@@ -93,3 +93,26 @@ def preview_candidates(road: str, speed_kmh: float, duration_s: float, reference
     """The preview controller at every weight of ``grid`` on one scenario."""
     heights = road_ahead(reference)
     return [(w, run_preview(road, speed_kmh, duration_s, heights, w)) for w in grid]
+
+
+def bound_rows(candidates: Sequence, reference_row, reference_run: SimResult, passive_rms: float,
+               modes: Sequence[str], grid: Sequence[PreviewWeights] = WEIGHT_GRID) -> list:
+    """One ``bound`` row per mode for one scenario: the preview controller at every weighting of ``grid``
+    joins ``candidates`` (the scenario's rows; the linear passive damper is other hardware and left out)."""
+    from dataclasses import replace
+
+    from rig.comfort.evaluate import score
+    from rig.comfort.runs import LEAD_S, WINDOW_S
+
+    road, speed, scenario_set = reference_row.road, reference_row.speed_kmh, reference_row.scenario_set
+    previews = [replace(score(res, road, speed, f"preview tyre {w.tyre_per_m2:g} force {w.force_per_n2:g}",
+                              passive_rms, scenario_set), mode="all")
+                for w, res in preview_candidates(road, speed, LEAD_S + WINDOW_S, reference_run, grid)]
+    pool = [r for r in candidates if r.system != "passive"] + previews
+    out = []
+    for mode in modes:
+        chosen = choose_bound(pool, reference_row, mode)
+        if chosen is not None:
+            source = chosen.system + (f" ({chosen.mode} mode)" if chosen.mode != "all" else "")
+            out.append(replace(chosen, system="bound", mode=mode, source=source))  # in-sample if its run is
+    return out

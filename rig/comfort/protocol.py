@@ -17,12 +17,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ecu.virtual_sensor import SHIPPED_MODEL
-from rig.comfort.bound import WEIGHT_GRID, choose_bound, preview_candidates
+from rig.comfort.bound import WEIGHT_GRID, bound_rows
 from rig.comfort.constant import CURRENTS_A, constant_system
 from rig.comfort.evaluate import ComfortRow, score, with_pe_changes
 from rig.comfort.limits import MODES
 from rig.comfort.preview_lqr import PreviewWeights
-from rig.comfort.runs import LEAD_S, WINDOW_S, System, passive_equivalent, simulate
+from rig.comfort.runs import System, passive_equivalent, simulate
 from rig.comfort.sets import EvalScenario
 from rig.comfort.tuned import Tuned
 
@@ -76,15 +76,7 @@ def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPE
         if mode == modes[0]:
             kept["proposed"] = memo[_key(System(best, best, params=tuned.params(best, mode)))][1]
         rows.append(run(System(f"oracle-{best}", best, oracle=True, params=tuned.params(best, mode)), mode, False))
-    previews = [replace(score(res, sc.road, sc.speed_kmh, f"preview tyre {w.tyre_per_m2:g} force {w.force_per_n2:g}",
-                              passive_rms[0], sc.scenario_set), mode="all")
-                for w, res in preview_candidates(sc.road, sc.speed_kmh, LEAD_S + WINDOW_S, pe_res, preview_grid)]
-    semi_active = [r for r in rows if r.system != "passive"] + previews
-    for mode in modes:
-        chosen = choose_bound(semi_active, pe_row, mode)
-        if chosen is not None:
-            source = chosen.system + (f" ({chosen.mode} mode)" if chosen.mode != "all" else "")
-            rows.append(replace(chosen, system="bound", mode=mode, source=source))  # in-sample if its run is
+    rows += bound_rows(rows, pe_row, pe_res, passive_rms[0], modes, preview_grid)
     return ScenarioRuns(with_pe_changes(rows), kept)
 
 

@@ -15,10 +15,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from plant.sim_result import SimResult
-from rig.comfort.bound import WEIGHT_GRID, choose_bound, preview_candidates
+from rig.comfort.bound import WEIGHT_GRID, bound_rows
 from rig.comfort.evaluate import ComfortRow, score, with_pe_changes
 from rig.comfort.limits import MODES
-from rig.comfort.runs import LEAD_S, WINDOW_S, System, passive_equivalent, simulate
+from rig.comfort.runs import System, passive_equivalent, simulate
 from rig.comfort.tuned import Tuned
 
 
@@ -42,15 +42,7 @@ def add_references(rows: Sequence[ComfortRow], pe_runs: dict[tuple[str, float], 
                 res = simulate(System("best-constant", constant_current_a=current), road, speed)
                 extra.append(replace(score(res, road, speed, "best-constant", passive_rms, pe.scenario_set),
                                      mode=mode))
-        previews = [score(res, road, speed, f"preview tyre {w.tyre_per_m2:g} force {w.force_per_n2:g}", passive_rms,
-                          pe.scenario_set)
-                    for w, res in preview_candidates(road, speed, LEAD_S + WINDOW_S, pe_runs[(road, speed)], grid)]
-        semi_active = [r for r in here + extra if r.system != "passive"] + previews
-        for mode in MODES:
-            chosen = choose_bound(semi_active, pe, mode)
-            if chosen is not None:
-                source = chosen.system + (f" ({chosen.mode} mode)" if chosen.mode != "all" else "")
-                extra.append(replace(chosen, system="bound", mode=mode, source=source))
+        extra += bound_rows(here + extra, pe, pe_runs[(road, speed)], passive_rms, MODES, grid)
         out += with_pe_changes(here + extra)
         if progress:
             progress(f"{road} {speed:g} references")
