@@ -154,3 +154,15 @@ def test_thesis_tables_get_best_constant_and_the_bound_per_mode() -> None:
                    and not violations(r, pe, mode))
     table = systems_table(rows)
     assert "| bound (comfort mode) |" in table and "| best-constant (balanced mode) |" in table
+
+
+def test_every_system_gets_its_share_of_the_bounds_gain(one_scenario) -> None:
+    from rig.comfort.set_tables import mode_table
+
+    res, _ = one_scenario
+    bound = next(r for r in res.rows if r.system == "bound" and r.mode == "comfort")
+    pro = next(r for r in res.rows if r.system == "skyhook-linear" and r.mode == "comfort")
+    table = mode_table(res.rows, "comfort", "skyhook-linear")
+    assert "share of the bound's gain" in table
+    assert f"| {round(100 * pro.aw_change_pe_pct / bound.aw_change_pe_pct):d} % |" in table.split("(proposed)")[1]
+    assert "| bound | " in table and "| 100 % |" in table.split("| bound | ")[1]

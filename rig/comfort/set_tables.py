@@ -27,19 +27,27 @@ def _rel(sel: Sequence[ComfortRow], refs: dict, attr: str) -> float:
 
 
 def mode_table(rows: Sequence[ComfortRow], mode: str, proposed: str) -> str:
-    """One mode: every system's mean and worst a_w change, its costs and on how many scenarios it meets the limits."""
+    """One mode: every system's mean and worst a_w change, the share of the bound's gain it reaches (over
+    the scenarios that have a bound, as headline.json's), its costs and on how many scenarios it meets
+    the limits."""
     refs = _refs(rows)
+    bounded = {(r.road, r.speed_kmh): r.aw_change_pe_pct for r in rows if r.system == "bound" and r.mode == mode}
+    bound_mean = float(np.mean(list(bounded.values()))) if bounded else float("nan")
     lines = [f"### {mode.capitalize()} mode (proposed: virtual sensor + {proposed})", "",
-             "| system | mean a_w change [%] | worst [%] | tyre-load variation / PE | lift-offs (PE) | peak "
-             "compression [mm] | limits met | in-sample runs |", "|---|---|---|---|---|---|---|---|"]
+             "| system | mean a_w change [%] | worst [%] | share of the bound's gain | tyre-load variation / PE | "
+             "lift-offs (PE) | peak compression [mm] | limits met | in-sample runs |",
+             "|---|---|---|---|---|---|---|---|---|"]
     names = [n for n in dict.fromkeys(r.system for r in rows if r.mode in (mode, "all"))
              if not n.startswith("constant-")]
     for name in names:
         sel = [r for r in rows if r.system == name and r.mode in (mode, "all")]
         ch = [r.aw_change_pe_pct for r in sel]
         met = sum(not violations(r, refs[(r.road, r.speed_kmh)], mode) for r in sel)
+        on_bounded = [r.aw_change_pe_pct for r in sel if (r.road, r.speed_kmh) in bounded]
+        share = f"{round(100 * np.mean(on_bounded) / bound_mean):d} %" if on_bounded and bound_mean < 0 else "-"
         label = f"**{name}** (proposed)" if name == proposed else name
-        lines.append(f"| {label} | {np.mean(ch):+.1f} | {max(ch):+.1f} | {_rel(sel, refs, 'tyre_load_rms_rel'):.3f} | "
+        lines.append(f"| {label} | {np.mean(ch):+.1f} | {max(ch):+.1f} | {share} | "
+                     f"{_rel(sel, refs, 'tyre_load_rms_rel'):.3f} | "
                      f"{sum(r.tyre_liftoffs for r in sel)} ({sum(r.tyre_liftoffs for r in refs.values())}) | "
                      f"{1000 * max(r.peak_compression_m for r in sel):.1f} | {met}/{len(sel)} | "
                      f"{sum(r.in_sample for r in sel)} |")
