@@ -77,7 +77,9 @@ def test_comfort_rows_of_a_sensor_trained_on_the_road_are_marked_in_sample(loro:
     base = ("evaluate-comfort", "--road", "parallel", "--speed", "20", "--systems", "proposed", "oracle-skyhook")
     seen = _rig(*base, "--out", str(tmp_path / "a"), "--model", str(loro / "models" / "without-cleats"))
     assert seen.returncode == 0, seen.stderr
-    flags = {r["system"]: r["in_sample"] for r in _comfort_rows(tmp_path / "a")}
+    rows = _comfort_rows(tmp_path / "a")
+    assert {"set", "mode", "reference", "in_sample"} <= set(rows[0]) and rows[0]["set"] == "thesis"
+    flags = {r["system"]: r["in_sample"] for r in rows}
     assert flags == {"passive": "False", "passive-equivalent": "False", "proposed": "True",
                      "oracle-skyhook": "False"}  # the oracle uses no sensor
     unseen = _rig(*base, "--out", str(tmp_path / "b"), "--leave-one-road-out", str(loro / "models"))

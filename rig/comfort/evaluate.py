@@ -126,11 +126,14 @@ def with_pe_changes(here: Sequence[ComfortRow]) -> list[ComfortRow]:
 
 
 def write_csv(rows: Sequence[ComfortRow], path: Path) -> None:
+    """comfort.csv: every field of every row, plus ``set`` (the road set, the name the protocol uses;
+    ``scenario_set`` is the same value under its older name)."""
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(asdict(rows[0])))
+    w = csv.DictWriter(buf, fieldnames=[*asdict(rows[0]), "set"])
     w.writeheader()
     for r in rows:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in asdict(r).items()})
+        w.writerow({**{k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in asdict(r).items()},
+                    "set": r.scenario_set})
     with atomic_path(path) as tmp:
         tmp.write_text(buf.getvalue())
 
