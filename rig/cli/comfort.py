@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from rig.comfort.sets import SET_NAMES
 
 
 def _progress_bar(total: int, what: str):
-    """A tqdm bar on a terminal, one line per ``every`` steps on a pipe (a log keeps the progress too)."""
+    """A tqdm bar on a terminal; on a pipe one line per step instead (a log keeps the progress too)."""
     from tqdm import tqdm
 
     tty = sys.stderr.isatty()
@@ -45,7 +46,8 @@ def _model_for(args: argparse.Namespace):
 
         def model_for(road: str) -> Path:
             return model
-    return model_for, (lambda road: training_set(model_for(road)).covers(road))
+    seen = functools.lru_cache(maxsize=None)(training_set)  # one read of a model's metadata, not one per row
+    return model_for, (lambda road: seen(model_for(road)).covers(road))
 
 
 def _cmd_evaluate_set(args: argparse.Namespace, out: Path) -> int:
