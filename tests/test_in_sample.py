@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -102,3 +103,12 @@ def test_sensor_metrics_on_a_set_mark_the_rows_in_sample(tmp_path: Path) -> None
         head = next(csv.reader(fh))
     assert head == ["model", "set", "scenario", "corner", "rmse", "r2", "in_sample"]
     assert all(r.rmse > 0 for r in rows)
+
+
+def test_a_temporal_model_on_a_road_scores_the_cycles_it_has_an_estimate_for(tmp_path: Path) -> None:
+    from ecu.virtual_sensor import MODELS_DIR, VirtualSensor
+    from rig.sensor.evaluate import evaluate_on_road
+
+    rows = evaluate_on_road(VirtualSensor.load(MODELS_DIR / "tdnn4" / "tdnn4.onnx"), "cleats", 20.0, 13.0, tmp_path)
+    assert len(rows) == 4
+    assert all(math.isfinite(r.test_rmse) and math.isfinite(r.r2) and r.r2 > 0.5 for r in rows)

@@ -19,8 +19,34 @@ from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
+from rig.errors import RigError
 from rig.sensor.metrics import CornerMetrics, mae, plot_time_series, r2, rmse, table_2_4_markdown
 from rig.sensor.metrics import write_metrics_csv as _write_csv
+
+LEAD_S = 10.0
+"""The flat lead-in every road starts with [s]: not scored."""
+MIN_SCORED_S = 2.0
+"""A run must score at least this long after the lead-in [s]: fewer samples make RMSE and R^2 noise."""
+
+
+class SensorEvaluationError(RigError, ValueError):
+    """A sensor evaluation that cannot give a meaningful figure (too short a run); one line for the user."""
+
+
+def check_duration(duration_s: float) -> None:
+    """Refuse a run too short to score (the lead-in is dropped, a temporal model needs its window)."""
+    if duration_s < LEAD_S + MIN_SCORED_S:
+        raise SensorEvaluationError(f"--duration {duration_s:g} s is too short: the first {LEAD_S:g} s are the flat "
+                                    f"lead-in and are not scored; give at least {LEAD_S + MIN_SCORED_S:g} s")
+
+
+def scored(est: np.ndarray, label: str) -> np.ndarray:
+    """The rows with an estimate (a temporal model's first cycles have none); refuses a run with none."""
+    ok = np.all(np.isfinite(est), axis=1)
+    if int(ok.sum()) < 2:
+        raise SensorEvaluationError(f"{label}: the model gave an estimate for {int(ok.sum())} sample(s); "
+                                    "give a longer --duration")
+    return ok
 
 
 def predict(sensor: VirtualSensor, columns: dict[str, np.ndarray], mask: np.ndarray | None = None) -> np.ndarray:
@@ -42,16 +68,23 @@ def evaluate_on_dataset(sensor: VirtualSensor, data: dict[str, np.ndarray]) -> l
 
 def evaluate_on_road(sensor: VirtualSensor, road_spec: str, speed_kmh: float, duration_s: float,
                      out: Path, road_repeat: str | int = "auto") -> list[CornerMetrics]:
-    """A fresh passive run; every sample after 10 s counts (there is no split: the road is new data)."""
+    """A fresh passive run; every sample after 10 s with an estimate counts (the road is new data).
+
+    A temporal model has no estimate for its first window - 1 cycles: those rows are not scored
+    (before, their NaN made every metric NaN).
+    """
     road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s), repeat=road_repeat)
-    res = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run().window(10.0)
+    check_duration(duration_s)  # after the road: a bad road file is the first thing to hear about
+    res = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run().window(LEAD_S)
     cols = {n: res[n] for n in res.names}
+    sensor.reset()
     est = predict(sensor, cols)
+    ok = scored(est, f"{road.name} at {speed_kmh:g} km/h")
     rows = []
     for i, c in enumerate(CORNERS):
-        y = res[f"zu_dot_{c}"]
-        rows.append(CornerMetrics(c, f"{road.name}@{speed_kmh:g}", float("nan"), rmse(y, est[:, i]),
-                                  r2(y, est[:, i]), mae(y, est[:, i])))
+        y = res[f"zu_dot_{c}"][ok]
+        e = est[ok, i]
+        rows.append(CornerMetrics(c, f"{road.name}@{speed_kmh:g}", float("nan"), rmse(y, e), r2(y, e), mae(y, e)))
     t = res["time"]
     keep = t < t[0] + 5.0
     truth = {c: res[f"zu_dot_{c}"][keep] for c in CORNERS}

@@ -23,11 +23,9 @@ from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
-from rig.sensor.evaluate import predict
+from rig.sensor.evaluate import LEAD_S, check_duration, predict, scored
 from rig.sensor.metrics import r2, rmse
 from rig.sensor.provenance import training_set
-
-LEAD_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -48,6 +46,7 @@ def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
     """Every scenario of ``set_name`` driven passive, the sensor fed the plant's sensor channels."""
     from rig.comfort.sets import scenarios
 
+    check_duration(duration_s)
     sensor = VirtualSensor.load(model)
     seen = training_set(model)
     rows = []
@@ -56,8 +55,8 @@ def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
         res = Simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s)).run().window(LEAD_S)
         sensor.reset()
         est = predict(sensor, {n: res[n] for n in res.names})
-        ok = np.all(np.isfinite(est), axis=1)  # a temporal model's first cycles have no estimate yet
         label = f"{sc.road}@{sc.speed_kmh:g}"
+        ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
         for i, c in enumerate(CORNERS):
             y = res[f"zu_dot_{c}"][ok]
             rows.append(SetSensorRow(str(model), set_name, label, c, rmse(y, est[ok, i]), r2(y, est[ok, i]),
