@@ -35,6 +35,8 @@ class EcuCalibration:
     pass the 1-1.5 Hz body modes, short enough that an accelerometer bias cannot wind it up."""
     cycle_s: float = field(default_factory=lambda: 1.0 / default_contract().cycle_rate_hz)
     """Control period [s]; default: the DBC's cycle time (GenMsgCycleTime)."""
+    wheel_rolling_radius_m: float = 0.36
+    """Rolling radius of the tyres: wheel speed [rad/s] times this is the car's speed [m/s]."""
     current_rate_limit_a_per_s: float = 60.0
     """Largest change of a commanded current per second: 0.6 A per 10 ms cycle, about what the 10 ms valve
     can follow; it keeps a switching law from commanding steps the coil driver would only smear."""
@@ -50,6 +52,6 @@ class EcuCalibration:
         for name in ("failsafe_current_a", "degraded_current_a"):
             if not self.current_min_a <= getattr(self, name) <= self.current_max_a:
                 raise ControllerError(f"ECU calibration: {name} must lie within the current range")
-        if self.heave_leak_time_s <= 0 or self.cycle_s <= 0 or self.current_rate_limit_a_per_s <= 0:
-            raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s and current_rate_limit_a_per_s "
-                                  "must be positive")
+        if min(self.heave_leak_time_s, self.cycle_s, self.current_rate_limit_a_per_s, self.wheel_rolling_radius_m) <= 0:
+            raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s, current_rate_limit_a_per_s and "
+                                  "wheel_rolling_radius_m must be positive")

@@ -20,7 +20,7 @@ from dbc.bus.config import BusConfigError, add_bus_arguments, bus_config_from_ar
 from dbc.contract import default_contract, load_contract
 from dbc.errors import DbcError
 from ecu.calibration import EcuCalibration
-from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS, input_units
+from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import controller_names, describe, load_controller_params
 from ecu.core import EcuCore
 from ecu.errors import EcuError
@@ -56,12 +56,25 @@ def _cmd_controllers(_args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_inputs(_args: argparse.Namespace) -> int:
-    print("virtual-sensor inputs (ONNX input order):")
-    units = input_units()
-    for i, name in enumerate(VIRTUAL_SENSOR_INPUTS):
-        print(f"  {i:2d}  {name:18s} [{units[name]}]")
+def _cmd_inputs(args: argparse.Namespace) -> int:
+    from ecu.derived_inputs import DERIVED_INPUTS, is_derived
+
+    sensor = VirtualSensor.load(args.model)
+    names = sensor.input_names
+    units = input_units([n for n in names if not is_derived(n)])
+    window = f"; each of the last {sensor.window} cycles, oldest first" if sensor.window > 1 else ""
+    print(f"{args.model}: inputs in ONNX order{window}:")
+    for i, name in enumerate(names):
+        if is_derived(name):
+            unit, what = DERIVED_INPUTS[name]
+            print(f"  {i:2d}  {name:22s} [{unit}]  computed by the ECU: {what}")
+        else:
+            print(f"  {i:2d}  {name:22s} [{units[name]}]  from the bus")
     print("outputs: " + ", ".join(VIRTUAL_SENSOR_TARGETS) + " [m/s]")
+    others = [n for n in DERIVED_INPUTS if n not in names]
+    if others:
+        print("the ECU can also compute, for a model that names them in its metadata 'input_names': "
+              + ", ".join(others))
     return 0
 
 
@@ -90,7 +103,14 @@ def _main(argv: Sequence[str] | None) -> int:
     add_bus_arguments(run)
     run.set_defaults(func=_cmd_run)
     sub.add_parser("controllers", help="list the control laws").set_defaults(func=_cmd_controllers)
-    sub.add_parser("inputs", help="print the virtual sensor's input/output contract").set_defaults(func=_cmd_inputs)
+    inputs = sub.add_parser("inputs", help="print a virtual sensor's inputs, in order, and where each comes from",
+                            description="List the inputs a virtual-sensor model asks for (its metadata "
+                            "'input_names'), in ONNX order with units, and whether each is read from the bus or "
+                            "computed by the ECU itself (its last commanded currents, the quarter-car filter, "
+                            "the speed from the wheel speeds).")
+    inputs.add_argument("--model", default=str(SHIPPED_MODEL), help="model file or folder (default: the shipped "
+                        "default, %(default)s)")
+    inputs.set_defaults(func=_cmd_inputs)
     args = parser.parse_args(argv)
     return int(args.func(args))
 

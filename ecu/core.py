@@ -23,6 +23,7 @@ import numpy as np
 from ecu.body_velocity import HeaveState, corner_body_velocity, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
+from ecu.derived_inputs import DerivedInputs, is_derived
 from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
 from ecu.status_flags import NO_FAULT, CommandMode, EcuState, Fault
 from ecu.supervisor import Supervisor, SupervisorConfig
@@ -63,7 +64,8 @@ class EcuCore:
         self.estimate_check = EstimatePlausibility(plausibility)
         self._needs_zu = controller != "passive"  # every other law uses the unsprung velocity
         self._body = frozenset(BODY_SIGNALS)
-        self._sensor_inputs = frozenset(sensor.input_names) if sensor is not None else frozenset()
+        self._sensor_inputs = frozenset(n for n in sensor.input_names if not is_derived(n)) if sensor else frozenset()
+        self.derived = DerivedInputs(sensor.input_names if sensor is not None else (), self.cal)
         self._oracle_inputs = frozenset(ORACLE_SIGNALS)
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)
@@ -76,7 +78,7 @@ class EcuCore:
     def required_signals(self) -> tuple[str, ...]:
         names = list(BODY_SIGNALS)
         if self.sensor is not None:
-            names += [n for n in self.sensor.input_names if n not in names]
+            names += [n for n in self.sensor.input_names if n not in names and not is_derived(n)]
         if self.oracle:
             names += list(ORACLE_SIGNALS)
         return tuple(names)
@@ -122,11 +124,14 @@ class EcuCore:
         if self.sensor is None:
             faults |= Fault.MODEL_MISSING
         elif not unusable & self._sensor_inputs:
+            if self.derived:  # what the ECU knows itself: its last command, the quarter-car filter
+                signals = {**signals, **self.derived.update(signals, self._last_currents)}
             est = self.sensor.estimate(self.sensor.features(signals))
             estimates = est.zu_dot
             valid = self.estimate_check.check(est.zu_dot, est.valid)
         else:
             self.sensor.reset()
+            self.derived.reset()
             self.estimate_check.reset()
         if self.sensor is not None and not np.all(valid):
             faults |= Fault.VS_INVALID

@@ -93,7 +93,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         from rig.sensor.set_eval import evaluate_on_set, write_set_report
 
         rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
-            f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True))
+            f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants))
         md = write_set_report(rows, out)
         print(md.read_text())
         print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
@@ -226,6 +226,10 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--set", choices=("thesis", "tuning", "held-out"), default=None,
                     help="evaluate on every scenario of this road set instead (fresh passive drives; "
                     "sensor_metrics.csv with model, set, scenario, corner, rmse, r2, in_sample)")
+    ev.add_argument("--variants", nargs="+", choices=("nominal", "noise", "payload", "tyre"),
+                    default=["nominal", "noise", "payload", "tyre"],
+                    help="with --set: the car and sensors to drive it with: nominal, noise (production sensor "
+                    "errors, plant/sensor_profiles.py), payload (+250 kg), tyre (stiffness -10 %%); default all")
     add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,

@@ -49,8 +49,29 @@ def scored(est: np.ndarray, label: str) -> np.ndarray:
     return ok
 
 
+def with_derived_inputs(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``columns`` plus the inputs the ECU derives itself, computed over the time-ordered run.
+
+    The ECU's last command is the run's ``command_current_*`` columns where the run has them (a corpus
+    run), else the passive-equivalent current (what the ECU commands with a passive car in the loop).
+    """
+    from ecu.calibration import EcuCalibration
+    from ecu.derived_inputs import COMMAND_INPUTS, derived_columns, is_derived
+
+    if not any(is_derived(n) and n not in columns for n in sensor.input_names):
+        return columns
+    n = len(columns["accel_z"])
+    if all(c in columns for c in COMMAND_INPUTS):
+        cmd = np.column_stack([columns[c] for c in COMMAND_INPUTS])
+    else:
+        cmd = np.full((n, 4), np.nan)
+    cmd = np.where(np.isfinite(cmd), cmd, EcuCalibration().failsafe_current_a)
+    return {**columns, **derived_columns(columns, cmd)}
+
+
 def predict(sensor: VirtualSensor, columns: dict[str, np.ndarray], mask: np.ndarray | None = None) -> np.ndarray:
     """Estimates (n, 4) for the rows of ``columns`` (batched through the ECU's own sessions)."""
+    columns = with_derived_inputs(sensor, columns)
     x = np.column_stack([columns[n] if mask is None else columns[n][mask] for n in sensor.input_names])
     return np.array([sensor.estimate(row).zu_dot for row in x])
 

@@ -25,8 +25,13 @@ OPSET = 17
 
 
 def mlp_to_onnx(weights: MlpWeights, input_names: Sequence[str], output_names: Sequence[str],
-                metadata: Mapping[str, object] | None = None) -> onnx.ModelProto:
-    """Build the ONNX model of ``weights`` (float32 inside, [N, n_in] -> [N, n_out])."""
+                metadata: Mapping[str, object] | None = None,
+                residual_of: Sequence[int] | None = None) -> onnx.ModelProto:
+    """Build the ONNX model of ``weights`` (float32 inside, [N, n_in] -> [N, n_out]).
+
+    ``residual_of``: the network learnt a correction; the output is the network's plus these raw
+    input columns (one per output, for example a physics estimate the network corrects).
+    """
     n_in = int(weights.mean.size)  # a temporal model's input is several samples of ``input_names``
     inits = [numpy_helper.from_array(weights.mean.astype(np.float32).reshape(1, n_in), "mean"),
              numpy_helper.from_array(weights.std.astype(np.float32).reshape(1, n_in), "std")]
@@ -37,12 +42,19 @@ def mlp_to_onnx(weights: MlpWeights, input_names: Sequence[str], output_names: S
         inits += [numpy_helper.from_array(w.astype(np.float32), f"W{i}"),
                   numpy_helper.from_array(b.astype(np.float32), f"B{i}")]
         last = i == len(weights.layers) - 1
+        head = ("correction" if residual_of is not None else "zu_dot") if last else f"a{i}"
         nodes += [helper.make_node("MatMul", [h, f"W{i}"], [f"mm{i}"]),
-                  helper.make_node("Add", [f"mm{i}", f"B{i}"], ["zu_dot" if last else f"a{i}"])]
+                  helper.make_node("Add", [f"mm{i}", f"B{i}"], [head])]
         if not last:
             nodes.append(helper.make_node("Relu", [f"a{i}"], [f"h{i + 1}"]))
             h = f"h{i + 1}"
     n_out = weights.layers[-1][0].shape[1]
+    if residual_of is not None:
+        if len(residual_of) != n_out:
+            raise ValueError(f"residual_of names {len(residual_of)} columns for {n_out} outputs")
+        inits.append(numpy_helper.from_array(np.asarray(residual_of, dtype=np.int64), "residual_idx"))
+        nodes += [helper.make_node("Gather", ["features", "residual_idx"], ["baseline"], axis=1),
+                  helper.make_node("Add", ["correction", "baseline"], ["zu_dot"])]
     graph = helper.make_graph(nodes, "virtual_sensor",
                               [helper.make_tensor_value_info("features", TensorProto.FLOAT, ["N", n_in])],
                               [helper.make_tensor_value_info("zu_dot", TensorProto.FLOAT, ["N", n_out])],

@@ -4,7 +4,12 @@ Why per set: the thesis's random split scores a sensor on samples of the runs it
 (a predictor that only interpolates the training targets in time reaches R^2 0.81 there). On a
 set, each scenario is a fresh passive drive (10 s lead dropped) and every row says whether the
 model was trained on that road (``in_sample``, from the model's metadata: rig/sensor/provenance.py).
-``sensor_metrics.csv`` has the columns model, set, scenario, corner, rmse, r2, in_sample.
+``sensor_metrics.csv`` has the columns model, set, scenario, corner, rmse, r2, in_sample, variant.
+
+Variants (``variant``): ``nominal`` (the reference car, exact sensors), ``noise`` (the
+``production`` sensor-error profile of plant/sensor_profiles.py, each scenario its own biases),
+``payload`` (+250 kg) and ``tyre`` (tyre stiffness -10 %): the car and its sensors as they differ
+from the one a model was tuned on.
 """
 
 from __future__ import annotations
@@ -39,30 +44,85 @@ class SetSensorRow:
     rmse: float
     r2: float
     in_sample: bool
+    variant: str = "nominal"
+
+
+VARIANTS = ("nominal", "noise", "payload", "tyre")
+PAYLOAD_KG = 250.0
+TYRE_STIFFNESS_FACTOR = 0.9
+NOISE_SEED = 900_000
+"""Test-time sensor-error seeds start here, far from the corpus's per-scenario training seeds."""
+
+
+def variant_simulator(road, scenario: Scenario, variant: str, k: int) -> Simulator:
+    """The plant of one evaluation drive in ``variant`` (k: the scenario's position, for the noise seed)."""
+    from plant.sensor_profiles import sensor_profile
+    from plant.vehicle_params import VehicleParams
+
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant '{variant}': use {', '.join(VARIANTS)}")
+    vp = VehicleParams()
+    if variant == "payload":
+        vp = vp.with_payload(PAYLOAD_KG)
+    elif variant == "tyre":
+        vp = vp.with_tyre_stiffness_factor(TYRE_STIFFNESS_FACTOR)
+    errors = sensor_profile("production", NOISE_SEED + k) if variant == "noise" else None
+    return Simulator(road, scenario, vehicle=vp, sensor_errors=errors)
+
+
+KALMAN = "kalman"
+"""The model name of the physics baseline: the ECU's causal quarter-car filter with the true parameters."""
+
+
+class KalmanSensor:
+    """The quarter-car filter in the virtual sensor's shape (its inputs are the ECU's ``kf_zu_dot_*``)."""
+
+    from ecu.derived_inputs import KF_INPUTS as input_names
+
+    window = 1
+
+    def reset(self) -> None:
+        """Nothing to forget: the filter runs over the whole drive (ecu/derived_inputs.py)."""
+
+    def estimate(self, features: np.ndarray):
+        from ecu.virtual_sensor import Estimate
+
+        x = np.asarray(features, dtype=np.float64)
+        return Estimate(x, np.isfinite(x))
+
+
+def _load(model: str | Path):
+    from rig.sensor.provenance import TrainingSet
+
+    if str(model) == KALMAN:
+        return KalmanSensor(), TrainingSet(frozenset(), frozenset())
+    return VirtualSensor.load(model), training_set(model)
 
 
 def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
-                    progress: Callable[[str], None] | None = None) -> list[SetSensorRow]:
+                    progress: Callable[[str], None] | None = None,
+                    variants: tuple[str, ...] = ("nominal",)) -> list[SetSensorRow]:
     """Every scenario of ``set_name`` driven passive, the sensor fed the plant's sensor channels."""
     from rig.comfort.sets import scenarios
 
     check_duration(duration_s)
-    sensor = VirtualSensor.load(model)
-    seen = training_set(model)
+    sensor, seen = _load(model)
     rows = []
-    for sc in scenarios(set_name):
-        road = make_road(sc.road, length_m=road_length_for(sc.speed_kmh, duration_s))
-        res = Simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s)).run().window(LEAD_S)
-        sensor.reset()
-        est = predict(sensor, {n: res[n] for n in res.names})
-        label = f"{sc.road}@{sc.speed_kmh:g}"
-        ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
-        for i, c in enumerate(CORNERS):
-            y = res[f"zu_dot_{c}"][ok]
-            rows.append(SetSensorRow(str(model), set_name, label, c, rmse(y, est[ok, i]), r2(y, est[ok, i]),
-                                     seen.covers(sc.road)))
-        if progress:
-            progress(label)
+    for variant in variants:
+        for k, sc in enumerate(scenarios(set_name)):
+            road = make_road(sc.road, length_m=road_length_for(sc.speed_kmh, duration_s))
+            sim = variant_simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s), variant, k)
+            res = sim.run().window(LEAD_S)
+            sensor.reset()
+            est = predict(sensor, {n: res[n] for n in res.names})
+            label = f"{sc.road}@{sc.speed_kmh:g}"
+            ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
+            for i, c in enumerate(CORNERS):
+                y = res[f"zu_dot_{c}"][ok]
+                rows.append(SetSensorRow(str(model), set_name, label, c, rmse(y, est[ok, i]), r2(y, est[ok, i]),
+                                         seen.covers(sc.road), variant))
+            if progress:
+                progress(f"{label} ({variant})")
     return rows
 
 
@@ -76,17 +136,28 @@ def write_set_report(rows: list[SetSensorRow], out: Path) -> Path:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in asdict(r).items()})
     with atomic_path(out / "sensor_metrics.csv") as tmp:
         tmp.write_text(buf.getvalue())
-    lines = [f"### Virtual sensor on the {rows[0].set} set ({rows[0].model})", "",
-             "| scenario | RMSE [m/s] (mean of corners) | R^2 (median of corners) | in-sample |", "|---|---|---|---|"]
-    for scen in dict.fromkeys(r.scenario for r in rows):
-        sel = [r for r in rows if r.scenario == scen]
-        lines.append(f"| {scen} | {np.mean([r.rmse for r in sel]):.4f} | {np.median([r.r2 for r in sel]):.3f} | "
-                     f"{'yes' if sel[0].in_sample else 'no'} |")
-    r2s = np.array([r.r2 for r in rows])  # a median: a corner with almost no motion has an R^2 of -1e5
-    lines += ["", f"Over the set: RMSE mean {np.mean([r.rmse for r in rows]):.4f} m/s, R^2 median "
-              f"{np.median(r2s):.3f}, corners with R^2 > 0: {int(np.sum(r2s > 0))} of {r2s.size}; in-sample scenarios "
-              f"{sum(r.in_sample for r in rows) // len(CORNERS)} of {len(rows) // len(CORNERS)}.", ""]
+    lines: list[str] = []
+    for variant in dict.fromkeys(r.variant for r in rows):
+        part = [r for r in rows if r.variant == variant]
+        lines += [f"### Virtual sensor on the {part[0].set} set, {variant} ({part[0].model})", "",
+                  "| scenario | RMSE [m/s] (mean of corners) | R^2 (mean of corners) | R^2 (worst corner) "
+                  "| in-sample |",
+                  "|---|---|---|---|---|"]
+        for scen in dict.fromkeys(r.scenario for r in part):
+            sel = [r for r in part if r.scenario == scen]
+            lines.append(f"| {scen} | {np.mean([r.rmse for r in sel]):.4f} | {np.mean([r.r2 for r in sel]):.3f} | "
+                         f"{min(r.r2 for r in sel):.3f} | {'yes' if sel[0].in_sample else 'no'} |")
+        lines += ["", set_summary(part), ""]
     dest = out / "sensor_metrics.md"
     with atomic_path(dest) as tmp:
         tmp.write_text("\n".join(lines))
     return dest
+
+
+def set_summary(rows: list[SetSensorRow]) -> str:
+    """One line: RMSE mean, R^2 mean, median and worst over corners and scenarios, in-sample count."""
+    r2s = np.array([r.r2 for r in rows])  # a corner with almost no motion can have an R^2 of -1e5: see the median
+    return (f"Over the set: RMSE mean {np.mean([r.rmse for r in rows]):.4f} m/s; R^2 mean {np.mean(r2s):.3f}, "
+            f"median {np.median(r2s):.3f}, worst {np.min(r2s):.3f}; corners with R^2 > 0: {int(np.sum(r2s > 0))} of "
+            f"{r2s.size}; in-sample scenarios {sum(r.in_sample for r in rows) // len(CORNERS)} of "
+            f"{len(rows) // len(CORNERS)}.")

@@ -1,0 +1,88 @@
+"""Signals the ECU knows without any new sensor, computed each cycle for a virtual sensor that asks for them.
+
+Why: a network fed only the 12 bus signals has to guess the damper state it runs with, although
+the ECU commands every current itself; and the body's own physics gives a causal estimate of the
+wheel velocity for free. A model names what it wants in its metadata ``input_names``; any name
+here is computed by the ECU, every other name is read from the bus. The same functions build the
+training data offline (rig/sensor/corpus_data.py), so a model sees in the ECU exactly what it
+saw in training.
+
+* ``command_current_fl`` .. ``_rr`` [A]: the currents the ECU commanded last cycle (those the
+  dampers ran with while the latest frames were measured);
+* ``kf_zu_dot_fl`` .. ``_rr`` [m/s]: the causal quarter-car Kalman filter (ecu/quarter_car_filter.py);
+* ``vehicle_speed_wheels`` [m/s]: the mean of the four wheel speeds times the calibrated rolling radius.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+from dbc.vocabulary import per_corner
+from ecu.calibration import EcuCalibration
+from ecu.quarter_car_filter import QuarterCarFilter
+
+COMMAND_INPUTS = per_corner("command_current")
+KF_INPUTS = per_corner("kf_zu_dot")
+SPEED_INPUT = "vehicle_speed_wheels"
+WHEEL_SPEEDS = per_corner("wheel_speed")
+DERIVED_INPUTS: dict[str, tuple[str, str]] = {
+    **{n: ("A", "current the ECU commanded last cycle") for n in COMMAND_INPUTS},
+    **{n: ("m/s", "causal quarter-car Kalman filter estimate") for n in KF_INPUTS},
+    SPEED_INPUT: ("m/s", "mean wheel speed x calibrated rolling radius"),
+}
+"""Every derived input: name -> (unit, what it is)."""
+
+
+def is_derived(name: str) -> bool:
+    return name in DERIVED_INPUTS
+
+
+class DerivedInputs:
+    """Computes the derived inputs a model asks for, one ECU cycle at a time."""
+
+    def __init__(self, names: Iterable[str], cal: EcuCalibration | None = None) -> None:
+        self.cal = cal or EcuCalibration()
+        self.names = tuple(n for n in names if is_derived(n))
+        self._kf = QuarterCarFilter(self.cal) if any(n in KF_INPUTS for n in self.names) else None
+        self._speed = SPEED_INPUT in self.names
+
+    def __bool__(self) -> bool:
+        return bool(self.names)
+
+    def reset(self) -> None:
+        if self._kf is not None:
+            self._kf.reset()
+
+    def update(self, signals: Mapping[str, float | None], last_currents_a: np.ndarray) -> dict[str, float | None]:
+        """This cycle's derived values (None where a signal they need is missing)."""
+        out: dict[str, float | None] = {}
+        for i, n in enumerate(COMMAND_INPUTS):
+            out[n] = float(last_currents_a[i])
+        if self._kf is not None:
+            a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
+            if a is None or p is None or q is None:
+                self._kf.reset()
+                out.update(dict.fromkeys(KF_INPUTS))
+            else:
+                out.update(zip(KF_INPUTS, map(float, self._kf.step(float(a), float(p), float(q))), strict=True))
+        if self._speed:
+            w = [signals.get(n) for n in WHEEL_SPEEDS]
+            out[SPEED_INPUT] = None if any(v is None for v in w) else (
+                float(np.mean(np.asarray(w, dtype=np.float64))) * self.cal.wheel_rolling_radius_m)
+        return out
+
+
+def derived_columns(columns: Mapping[str, np.ndarray], commands_a: np.ndarray,
+                    cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:
+    """The derived inputs over one time-ordered run, as the ECU computes them cycle by cycle.
+
+    ``commands_a`` (n, 4): the currents applied while each row was measured (the ECU's last command).
+    """
+    cal = cal or EcuCalibration()
+    kf = QuarterCarFilter(cal).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"])
+    out = {n: np.asarray(commands_a[:, i], dtype=np.float64) for i, n in enumerate(COMMAND_INPUTS)}
+    out |= {n: kf[:, i] for i, n in enumerate(KF_INPUTS)}
+    out[SPEED_INPUT] = np.mean(np.column_stack([columns[n] for n in WHEEL_SPEEDS]), axis=1) * cal.wheel_rolling_radius_m
+    return out

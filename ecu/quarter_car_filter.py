@@ -1,0 +1,111 @@
+"""A causal quarter-car Kalman filter per corner: the ECU's cheap physics estimate of zu_dot.
+
+Why in the ECU: it needs no training and cannot leave a training domain, so it serves twice:
+as an input a hybrid virtual sensor corrects (``kf_zu_dot_*``, ecu/derived_inputs.py) and as the
+cross-check of the out-of-domain guard. States per corner: suspension compression zu - zs, body
+velocity zs_dot, tyre compression zu - zr, wheel velocity zu_dot; the road velocity is white
+process noise. Measurements: the body's vertical acceleration above the wheel (heave acceleration
+plus roll and pitch accelerations from a backward difference of the rates, times the lever arms)
+and the body velocity from the ECU's leaky heave integrator. Steady-state gain from the discrete
+Riccati equation. The car's masses and stiffnesses are calibration data (the reference vehicle's
+documented values, entered as a calibrator would; tests check them against the plant's).
+rig/sensor/kalman.py runs the same filter offline as a baseline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ecu.body_velocity import HeaveState, update_heave
+from ecu.calibration import EcuCalibration
+
+Corner4 = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class QuarterCarCalibration:
+    """Per corner (FL, FR, RL, RR): the quarter car the filter believes in (SI units)."""
+
+    sprung_kg: Corner4 = (528.590852742299, 528.590852742299, 353.059147257701, 353.059147257701)
+    """The sprung mass each corner carries (static share of the body, from the CoG position)."""
+    unsprung_kg: Corner4 = (50.0, 50.0, 50.0, 50.0)
+    spring_npm: Corner4 = (25000.0, 25000.0, 30000.0, 30000.0)
+    damping_nspm: Corner4 = (2500.0, 2500.0, 3000.0, 3000.0)
+    """The passive reference damping (what the passive-equivalent current gives)."""
+    tyre_npm: Corner4 = (270000.0, 270000.0, 270000.0, 270000.0)
+    road_noise: float = 0.3
+    """Road-velocity noise intensity [m^2/s^2 per sample]: the filter's one free number."""
+    accel_std_mps2: float = 0.3
+    velocity_std_mps: float = 0.05
+
+
+def corner_matrices(cal: QuarterCarCalibration, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous A, road-velocity input G and measurement C ([accel, body velocity]) of corner ``i``."""
+    ms, mu, k = cal.sprung_kg[i], cal.unsprung_kg[i], cal.spring_npm[i]
+    c, kt = cal.damping_nspm[i], cal.tyre_npm[i]
+    A = np.array([[0.0, -1.0, 0.0, 1.0],
+                  [k / ms, -c / ms, 0.0, c / ms],
+                  [0.0, 0.0, 0.0, 1.0],
+                  [-k / mu, c / mu, -kt / mu, -c / mu]])
+    G = np.array([[0.0], [0.0], [-1.0], [0.0]])
+    C = np.array([A[1], [0.0, 1.0, 0.0, 0.0]])
+    return A, G, C
+
+
+def steady_state_gain(cal: QuarterCarCalibration, i: int, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete (Ad, K, C) of corner ``i``, K the steady-state Kalman gain."""
+    A, G, C = corner_matrices(cal, i)
+    Ad = scipy.linalg.expm(A * dt_s)
+    Gd = G * dt_s
+    Q = Gd @ Gd.T * cal.road_noise + 1e-12 * np.eye(4)
+    R = np.diag([cal.accel_std_mps2 ** 2, cal.velocity_std_mps ** 2])
+    P = scipy.linalg.solve_discrete_are(Ad.T, C.T, Q, R)
+    K = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+    return Ad, K, C
+
+
+class QuarterCarFilter:
+    """Four steady-state filters stepped once per ECU cycle from the IMU's heave, roll and pitch signals."""
+
+    def __init__(self, cal: EcuCalibration | None = None, qc: QuarterCarCalibration | None = None) -> None:
+        self.cal = cal or EcuCalibration()
+        self.qc = qc or QuarterCarCalibration()
+        mats = [steady_state_gain(self.qc, i, self.cal.cycle_s) for i in range(4)]
+        self._Ad = np.stack([m[0] for m in mats])  # (4, 4, 4)
+        self._K = np.stack([m[1] for m in mats])   # (4, 4, 2)
+        self._C = np.stack([m[2] for m in mats])   # (4, 2, 4)
+        self._x = np.asarray(self.cal.corner_x_m, dtype=np.float64)
+        self._y = np.asarray(self.cal.corner_y_m, dtype=np.float64)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest (the IMU was lost: the states no longer describe the car)."""
+        self._state = np.zeros((4, 4))
+        self._heave = HeaveState()
+        self._prev: tuple[float, float] | None = None
+
+    def step(self, accel_z_mps2: float, roll_rate_rps: float, pitch_rate_rps: float) -> np.ndarray:
+        """One cycle; the four zu_dot estimates [m/s], FL FR RL RR."""
+        dt = self.cal.cycle_s
+        if self._prev is None:
+            p_dot = q_dot = 0.0
+        else:
+            p_dot, q_dot = (roll_rate_rps - self._prev[0]) / dt, (pitch_rate_rps - self._prev[1]) / dt
+        self._prev = (roll_rate_rps, pitch_rate_rps)
+        self._heave = update_heave(self._heave, accel_z_mps2, self.cal)
+        acc = accel_z_mps2 + self._y * p_dot - self._x * q_dot
+        vel = self._heave.velocity_mps + self._y * roll_rate_rps - self._x * pitch_rate_rps
+        z = np.stack([acc, vel], axis=1)  # (4, 2)
+        xp = np.einsum("cij,cj->ci", self._Ad, self._state)
+        innov = z - np.einsum("cij,cj->ci", self._C, xp)
+        self._state = xp + np.einsum("cij,cj->ci", self._K, innov)
+        return self._state[:, 3].copy()
+
+    def run(self, accel_z: np.ndarray, roll_rate: np.ndarray, pitch_rate: np.ndarray) -> np.ndarray:
+        """The estimates (n, 4) over one time-ordered run, from rest: what the ECU would compute cycle by cycle."""
+        self.reset()
+        return np.array([self.step(float(a), float(p), float(q))
+                         for a, p, q in zip(accel_z, roll_rate, pitch_rate, strict=True)]).reshape(-1, 4)

@@ -1,0 +1,114 @@
+"""A virtual sensor's training data from a ``rig corpus`` folder: many roads, speeds, cars and damper policies.
+
+Why not the thesis dataset: twelve passive runs on four roads teach a network those roads; it
+then fails on any other (R^2 below 0 on most held-out corners). The corpus draws road families,
+speeds 5-100 km/h, manoeuvres, payloads, tyre stiffnesses and damper policies (rig/corpus/).
+
+Built here, per corpus scenario, in time order:
+
+* the sensor channels with the ``production`` error profile (plant/sensor_profiles.py), each run
+  its own biases and noise, unless ``noise`` is off;
+* the derived inputs the ECU computes itself (ecu/derived_inputs.py) from those noisy channels and
+  the currents the policy commanded (the passive car's linear dampers count as the
+  passive-equivalent current, which is what the ECU commands in FAILSAFE);
+* the targets, exact.
+
+Excluded by construction: a scenario whose road realisation is a road of the ``thesis``,
+``tuning`` or ``held-out`` set is dropped (the corpus's distribution never draws one; this makes
+it a checked property, not a hope). The models' metadata list every training scenario
+(rig/sensor/provenance.py), so an evaluation still marks any overlap in-sample.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ecu.calibration import EcuCalibration
+from ecu.contract import VIRTUAL_SENSOR_TARGETS
+from ecu.derived_inputs import COMMAND_INPUTS, derived_columns
+from plant.sensor_profiles import apply_to_columns, sensor_profile
+from plant.sim_result import read_parquet
+from rig.errors import RigError
+from rig.sensor.provenance import road_realisation
+
+EVALUATION_SETS = ("thesis", "tuning", "held-out")
+DROP_FIRST_S = 0.5
+"""The first half second of a corpus run is not used: the ECU's filters start from rest there."""
+
+
+class CorpusDataError(RigError, ValueError):
+    """The corpus folder cannot give training data; one line for the user."""
+
+
+@dataclass(frozen=True)
+class CorpusData:
+    """Columns of every usable corpus scenario, concatenated in time order, with a ``scenario`` id."""
+
+    columns: dict[str, np.ndarray]
+    scenarios: list[dict]
+    """Per kept scenario: index, road, speed_kmh, policy, payload_kg, tyre_stiffness_factor."""
+    excluded: list[str]
+    """Roads dropped because they are roads of an evaluation set."""
+    noise: bool
+
+
+def evaluation_roads() -> frozenset[str]:
+    """Every road realisation of the evaluation sets."""
+    from rig.comfort.sets import scenarios
+
+    return frozenset(road_realisation(sc.road) for name in EVALUATION_SETS for sc in scenarios(name))
+
+
+def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
+                     cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:
+    """One corpus run as the ECU would have seen it: noisy sensors, derived inputs, exact targets."""
+    cal = cal or EcuCalibration()
+    res = read_parquet(path)
+    cols = {n: res[n] for n in res.names}
+    if noise:
+        cols = apply_to_columns(cols, sensor_profile("production", seed=index))
+    commands = np.column_stack([cols[n] for n in COMMAND_INPUTS])
+    commands = np.where(np.isfinite(commands), commands, cal.failsafe_current_a)
+    cols |= derived_columns(cols, commands, cal)
+    keep = cols["time"] >= DROP_FIRST_S - 1e-9
+    return {n: np.asarray(cols[n])[keep] for n in ("time", *names, *VIRTUAL_SENSOR_TARGETS)}
+
+
+def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,
+                progress: Callable[[int, int], None] | None = None) -> CorpusData:
+    """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given)."""
+    root = Path(corpus_dir)
+    try:
+        manifest = json.loads((root / "manifest.json").read_text())
+    except FileNotFoundError:
+        raise CorpusDataError(f"{root}: not a corpus folder (manifest.json missing); make one with "
+                              "'rig corpus --out DIR --scenarios N'") from None
+    except json.JSONDecodeError:
+        raise CorpusDataError(f"{root}/manifest.json: broken JSON; rebuild the corpus") from None
+    done = [s for s in manifest.get("scenarios", []) if s.get("file") and (root / s["file"]).is_file()]
+    if limit is not None:
+        done = done[:limit]
+    if not done:
+        raise CorpusDataError(f"{root}: the corpus has no finished scenario; run 'rig corpus' on it")
+    banned = evaluation_roads()
+    parts, kept, excluded = [], [], []
+    for k, s in enumerate(done):
+        spec = s["spec"]
+        if road_realisation(spec["road"]) in banned:
+            excluded.append(spec["road"])
+            continue
+        cols = scenario_columns(root / s["file"], int(s["index"]), noise, names)
+        cols["scenario"] = np.full(cols["time"].size, int(s["index"]), dtype=np.int64)
+        parts.append(cols)
+        kept.append({"index": int(s["index"]), "road": spec["road"], "speed_kmh": float(spec["speed_kmh"]),
+                     "policy": spec["policy"], "law": spec.get("law", ""), "payload_kg": spec["payload_kg"],
+                     "tyre_stiffness_factor": spec["tyre_stiffness_factor"]})
+        if progress:
+            progress(k + 1, len(done))
+    columns = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
+    return CorpusData(columns, kept, excluded, noise)

@@ -1,0 +1,133 @@
+"""``rig train --corpus DIR --model NAME``: a virtual sensor trained on the corpus, exported for the ECU.
+
+Families (all one ONNX file, four outputs, normalisation and metadata inside):
+
+* ``mlp-c``: the thesis MLP on one sample of the corpus inputs (the baseline);
+* ``tdnn-c``: a time-delay network over the last 10 samples (100 ms) of the 12 thesis signals, the
+  longitudinal and lateral accelerations and the ECU's own last commanded currents;
+* ``hybrid``: the same window plus the ECU's quarter-car Kalman filter estimates; the network
+  learns the filter's error and the graph adds the filter's latest estimate back, so where the
+  network knows nothing it falls back towards physics instead of towards its training mean.
+
+Validation is by scenario (a tenth of the corpus scenarios, never rows of a training run), so the
+kept epoch is the one that generalises to new roads, not the one that remembers the training roads.
+The metadata carry the training scenarios (provenance: in-sample marking) and the training
+domain (speed range, per-input 0.1 % and 99.9 % quantiles, the damper policies seen) for the
+ECU's out-of-domain guard.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
+from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT
+from rig.sensor.corpus_data import CorpusData, load_corpus
+from rig.sensor.export import mlp_to_onnx, save_onnx
+from rig.sensor.models import windowed
+from rig.sensor.provenance import metadata_entries
+from rig.sensor.train import MlpWeights, TrainConfig, train_mlp
+
+CORPUS_INPUTS = (*VIRTUAL_SENSOR_INPUTS, "accel_x", "accel_y", *COMMAND_INPUTS)
+
+
+@dataclass(frozen=True)
+class CorpusModelSpec:
+    name: str
+    window: int
+    inputs: tuple[str, ...]
+    residual: bool = False
+    hidden: tuple[int, ...] = (256, 128)
+
+
+CORPUS_MODELS = {
+    "mlp-c": CorpusModelSpec("mlp-c", 1, CORPUS_INPUTS),
+    "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
+    "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
+}
+CORPUS_TRAIN = TrainConfig(epochs=8, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
+"""Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""
+VAL_FRACTION = 0.1
+
+
+@dataclass(frozen=True)
+class TrainedCorpusModel:
+    path: Path
+    spec: CorpusModelSpec
+    val_rmse_mps: float
+    best_epoch: int
+    n_train_rows: int
+    n_scenarios: int
+
+
+def _residual_columns(spec: CorpusModelSpec) -> list[int] | None:
+    """Indices, in the flattened window, of the latest sample's filter estimates (FL, FR, RL, RR)."""
+    if not spec.residual:
+        return None
+    last = (spec.window - 1) * len(spec.inputs)
+    return [last + spec.inputs.index(n) for n in KF_INPUTS]
+
+
+def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
+    """What the model was trained on, for the ECU's out-of-domain guard."""
+    cols = data.columns
+    q = {n: [float(np.quantile(cols[n], 0.001)), float(np.quantile(cols[n], 0.999))]
+         for n in spec.inputs if n not in COMMAND_INPUTS and n not in KF_INPUTS}
+    speed = cols.get(SPEED_INPUT)
+    return {"speed_mps": [float(np.min(speed)), float(np.max(speed))] if speed is not None else None,
+            "input_quantiles": q, "policies": sorted({s["policy"] for s in data.scenarios}),
+            "noise_profile": "production" if data.noise else "none"}
+
+
+def split_by_scenario(scenario: np.ndarray, seed: int) -> np.ndarray:
+    """True for the rows of the validation scenarios (a tenth, drawn with ``seed``)."""
+    ids = np.unique(scenario)
+    rng = np.random.default_rng(seed)
+    val_ids = rng.choice(ids, size=max(1, round(VAL_FRACTION * ids.size)), replace=False)
+    return np.isin(scenario, val_ids)
+
+
+def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
+                       noise: bool = True, limit: int | None = None,
+                       on_epoch: Callable[[int, float, float], None] | None = None,
+                       progress: Callable[[str], None] | None = None) -> TrainedCorpusModel:
+    """Load the corpus, train model ``name``, write ``OUT/<name>.onnx``."""
+    spec = CORPUS_MODELS[name]
+    cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
+    names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
+    data = load_corpus(corpus_dir, names, noise=noise, limit=limit)
+    if progress:
+        progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
+                 f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
+    x, ends = windowed(data.columns, spec.inputs, spec.window)
+    y = np.column_stack([data.columns[t][ends] for t in VIRTUAL_SENSOR_TARGETS])
+    res_idx = _residual_columns(spec)
+    base = x[:, res_idx] if res_idx is not None else 0.0
+    val = split_by_scenario(data.columns["scenario"][ends], cfg.seed)
+    w = train_mlp(x[~val].astype(np.float32), (y - base)[~val], x[val].astype(np.float32), (y - base)[val],
+                  cfg, on_epoch=on_epoch)
+    pred = predict_weights(w, x[val], res_idx)
+    val_rmse = float(np.sqrt(np.mean((pred - y[val]) ** 2)))
+    path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse)
+    return TrainedCorpusModel(path, spec, val_rmse, w.best_epoch, int((~val).sum()), len(data.scenarios))
+
+
+def predict_weights(w: MlpWeights, x: np.ndarray, residual_of: Sequence[int] | None) -> np.ndarray:
+    out = w.predict(x)
+    return out + x[:, list(residual_of)] if residual_of is not None else out
+
+
+def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {**metadata_entries(data.scenarios), "window": str(spec.window), "model": spec.name,
+            "training_source": "corpus", "training_policies": json.dumps(sorted({s["policy"] for s in data.scenarios})),
+            "training_domain": json.dumps(training_domain(data, spec)), "validation": "by scenario",
+            "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(w.best_epoch),
+            "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
+    model = mlp_to_onnx(w, spec.inputs, list(VIRTUAL_SENSOR_TARGETS), meta, residual_of=_residual_columns(spec))
+    return save_onnx(model, out / f"{spec.name}.onnx")

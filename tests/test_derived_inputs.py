@@ -1,0 +1,119 @@
+"""The inputs the ECU derives itself (its last command, the quarter-car filter): the same in the ECU as offline.
+
+A model trained on corpus columns must see in the ECU exactly what it saw in training, so the
+cycle-by-cycle computation of ecu/derived_inputs.py is checked against the offline one on a real
+closed loop, and the ECU's filter against the offline Kalman baseline.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, DerivedInputs, derived_columns
+from ecu.quarter_car_filter import QuarterCarCalibration, QuarterCarFilter
+from plant.layout import CH
+from plant.roads.registry import make_road, road_length_for
+from plant.scenario import Scenario
+from plant.simulator import Simulator
+from plant.vehicle_params import VehicleParams
+
+
+def test_the_filter_calibration_is_the_reference_vehicle() -> None:
+    from rig.sensor.kalman import QuarterCar
+
+    qc, vp = QuarterCarCalibration(), VehicleParams()
+    for i in range(4):
+        ref = QuarterCar.corner(vp, i)
+        assert qc.sprung_kg[i] == pytest.approx(ref.sprung_kg, rel=1e-12)
+        assert (qc.unsprung_kg[i], qc.spring_npm[i], qc.damping_nspm[i], qc.tyre_npm[i]) == (
+            ref.unsprung_kg, ref.spring_npm, ref.damping_nspm, ref.tyre_npm)
+
+
+def test_the_ecu_filter_equals_the_offline_kalman_baseline() -> None:
+    from rig.sensor import kalman
+
+    res = Simulator(make_road("cleats", length_m=road_length_for(20.0, 12.0)),
+                    Scenario(speed_kmh=20.0, duration_s=12.0)).run()
+    data = {n: res[n] for n in res.names} | {"scenario": np.zeros(len(res), dtype=np.int64)}
+    offline = kalman.estimate(data, QuarterCarCalibration().road_noise)
+    ecu = QuarterCarFilter().run(res["accel_z"], res["roll_rate"], res["pitch_rate"])
+    np.testing.assert_allclose(ecu, offline, rtol=0, atol=1e-9)
+    truth = np.column_stack([res[f"zu_dot_{c}"] for c in ("fl", "fr", "rl", "rr")])
+    assert np.corrcoef(ecu[:, 0], truth[:, 0])[0, 1] > 0.5  # a real estimate, not zeros
+
+
+def _tiny_model(tmp_path: Path) -> Path:
+    """A random 2-sample network over bus, command and filter inputs that corrects the filter."""
+    from rig.sensor.export import mlp_to_onnx, save_onnx
+    from rig.sensor.train import MlpWeights
+
+    inputs = ("accel_z", "roll_rate", "pitch_rate", "wheel_speed_fl", *COMMAND_INPUTS, *KF_INPUTS)
+    n = 2 * len(inputs)
+    rng = np.random.default_rng(3)
+    w = MlpWeights(np.zeros(n), np.ones(n), ((rng.normal(0, 0.1, (n, 8)), np.zeros(8)),
+                                            (rng.normal(0, 0.1, (8, 4)), np.zeros(4))))
+    last = len(inputs)
+    model = mlp_to_onnx(w, inputs, ["zu_dot_fl", "zu_dot_fr", "zu_dot_rl", "zu_dot_rr"],
+                        {"window": "2"}, residual_of=[last + inputs.index(k) for k in KF_INPUTS])
+    return save_onnx(model, tmp_path / "tiny.onnx")
+
+
+def test_the_ecu_feeds_a_model_what_it_was_trained_on(tmp_path: Path) -> None:
+    from ecu.core import EcuCore
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.evaluate import predict
+
+    path = _tiny_model(tmp_path)
+    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, 4.0)),
+                    Scenario(speed_kmh=20.0, duration_s=4.0, damper_mode="semi-active"))
+    core = EcuCore(VirtualSensor.load(path), "skyhook-linear")
+    assert not set(core.required_signals) & set(COMMAND_INPUTS + KF_INPUTS)  # derived, not waited for on the bus
+    applied = [np.full(4, core.cal.failsafe_current_a)]
+    rows = [sim.step(applied[0])]
+    est = []
+    for _ in range(300):
+        out = core.cycle({n: float(rows[-1][CH[n]]) for n in CH})
+        est.append(out.estimates_mps)
+        applied.append(out.currents_a.copy())
+        rows.append(sim.step(out.currents_a))
+    assert len({tuple(np.round(a, 6)) for a in applied}) > 10  # the law moved the currents
+    rows_a, cmd = np.array(rows[:-1]), np.array(applied[:-1])
+    cols = {n: rows_a[:, i] for n, i in CH.items()} | {c: cmd[:, j] for j, c in enumerate(COMMAND_INPUTS)}
+    offline = predict(VirtualSensor.load(path), cols)
+    ecu = np.array(est)
+    ok = np.isfinite(offline).all(axis=1)
+    assert ok.sum() == 299 and np.isfinite(ecu[ok]).all()
+    np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)  # float32 inside the graph
+
+
+def test_the_residual_graph_adds_the_filter_estimate_back(tmp_path: Path) -> None:
+    import onnxruntime as ort
+
+    from rig.sensor.corpus_train import predict_weights
+    from rig.sensor.export import mlp_to_onnx, save_onnx
+    from rig.sensor.train import MlpWeights
+
+    rng = np.random.default_rng(1)
+    w = MlpWeights(rng.normal(size=6), 1 + rng.random(6), ((rng.normal(size=(6, 5)), rng.normal(size=5)),
+                                                           (rng.normal(size=(5, 2)), rng.normal(size=2))))
+    names = ("a", "b", "c", "d", "e", "f")
+    path = save_onnx(mlp_to_onnx(w, names, ["y0", "y1"], residual_of=[4, 1]), tmp_path / "r.onnx")
+    x = rng.normal(size=(7, 6))
+    got = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(
+        None, {"features": x.astype(np.float32)})[0]
+    np.testing.assert_allclose(got, predict_weights(w, x, [4, 1]), atol=1e-4)
+    np.testing.assert_allclose(predict_weights(w, x, [4, 1]) - w.predict(x), x[:, [4, 1]], atol=1e-12)
+
+
+def test_derived_inputs_are_none_without_the_imu() -> None:
+    d = DerivedInputs((*KF_INPUTS, "vehicle_speed_wheels"))
+    got = d.update({"accel_z": None, "roll_rate": 0.0, "pitch_rate": 0.0}, np.full(4, 0.8))
+    assert all(got[k] is None for k in KF_INPUTS) and got["vehicle_speed_wheels"] is None
+    assert got["command_current_fl"] == 0.8
+    full = derived_columns({"accel_z": np.zeros(3), "roll_rate": np.zeros(3), "pitch_rate": np.zeros(3),
+                            **{f"wheel_speed_{c}": np.full(3, 10.0) for c in ("fl", "fr", "rl", "rr")}},
+                           np.full((3, 4), 0.5))
+    np.testing.assert_allclose(full["vehicle_speed_wheels"], 3.6)
