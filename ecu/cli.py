@@ -33,7 +33,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     sensor = None if args.model.lower() == "none" else VirtualSensor.load(args.model)
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
     core = EcuCore(sensor, args.controller, load_controller_params(args.params, args.controller), cal,
-                   oracle=args.oracle)
+                   oracle=args.oracle, guard=not args.no_guard)
     contract = load_contract()
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
@@ -95,6 +95,9 @@ def _main(argv: Sequence[str] | None) -> int:
                      "need it then stay in FAILSAFE)")
     run.add_argument("--controller", default="passive", choices=controller_names(), help="control law")
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
+    run.add_argument("--no-guard", action="store_true",
+                     help="do not check the virtual sensor against its training domain and the quarter-car filter "
+                     "(ecu/domain_guard.py; on by default: outside the domain the ECU goes DEGRADED)")
     run.add_argument("--oracle", action="store_true",
                      help="use the plant's bench-only truth of the unsprung velocities instead of the sensor")
     run.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,

@@ -24,6 +24,7 @@ from ecu.body_velocity import HeaveState, corner_body_velocity, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
 from ecu.derived_inputs import DerivedInputs, is_derived
+from ecu.domain_guard import DomainGuard, GuardConfig, TrainingDomain
 from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
 from ecu.status_flags import NO_FAULT, CommandMode, EcuState, Fault
 from ecu.supervisor import Supervisor, SupervisorConfig
@@ -51,7 +52,7 @@ class EcuCore:
     def __init__(self, sensor: VirtualSensor | None, controller: str = "passive",
                  params: Mapping[str, float] | None = None, cal: EcuCalibration | None = None,
                  oracle: bool = False, supervisor: SupervisorConfig | None = None,
-                 plausibility: PlausibilityConfig | None = None) -> None:
+                 plausibility: PlausibilityConfig | None = None, guard: GuardConfig | bool = True) -> None:
         self.sensor = sensor
         self.cal = cal or EcuCalibration()
         self.controller_name = controller
@@ -66,9 +67,14 @@ class EcuCore:
         self._body = frozenset(BODY_SIGNALS)
         self._sensor_inputs = frozenset(n for n in sensor.input_names if not is_derived(n)) if sensor else frozenset()
         self.derived = DerivedInputs(sensor.input_names if sensor is not None else (), self.cal)
+        self.guard: DomainGuard | None = None
+        if sensor is not None and guard is not False and not oracle:  # the oracle's estimate is not used
+            self.guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names,
+                                     guard if isinstance(guard, GuardConfig) else None, self.cal)
         self._oracle_inputs = frozenset(ORACLE_SIGNALS)
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)
+        self._untrusted = False  # DEGRADED because of the domain guard (until ACTIVE again)
 
     @property
     def state(self) -> EcuState:
@@ -114,6 +120,7 @@ class EcuCore:
         unusable = missing | implausible
         body_ok = not unusable & self._body
         estimates, valid = np.full(4, np.nan), np.zeros(4, dtype=bool)
+        out_of_domain = False
         zs_dot = np.zeros(4)
         if body_ok:
             self.heave = update_heave(self.heave, float(signals["accel_z"]), self.cal)  # type: ignore[arg-type]
@@ -129,12 +136,18 @@ class EcuCore:
             est = self.sensor.estimate(self.sensor.features(signals))
             estimates = est.zu_dot
             valid = self.estimate_check.check(est.zu_dot, est.valid)
+            out_of_domain = self.guard is not None and not self.guard.check(signals, est.zu_dot)
         else:
             self.sensor.reset()
             self.derived.reset()
+            if self.guard is not None:
+                self.guard.reset()
             self.estimate_check.reset()
         if self.sensor is not None and not np.all(valid):
             faults |= Fault.VS_INVALID
+        if out_of_domain:  # a valid-looking estimate the guard does not trust: not used, its own flag
+            faults |= Fault.VS_OUT_OF_DOMAIN
+            valid = np.zeros(4, dtype=bool)
         if self.oracle:
             oracle_ok = not unusable & self._oracle_inputs
             zu = np.array([float(signals[n]) if oracle_ok else np.nan for n in ORACLE_SIGNALS])  # type: ignore[arg-type]
@@ -152,8 +165,12 @@ class EcuCore:
         if state in (EcuState.INIT, EcuState.FAILSAFE):
             self._last_currents = np.full(4, self.cal.failsafe_current_a)
             return CycleOutput(self._last_currents.copy(), CommandMode.FAILSAFE, estimates, valid, state, faults)
-        if state == EcuState.DEGRADED:
-            wanted = np.full(4, self.cal.degraded_current_a)
+        if out_of_domain:
+            self._untrusted = True
+        elif state != EcuState.DEGRADED:
+            self._untrusted = False
+        if state == EcuState.DEGRADED:  # an untrusted sensor gets the reference car's damping, nothing softer
+            wanted = np.full(4, self.cal.failsafe_current_a if self._untrusted else self.cal.degraded_current_a)
             self._prev = None
         else:
             zs_ddot, zu_ddot = self._accelerations(signals, zu)

@@ -43,6 +43,9 @@ class Fault(enum.IntFlag):
     """A frame whose ID is not in the contract."""
     SYNC_LOST = 1 << 12
     """A period ran without the plant's step-sync frame (the bench's time base): an input repeated first."""
+    VS_OUT_OF_DOMAIN = 1 << 13
+    """The virtual sensor runs outside its training domain (speed, inputs) or disagrees with the quarter-car
+    filter (ecu/domain_guard.py): its estimate is not used."""
 
 
 class CommandMode(enum.IntEnum):

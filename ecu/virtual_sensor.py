@@ -137,6 +137,8 @@ class VirtualSensor:
         self._in = [s.get_inputs()[0].name for s in sessions]
         self._buf = np.zeros((1, window * len(input_names)), dtype=np.float32)
         self._hist = np.full((window, len(input_names)), np.nan)
+        self.metadata: dict[str, str] = dict(sessions[0].get_modelmeta().custom_metadata_map)
+        """The (first) model file's ONNX metadata: provenance and training domain for the guard."""
 
     def reset(self) -> None:
         """Forget the history of a temporal model (after a gap in the inputs)."""

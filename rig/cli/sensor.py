@@ -40,10 +40,44 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train_corpus(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from rig.sensor.corpus_train import CORPUS_TRAIN, train_corpus_model, write_corpus_card
+
+    cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
+    bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
+
+    def on_epoch(epoch: int, train_loss: float, val_loss: float) -> None:
+        bar.set_description(f"val RMSE {val_loss ** 0.5:.4f} m/s")
+        bar.update(1)
+        if not sys.stderr.isatty():
+            print(f"rig train: epoch {epoch}/{cfg.epochs}, validation RMSE {val_loss ** 0.5:.4f} m/s",
+                  file=sys.stderr, flush=True)
+
+    try:
+        done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, on_epoch=on_epoch,
+                                  progress=lambda s: print(f"rig train: {s}", file=sys.stderr, flush=True))
+    finally:
+        bar.close()
+    card = write_corpus_card(done)
+    print(f"wrote {done.path} and {card}: validation RMSE {done.val_rmse_mps:.4f} m/s on held-back corpus scenarios "
+          f"(epoch {done.best_epoch}); score it with: rig evaluate-sensor --set held-out --models {done.path} "
+          "--out DIR")
+    return 0
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from rig.sensor.dataset import load_dataset
+
+    if args.corpus:
+        return _cmd_train_corpus(args)
+    if args.epochs is None:
+        args.epochs = 100
     from rig.sensor.pipeline import train_corner_models
     from rig.sensor.train import TrainConfig
 
@@ -204,14 +238,24 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ds.add_argument("--seed", type=int, default=2023, help="seed of the split (default 2023)")
     ds.set_defaults(func=_cmd_dataset)
     tr = sub.add_parser("train", help="train the thesis network per corner and export ONNX",
-                        description="One network per corner (Table 2.3), Adam 0.002 halved every 25 epochs, L2 1e-7, "
-                        "100 epochs, best validation epoch kept; writes {fl,fr,rl,rr}.onnx, MODEL_CARD.md, "
-                        "sensor_metrics.csv, metrics.json. Needs the 'train' extra (torch).")
-    tr.add_argument("--data", required=True, help="dataset folder from 'rig dataset'")
+                        description="With --data: one network per corner (Table 2.3), Adam 0.002 halved every 25 "
+                        "epochs, L2 1e-7, 100 epochs, best validation epoch kept; writes {fl,fr,rl,rr}.onnx, "
+                        "MODEL_CARD.md, sensor_metrics.csv, metrics.json. With --corpus: one four-output network of "
+                        "the --model family on a 'rig corpus' folder, validated on held-back corpus scenarios; "
+                        "writes OUT/MODEL.onnx (provenance and training domain in its metadata) and MODEL_CARD.md. "
+                        "Needs the 'train' extra (torch).")
+    src = tr.add_mutually_exclusive_group(required=True)
+    src.add_argument("--data", help="dataset folder from 'rig dataset' (the thesis network, one per corner)")
+    src.add_argument("--corpus", help="corpus folder from 'rig corpus': train the --model family on it, production "
+                     "sensor errors on (rig/sensor/corpus_train.py); the evaluation sets' roads are excluded")
+    tr.add_argument("--model", choices=("mlp-c", "tdnn-c", "hybrid"), default="hybrid",
+                    help="with --corpus: mlp-c (one sample), tdnn-c (10-sample window, the ECU's own currents), "
+                    "hybrid (tdnn-c correcting the quarter-car filter); default hybrid")
+    tr.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
     tr.add_argument("--out", required=True, help="model folder to write")
     tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "
                     "the thesis's text says 512,256,128)")
-    tr.add_argument("--epochs", type=int, default=100, help="epochs (default 100)")
+    tr.add_argument("--epochs", type=int, default=None, help="epochs (default 100; with --corpus 12)")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     tr.add_argument("--leave-one-road-out", action="store_true",
                     help="for each road of the dataset, train the four networks on the other roads only and write "

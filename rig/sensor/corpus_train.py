@@ -50,7 +50,7 @@ CORPUS_MODELS = {
     "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
 }
-CORPUS_TRAIN = TrainConfig(epochs=8, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
+CORPUS_TRAIN = TrainConfig(epochs=12, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""
 VAL_FRACTION = 0.1
 
@@ -131,3 +131,29 @@ def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, 
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
     model = mlp_to_onnx(w, spec.inputs, list(VIRTUAL_SENSOR_TARGETS), meta, residual_of=_residual_columns(spec))
     return save_onnx(model, out / f"{spec.name}.onnx")
+
+
+def write_corpus_card(done: TrainedCorpusModel) -> Path:
+    """MODEL_CARD.md beside the model: what it is, what it was trained on, its inputs and domain.
+
+    The metrics on the evaluation sets are added by ``rig evaluate-sensor`` runs (their tables are
+    pasted in by whoever ships a model): a card states only what was measured.
+    """
+    import onnx
+
+    meta = {p.key: p.value for p in onnx.load(str(done.path)).metadata_props}
+    spec = done.spec
+    dom = json.loads(meta["training_domain"])
+    lines = [f"# Virtual sensor `{spec.name}`", "",
+             f"One network, four outputs (zu_dot FL, FR, RL, RR [m/s]); hidden layers {list(spec.hidden)}, ReLU; "
+             f"input: the last {spec.window} cycle(s) at 100 Hz of {', '.join(spec.inputs)}.",
+             *(["The network learns the error of the ECU's quarter-car Kalman filter (`kf_zu_dot_*`); the graph adds "
+                "the filter's latest estimate back."] if spec.residual else []), "",
+             f"Trained on {done.n_scenarios} corpus scenarios ({done.n_train_rows} windows; a tenth of the scenarios "
+             f"held back for validation: RMSE {done.val_rmse_mps:.4f} m/s, epoch {done.best_epoch}); damper policies "
+             f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}; the thesis, tuning and held-out "
+             "roads excluded by construction.",
+             f"Speed domain {dom['speed_mps'][0]:.1f}-{dom['speed_mps'][1]:.1f} m/s (from the wheel speeds).", ""]
+    path = done.path.parent / "MODEL_CARD.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,132 @@
+"""The out-of-domain guard: the virtual sensor is trusted only where it was trained, and while physics agrees.
+
+Why: a network outside its training data returns finite, in-range, smooth numbers that are wrong
+(the thesis network at 60 km/h, trained up to 25 km/h, made comfort 91 % worse than passive, and
+no plausibility check noticed). Each cycle the guard checks
+
+1. **speed**: the car's speed from the wheel speeds within the training speeds (widened by
+   ``speed_margin``), from the model's metadata ``training_domain.speed_mps``, or else the range of
+   its ``training_scenarios`` speeds;
+2. **inputs**: every bus input within its training 0.1-99.9 % quantiles widened by
+   ``quantile_margin`` of their width (``training_domain.input_quantiles``; a model without them
+   skips this check), debounced over ``debounce_cycles``;
+3. **agreement**: the RMS over the last ``window_cycles`` of the difference between the network's
+   estimate and the ECU's quarter-car Kalman filter stays below
+   ``abs_limit_mps + rel_limit * RMS(filter)``: the filter knows no road, so it cannot be fooled by one.
+
+Any of them failing sets Fault.VS_OUT_OF_DOMAIN and the estimate counts as invalid, so the
+supervisor moves to DEGRADED; it comes back with the supervisor's usual hysteresis.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ecu.calibration import EcuCalibration
+from ecu.derived_inputs import WHEEL_SPEEDS, is_derived
+from ecu.quarter_car_filter import QuarterCarFilter
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    speed_margin: float = 0.2
+    """Allowed speed: [min (1 - margin) - 1 m/s, max (1 + margin) + 1 m/s] of the training speeds."""
+    quantile_margin: float = 0.5
+    """An input may exceed its training 0.1-99.9 % range by this fraction of the range's width."""
+    debounce_cycles: int = 5
+    """Consecutive out-of-range cycles before the inputs count as out of domain (one noisy sample is not)."""
+    window_cycles: int = 50
+    """The agreement check's window (0.5 s at 100 Hz)."""
+    abs_limit_mps: float = 0.3
+    rel_limit: float = 3.0
+    """Set so that the thesis network on its own roads and speeds (where it is accurate and the filter is
+    the one that errs) never trips it: measured over the thesis set, 0 of 36 000 cycles."""
+
+
+@dataclass(frozen=True)
+class TrainingDomain:
+    """What a model saw in training (from its ONNX metadata)."""
+
+    speed_mps: tuple[float, float] | None
+    quantiles: dict[str, tuple[float, float]]
+
+    @classmethod
+    def from_metadata(cls, meta: Mapping[str, str]) -> TrainingDomain:
+        dom = json.loads(meta["training_domain"]) if "training_domain" in meta else {}
+        speed = tuple(dom["speed_mps"]) if dom.get("speed_mps") else None
+        if speed is None and "training_scenarios" in meta:
+            v = [float(s["speed_kmh"]) / 3.6 for s in json.loads(meta["training_scenarios"])]
+            speed = (min(v), max(v)) if v else None
+        q = {k: (float(a), float(b)) for k, (a, b) in dom.get("input_quantiles", {}).items()}
+        return cls(speed, q)  # type: ignore[arg-type]
+
+
+class DomainGuard:
+    """Per-cycle domain and agreement checks for one loaded virtual sensor."""
+
+    def __init__(self, domain: TrainingDomain, input_names: tuple[str, ...], cfg: GuardConfig | None = None,
+                 cal: EcuCalibration | None = None) -> None:
+        self.cfg = cfg or GuardConfig()
+        self.cal = cal or EcuCalibration()
+        self.domain = domain
+        c = self.cfg
+        if domain.speed_mps is not None:
+            lo, hi = domain.speed_mps
+            self._speed = (lo * (1 - c.speed_margin) - 1.0, hi * (1 + c.speed_margin) + 1.0)
+        else:
+            self._speed = (-np.inf, np.inf)
+        names = [n for n in input_names if n in domain.quantiles and not is_derived(n)]
+        self._names = tuple(names)
+        lo = np.array([domain.quantiles[n][0] for n in names])
+        hi = np.array([domain.quantiles[n][1] for n in names])
+        w = hi - lo
+        self._lo, self._hi = lo - c.quantile_margin * w, hi + c.quantile_margin * w
+        self._kf = QuarterCarFilter(self.cal)
+        self._diff = np.zeros((c.window_cycles, 4))
+        self._ref = np.zeros((c.window_cycles, 4))
+        self.reset()
+
+    def reset(self) -> None:
+        self._kf.reset()
+        self._k = 0
+        self._filled = 0
+        self._out_run = 0
+        self.reason = ""
+
+    def speed_mps(self, signals: Mapping[str, float | None]) -> float | None:
+        w = [signals.get(n) for n in WHEEL_SPEEDS]
+        return None if any(v is None for v in w) else float(np.mean(w)) * self.cal.wheel_rolling_radius_m  # type: ignore[arg-type]
+
+    def check(self, signals: Mapping[str, float | None], estimate: np.ndarray) -> bool:
+        """True if the estimate may be used this cycle; ``reason`` says why not."""
+        a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
+        if a is None or p is None or q is None:
+            self.reset()
+            return True  # the IMU's own checks handle a lost IMU (FAILSAFE)
+        ref = self._kf.step(float(a), float(p), float(q))
+        self.reason = ""
+        v = self.speed_mps(signals)
+        if v is not None and not self._speed[0] <= v <= self._speed[1]:
+            self.reason = f"speed {v:.1f} m/s outside {self._speed[0]:.1f}..{self._speed[1]:.1f}"
+        if self._names:
+            x = np.array([np.nan if signals.get(n) is None else float(signals[n]) for n in self._names])  # type: ignore[arg-type]
+            out = ~((x >= self._lo) & (x <= self._hi))
+            self._out_run = self._out_run + 1 if out.any() else 0
+            if self._out_run >= self.cfg.debounce_cycles and not self.reason:
+                self.reason = f"input {self._names[int(np.argmax(out))]} outside its training range"
+        if np.all(np.isfinite(estimate)):
+            i = self._k % self.cfg.window_cycles
+            self._diff[i], self._ref[i] = estimate - ref, ref
+            self._k += 1
+            self._filled = min(self._filled + 1, self.cfg.window_cycles)
+            if self._filled == self.cfg.window_cycles and not self.reason:
+                d = np.sqrt(np.mean(self._diff ** 2, axis=0))
+                limit = self.cfg.abs_limit_mps + self.cfg.rel_limit * np.sqrt(np.mean(self._ref ** 2, axis=0))
+                if np.any(d > limit):
+                    j = int(np.argmax(d - limit))
+                    self.reason = f"estimate disagrees with the quarter-car filter (corner {j}: RMS {d[j]:.2f} m/s)"
+        return not self.reason

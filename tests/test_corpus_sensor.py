@@ -1,0 +1,65 @@
+"""A virtual sensor trained on a corpus: the evaluation roads excluded, noise on, provenance and domain in the file."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rig.corpus.build import CorpusOptions, build_corpus
+
+torch = pytest.importorskip("torch")
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("corpus")
+    build_corpus(CorpusOptions(out, 5, seed=3, duration_s=4.0, workers=1))
+    return out
+
+
+def test_evaluation_roads_are_excluded_and_noise_is_per_run(corpus: Path, tmp_path: Path) -> None:
+    from rig.sensor.corpus_data import load_corpus
+
+    fake = tmp_path / "c"
+    shutil.copytree(corpus, fake)
+    manifest = json.loads((fake / "manifest.json").read_text())
+    done = [s for s in manifest["scenarios"] if s.get("file")]
+    done[0]["spec"]["road"] = "cleats"  # a thesis road
+    done[1]["spec"]["road"] = "mixed:seed=206"  # a held-out road
+    (fake / "manifest.json").write_text(json.dumps(manifest))
+    names = ("accel_z", "command_current_fl", "kf_zu_dot_fl")
+    noisy = load_corpus(fake, names)
+    assert sorted(noisy.excluded) == ["cleats", "mixed:seed=206"] and len(noisy.scenarios) == len(done) - 2
+    clean = load_corpus(fake, names, noise=False)
+    diff = noisy.columns["accel_z"] - clean.columns["accel_z"]
+    assert 0.005 < np.std(diff) < 0.03  # the production profile's 0.01 m/s^2 plus a bias per run
+    np.testing.assert_array_equal(noisy.columns["zu_dot_fl"], clean.columns["zu_dot_fl"])  # the truth stays exact
+    assert np.all(np.isfinite(noisy.columns["command_current_fl"]))  # the passive car counts as PE current
+
+
+def test_rig_train_on_a_corpus_writes_a_model_the_ecu_runs(corpus: Path, tmp_path: Path) -> None:
+    from ecu.domain_guard import TrainingDomain
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.provenance import training_set
+
+    out = tmp_path / "m"
+    done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "hybrid",
+                           "--epochs", "1", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "validation RMSE" in done.stdout and (out / "MODEL_CARD.md").is_file()
+    sensor = VirtualSensor.load(out / "hybrid.onnx")
+    assert sensor.window == 10 and "command_current_fl" in sensor.input_names and "kf_zu_dot_rr" in sensor.input_names
+    seen = training_set(out / "hybrid.onnx")
+    assert seen.roads and not seen.covers("cleats") and not seen.covers("mixed:seed=206")
+    dom = TrainingDomain.from_metadata(sensor.metadata)
+    assert dom.speed_mps is not None and 0 < dom.speed_mps[0] < dom.speed_mps[1] and "accel_z" in dom.quantiles
+    listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(out / "hybrid.onnx")],
+                             capture_output=True, text=True, timeout=120)
+    assert listing.returncode == 0 and "command_current_fl" in listing.stdout
+    assert "computed by the ECU" in listing.stdout

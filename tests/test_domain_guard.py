@@ -1,0 +1,72 @@
+"""The out-of-domain guard: a sensor outside its training domain is not trusted, and no false alarm inside it.
+
+The failure it exists for: the thesis network (trained 10-25 km/h) on long undulations at 60 km/h
+made comfort far worse than passive while every estimate looked plausible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from common.stats import rms
+from dbc.contract import load_contract
+from ecu.core import NO_FAULT, EcuCore, EcuState, Fault
+from ecu.domain_guard import DomainGuard, TrainingDomain
+from ecu.virtual_sensor import MODELS_DIR, VirtualSensor
+from plant.roads.registry import make_road, road_length_for
+from plant.scenario import Scenario
+from plant.simulator import Simulator
+from rig.bench.closed_loop import run_closed_loop
+
+THESIS = MODELS_DIR / "thesis-mlp"
+WAVES = "waves:wavelength_m=15,amplitude_m=0.025"
+
+
+def _loop(core: EcuCore, road: str, speed: float, seconds: float = 20.0, states: list | None = None):
+    sim = Simulator(make_road(road, length_m=road_length_for(speed, seconds)),
+                    Scenario(speed_kmh=speed, duration_s=seconds, damper_mode="semi-active"))
+    if states is not None:  # record the ECU's state and faults each cycle
+        inner = core.cycle
+
+        def cycle(signals, faults=NO_FAULT):
+            out = inner(signals, faults)
+            states.append((out.state, out.faults))
+            return out
+
+        core.cycle = cycle  # type: ignore[method-assign]
+    return run_closed_loop(sim, core, load_contract(), round(seconds * 100))
+
+
+def test_the_thesis_network_at_60_kmh_degrades_instead_of_harming_comfort() -> None:
+    pe = rms(_loop(EcuCore(None, "passive"), WAVES, 60.0)["az_cog"])  # FAILSAFE: the passive-equivalent current
+    unguarded = rms(_loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear", guard=False), WAVES, 60.0)["az_cog"])
+    states: list = []
+    guarded = rms(_loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear"), WAVES, 60.0, states=states)["az_cog"])
+    assert unguarded > 1.3 * pe  # the harm the guard exists for
+    assert guarded <= 1.02 * pe
+    assert all(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)  # from the first cycle on
+    assert {s for s, _ in states} == {EcuState.INIT, EcuState.DEGRADED}  # never ACTIVE with the untrusted sensor
+
+
+@pytest.mark.parametrize(("road", "speed"), [("fatigue", 25.0), ("cleats", 20.0)])
+def test_no_false_alarm_for_the_thesis_network_on_its_own_roads_in_the_loop(road: str, speed: float) -> None:
+    states: list = []
+    _loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear"), road, speed, seconds=30.0, states=states)
+    assert not any(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)
+
+
+def test_the_domain_comes_from_the_metadata() -> None:
+    d = TrainingDomain.from_metadata(VirtualSensor.load(THESIS).metadata)
+    assert d.speed_mps == pytest.approx((10 / 3.6, 25 / 3.6)) and d.quantiles == {}
+    meta = {"training_domain": '{"speed_mps": [1.0, 30.0], "input_quantiles": {"accel_z": [-2.0, 2.0]}}'}
+    g = DomainGuard(TrainingDomain.from_metadata(meta), ("accel_z", "roll_rate"))
+    wheels = [f"wheel_speed_{c}" for c in ("fl", "fr", "rl", "rr")]
+    base = {"accel_z": 0.0, "roll_rate": 0.0, "pitch_rate": 0.0, **dict.fromkeys(wheels, 30.0)}
+    assert g.check(base, np.zeros(4))
+    for _ in range(4):  # a short excursion is debounced
+        assert g.check(base | {"accel_z": 9.0}, np.zeros(4))
+    assert not g.check(base | {"accel_z": 9.0}, np.zeros(4)) and "accel_z" in g.reason
+    g.reset()
+    assert not g.check(base | dict.fromkeys(wheels, 200.0), np.zeros(4))
+    assert "speed" in g.reason
