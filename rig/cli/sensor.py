@@ -116,9 +116,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print("rig evaluate-sensor: error: --road and --speed go together (see 'rig evaluate-sensor --help')",
               file=sys.stderr)
         return 2
-    sensor = VirtualSensor.load(args.models)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     if args.set:
         if args.road or args.data:
             print("rig evaluate-sensor: error: --set names its own roads: give --set, --road/--speed or --data "
@@ -126,12 +124,15 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             return 2
         from rig.sensor.set_eval import evaluate_on_set, write_set_report
 
+        out.mkdir(parents=True, exist_ok=True)
         rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
             f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants))
         md = write_set_report(rows, out)
         print(md.read_text())
         print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
         return 0
+    sensor = VirtualSensor.load(args.models)
+    out.mkdir(parents=True, exist_ok=True)
     if args.road:
         rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out, args.road_repeat)
         title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
@@ -264,7 +265,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("evaluate-sensor", help="Table 2.4 for a model folder, or its accuracy on any road",
                         description="Evaluate a virtual-sensor model folder through the ECU's ONNX runtime.")
     ev.add_argument("--out", required=True, help="output folder (sensor_metrics.csv, sensor_metrics.md, plots)")
-    ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped)")
+    ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped); with "
+                    "--set, 'kalman' scores the ECU's quarter-car filter, the physics baseline")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
     ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
     ev.add_argument("--set", choices=("thesis", "tuning", "held-out"), default=None,
