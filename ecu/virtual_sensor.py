@@ -13,6 +13,9 @@ when present, else the default order of :data:`ecu.contract.VIRTUAL_SENSOR_INPUT
 A temporal model declares ``window`` = W in its metadata: its input is the last W
 feature vectors, oldest first ([N, W * n_features]); the sensor keeps that history
 itself and reports the estimate invalid until it is full.
+A recurrent model carries its state across ECU cycles through the graph: a second input
+``state_in`` [1, H] and a second output ``state_out`` [1, H]; the sensor feeds each cycle's
+``state_out`` back as the next cycle's ``state_in`` (zeros after a reset).
 Loading checks all of this and fails with one line naming the file; at run
 time a NaN input or a non-finite output is reported as an invalid estimate,
 never an exception.
@@ -126,6 +129,21 @@ def _merged_session(files: list[Path]):
         return None
 
 
+def _state_size(session, path: Path) -> int:
+    """H if the model is recurrent (inputs features + state_in, outputs zu_dot + state_out), else 0."""
+    ins = {i.name: i for i in session.get_inputs()}
+    if "state_in" not in ins:
+        return 0
+    outs = {o.name for o in session.get_outputs()}
+    if set(ins) != {"features", "state_in"} or not {"zu_dot", "state_out"} <= outs:
+        raise ModelError(f"{path}: a recurrent model needs inputs 'features' and 'state_in' and outputs 'zu_dot' "
+                         f"and 'state_out'; it has inputs {sorted(ins)} and outputs {sorted(outs)}")
+    h = ins["state_in"].shape[-1] if ins["state_in"].shape else None
+    if not isinstance(h, int) or h <= 0:
+        raise ModelError(f"{path}: 'state_in' must have a fixed size [1, H], it has shape {ins['state_in'].shape}")
+    return h
+
+
 class VirtualSensor:
     """Loaded model(s) plus the feature order they expect."""
 
@@ -138,11 +156,28 @@ class VirtualSensor:
         self._buf = np.zeros((1, window * len(input_names)), dtype=np.float32)
         self._hist = np.full((window, len(input_names)), np.nan)
         self.metadata: dict[str, str] = dict(sessions[0].get_modelmeta().custom_metadata_map)
+        self._state: np.ndarray | None = None  # a recurrent model's state, [1, H] float32
         """The (first) model file's ONNX metadata: provenance and training domain for the guard."""
 
     def reset(self) -> None:
         """Forget the history of a temporal model (after a gap in the inputs)."""
         self._hist[:] = np.nan
+        if self._state is not None:
+            self._state[:] = 0.0
+
+    @property
+    def state_size(self) -> int:
+        """H of a recurrent model (0: the model has no state)."""
+        return 0 if self._state is None else int(self._state.shape[1])
+
+    def _run(self) -> np.ndarray:
+        if self._state is not None:
+            out, state = self._sessions[0].run(["zu_dot", "state_out"],
+                                               {"features": self._buf, "state_in": self._state})
+            self._state[:] = state
+            return np.asarray(out, dtype=np.float64).ravel()
+        return np.concatenate([np.asarray(s.run(None, {n: self._buf})[0], dtype=np.float64).ravel()
+                               for s, n in zip(self._sessions, self._in, strict=True)])
 
     @classmethod
     def load(cls, path: str | Path) -> VirtualSensor:
@@ -162,8 +197,11 @@ class VirtualSensor:
             expected_out = 4
         names = _input_names(sessions[0], files[0])
         window = _window(sessions[0], files[0])
+        state_size = _state_size(sessions[0], files[0]) if len(files) == 1 else 0
         for f, s in zip(files, sessions, strict=True):
             ins, outs = s.get_inputs(), s.get_outputs()
+            if state_size:
+                ins, outs = [i for i in ins if i.name == "features"], [o for o in outs if o.name == "zu_dot"]
             if len(ins) != 1:
                 raise ModelError(f"{f}: the model must have one input tensor, it has {len(ins)}")
             width = ins[0].shape[-1] if ins[0].shape else None
@@ -176,6 +214,8 @@ class VirtualSensor:
             if isinstance(out_width, int) and out_width != expected_out:
                 raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
         sensor = cls(sessions, names, path, window)
+        if state_size:
+            sensor._state = np.zeros((1, state_size), dtype=np.float32)
         sensor._probe(files)
         if len(sessions) == 4:
             merged = _merged_session(files)
@@ -187,11 +227,11 @@ class VirtualSensor:
     def _probe(self, files: list[Path]) -> None:
         """Run once on zeros: catches models whose shapes only fail at run time."""
         try:
-            outs = [s.run(None, {n: self._buf})[0] for s, n in zip(self._sessions, self._in, strict=True)]
+            size = int(self._run().size)
+            self.reset()
         except Exception as exc:
             raise ModelError(f"{files[0]}: the model fails on a [1, {self._buf.shape[1]}] input "
                              f"({str(exc).strip().splitlines()[0][:160]})") from None
-        size = sum(int(np.asarray(o).size) for o in outs)
         if size != 4:
             raise ModelError(f"{files[0]}: the model returns {size} values for one sample, expected 4")
 
@@ -213,7 +253,6 @@ class VirtualSensor:
             self._buf[0, :] = self._hist.ravel()
         else:
             self._buf[0, :] = x
-        out = np.concatenate([np.asarray(s.run(None, {n: self._buf})[0], dtype=np.float64).ravel()
-                              for s, n in zip(self._sessions, self._in, strict=True)])
+        out = self._run()
         valid = np.isfinite(out)
         return Estimate(np.where(valid, out, np.nan), valid)

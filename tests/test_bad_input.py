@@ -251,6 +251,8 @@ CASES = [
          id="args-rig-road-without-speed"),
     case("rig", "evaluate-sensor", "--out", "{d}/eval", "--road", "cleats", "--speed", "20", "--duration", "5",
          says=("--duration 5 s is too short", "at least 12 s"), id="args-rig-sensor-duration-5"),
+    case("rig", "evaluate-sensor", "--out", "{d}/eval", "--set", "thesis", "--models", "kalman", "--in-loop",
+         "comfort", says=("--in-loop needs an ONNX model",), id="args-rig-sensor-kalman-in-loop"),
     case("rig", "evaluate-sensor", "--out", "{d}/eval", "--set", "thesis", "--duration", "10",
          says=("--duration 10 s is too short", "at least 12 s"), id="args-rig-sensor-set-duration-10"),
     case("rig", "evaluate-comfort", "--out", "{d}/comfort", "--speed", "-1", says=("--speed", "positive"),

@@ -63,3 +63,23 @@ def test_rig_train_on_a_corpus_writes_a_model_the_ecu_runs(corpus: Path, tmp_pat
                              capture_output=True, text=True, timeout=120)
     assert listing.returncode == 0 and "command_current_fl" in listing.stdout
     assert "computed by the ECU" in listing.stdout
+
+
+def test_a_recurrent_sensor_carries_its_state_through_the_graph(corpus: Path, tmp_path: Path) -> None:
+    from ecu.derived_inputs import KF_INPUTS
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.corpus_data import load_corpus
+    from rig.sensor.recurrent import GRU_INPUTS, GruConfig, gru_reference, train_gru_model
+
+    path, w, _ = train_gru_model(corpus, tmp_path, GruConfig(epochs=1, hidden=8, chunk=50, burn_in=10))
+    cols = load_corpus(corpus, GRU_INPUTS, limit=1).columns
+    x = np.column_stack([cols[n] for n in GRU_INPUTS])[:200]
+    ref = gru_reference(w, x, np.column_stack([cols[n] for n in KF_INPUTS])[:200])
+    sensor = VirtualSensor.load(path)
+    assert sensor.state_size == 8 and sensor.window == 1
+    got = np.array([sensor.estimate(row).zu_dot for row in x])
+    np.testing.assert_allclose(got, ref, atol=1e-5)  # float32 graph against the float64 step
+    sensor.reset()  # back to a zero state: the same run gives the same estimates
+    np.testing.assert_allclose(np.array([sensor.estimate(row).zu_dot for row in x[:20]]), got[:20], atol=1e-7)
+    first = sensor.estimate(x[0]).zu_dot  # without a reset the state carries on: another answer
+    assert not np.allclose(first, got[0], atol=1e-7)

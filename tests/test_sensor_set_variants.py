@@ -30,3 +30,18 @@ def test_the_csv_has_a_variant_column(tmp_path: Path) -> None:
     assert head[0] == "model,set,scenario,corner,rmse,r2,in_sample,variant"
     assert all(line.endswith(",noise") for line in head[1:]) and len(head) == 1 + 48
     assert "thesis set, noise" in (tmp_path / "sensor_metrics.md").read_text()
+
+
+def test_in_loop_rows_score_the_estimates_the_ecu_computed_under_the_law() -> None:
+    from ecu.virtual_sensor import MODELS_DIR
+    from rig.sensor.in_loop import estimates_in_loop, in_loop_on_set, tuned_laws
+
+    laws = tuned_laws("comfort")
+    assert set(laws) >= {"skyhook-linear", "groundhook"}
+    rows = in_loop_on_set(MODELS_DIR / "thesis-mlp", "thesis", {"skyhook-linear": laws["skyhook-linear"]}, 13.0)
+    assert len(rows) == 48 and {r.variant for r in rows} == {"in-loop skyhook-linear"}
+    assert all(r.in_sample for r in rows)  # the thesis network was trained on these roads
+    t, est, truth = estimates_in_loop(MODELS_DIR / "thesis-mlp", "skyhook-linear", laws["skyhook-linear"],
+                                      "cleats", 20.0, 13.0)
+    k = t >= 10.0
+    assert np.isfinite(est[k][:-1]).all() and np.corrcoef(est[k][:-1, 0], truth[k][:-1, 0])[0, 1] > 0.8

@@ -122,11 +122,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             print("rig evaluate-sensor: error: --set names its own roads: give --set, --road/--speed or --data "
                   "(see 'rig evaluate-sensor --help')", file=sys.stderr)
             return 2
-        from rig.sensor.set_eval import evaluate_on_set, write_set_report
+        from rig.sensor.set_eval import KALMAN, evaluate_on_set, write_set_report
 
+        if args.in_loop and args.models == KALMAN:
+            print("rig evaluate-sensor: error: --in-loop needs an ONNX model the ECU can run, not the 'kalman' "
+                  "baseline", file=sys.stderr)
+            return 2
         out.mkdir(parents=True, exist_ok=True)
         rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
             f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants))
+        if args.in_loop:
+            from rig.sensor.in_loop import in_loop_on_set, tuned_laws
+
+            rows += in_loop_on_set(args.models, args.set, tuned_laws(args.in_loop), args.duration,
+                                   progress=lambda s: print(f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True))
         md = write_set_report(rows, out)
         print(md.read_text())
         print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
@@ -276,6 +285,10 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     default=["nominal", "noise", "payload", "tyre"],
                     help="with --set: the car and sensors to drive it with: nominal, noise (production sensor "
                     "errors, plant/sensor_profiles.py), payload (+250 kg), tyre (stiffness -10 %%); default all")
+    ev.add_argument("--in-loop", choices=("comfort", "balanced"), default=None, metavar="MODE",
+                    help="with --set: also drive every scenario under each tuned law of MODE (comfort or balanced; "
+                    "rig/comfort/tuned/) with this sensor in the ECU and score the estimates it computed "
+                    "(variant 'in-loop LAW'); about 1-2 s per drive")
     add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,
