@@ -57,9 +57,19 @@ def _cmd_train_corpus(args: argparse.Namespace) -> int:
             print(f"rig train: epoch {epoch}/{cfg.epochs}, validation RMSE {val_loss ** 0.5:.4f} m/s",
                   file=sys.stderr, flush=True)
 
+    say = lambda s: print(f"rig train: {s}", file=sys.stderr, flush=True)  # noqa: E731
     try:
-        done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, on_epoch=on_epoch,
-                                  progress=lambda s: print(f"rig train: {s}", file=sys.stderr, flush=True))
+        if args.model == "gru":
+            from rig.sensor.recurrent import GruConfig, train_gru_model
+
+            gcfg = replace(GruConfig(), epochs=args.epochs or GruConfig().epochs, seed=args.seed)
+            path, w, n = train_gru_model(args.corpus, args.out, gcfg, noise=not args.no_noise, limit=args.limit,
+                                         on_epoch=on_epoch, progress=say)
+            print(f"wrote {path}: validation RMSE {w.val_rmse_mps:.4f} m/s on held-back corpus scenarios "
+                  f"(epoch {w.best_epoch}, {n} scenarios)")
+            return 0
+        done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
+                                  on_epoch=on_epoch, progress=say)
     finally:
         bar.close()
     card = write_corpus_card(done)
@@ -258,9 +268,12 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--data", help="dataset folder from 'rig dataset' (the thesis network, one per corner)")
     src.add_argument("--corpus", help="corpus folder from 'rig corpus': train the --model family on it, production "
                      "sensor errors on (rig/sensor/corpus_train.py); the evaluation sets' roads are excluded")
-    tr.add_argument("--model", choices=("mlp-c", "tdnn-c", "hybrid"), default="hybrid",
-                    help="with --corpus: mlp-c (one sample), tdnn-c (10-sample window, the ECU's own currents), "
-                    "hybrid (tdnn-c correcting the quarter-car filter); default hybrid")
+    tr.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "gru"), default="hybrid",
+                    help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
+                    "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), hybrid "
+                    "(tdnn-c correcting the quarter-car filter), gru (a recurrent network correcting the filter, its "
+                    "state carried by the ECU); default hybrid")
+    tr.add_argument("--limit", type=int, default=None, help="with --corpus: use only the first N scenarios")
     tr.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
     tr.add_argument("--out", required=True, help="model folder to write")
     tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "

@@ -2,6 +2,7 @@
 
 Families (all one ONNX file, four outputs, normalisation and metadata inside):
 
+* ``tdnn-12``: the time-delay network on the 12 thesis signals only (what the corpus alone buys);
 * ``mlp-c``: the thesis MLP on one sample of the corpus inputs (the baseline);
 * ``tdnn-c``: a time-delay network over the last 10 samples (100 ms) of the 12 thesis signals, the
   longitudinal and lateral accelerations and the ECU's own last commanded currents;
@@ -46,6 +47,7 @@ class CorpusModelSpec:
 
 
 CORPUS_MODELS = {
+    "tdnn-12": CorpusModelSpec("tdnn-12", 10, VIRTUAL_SENSOR_INPUTS),  # the ablation: the corpus, the thesis inputs
     "mlp-c": CorpusModelSpec("mlp-c", 1, CORPUS_INPUTS),
     "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
