@@ -101,7 +101,7 @@ def test_sensor_metrics_on_a_set_mark_the_rows_in_sample(tmp_path: Path) -> None
     write_set_report(rows, tmp_path)
     with (tmp_path / "sensor_metrics.csv").open(newline="") as fh:
         head = next(csv.reader(fh))
-    assert head == ["model", "set", "scenario", "corner", "rmse", "r2", "in_sample", "variant"]
+    assert head == ["model", "set", "scenario", "corner", "rmse", "r2", "in_sample", "variant", "truth_rms"]
     assert all(r.rmse > 0 for r in rows)
 
 

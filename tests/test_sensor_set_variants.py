@@ -19,6 +19,17 @@ def test_variants_drive_another_car_or_other_sensors() -> None:
         assert not np.allclose(by[v], by["nominal"], rtol=1e-6)
     r2 = np.array([r.r2 for r in rows if r.variant == "nominal"])
     assert np.median(r2) > 0.5  # the quarter-car filter is a real estimate (0.75 median on the thesis set)
+    assert all(0.05 < r.truth_rms < 1.0 for r in rows)  # every thesis corner moves (about 0.3 m/s RMS)
+
+
+def test_a_corner_that_hardly_moves_is_named_in_the_summary() -> None:
+    from rig.sensor.set_eval import MOVING_RMS_MPS, SetSensorRow, set_summary
+
+    rows = [SetSensorRow("m", "held-out", "s", c, 0.03, r2, False, "nominal", rms)
+            for c, r2, rms in (("fl", -300.0, 0.002), ("fr", 0.8, 0.3), ("rl", 0.9, 0.3), ("rr", 0.7, 0.3))]
+    line = set_summary(rows)
+    assert "R^2 mean -74.400" in line  # the mean over every corner, as defined
+    assert f"over the 3 corners that move (true RMS >= {MOVING_RMS_MPS} m/s): R^2 mean 0.800, worst 0.700" in line
 
 
 def test_the_csv_has_a_variant_column(tmp_path: Path) -> None:
@@ -27,8 +38,8 @@ def test_the_csv_has_a_variant_column(tmp_path: Path) -> None:
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     head = (tmp_path / "sensor_metrics.csv").read_text().splitlines()
-    assert head[0] == "model,set,scenario,corner,rmse,r2,in_sample,variant"
-    assert all(line.endswith(",noise") for line in head[1:]) and len(head) == 1 + 48
+    assert head[0] == "model,set,scenario,corner,rmse,r2,in_sample,variant,truth_rms"
+    assert all(line.split(",")[-2] == "noise" for line in head[1:]) and len(head) == 1 + 48
     assert "thesis set, noise" in (tmp_path / "sensor_metrics.md").read_text()
 
 

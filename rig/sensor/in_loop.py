@@ -69,7 +69,8 @@ def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, f
             ok = scored(est[keep], label)
             e, y = est[keep][ok], truth[keep][ok]
             rows += [SetSensorRow(str(model), set_name, label, c, rmse(y[:, i], e[:, i]), r2(y[:, i], e[:, i]),
-                                  seen.covers(sc.road), f"in-loop {law}") for i, c in enumerate(CORNERS)]
+                                  seen.covers(sc.road), f"in-loop {law}", float(np.sqrt(np.mean(y[:, i] ** 2))))
+                     for i, c in enumerate(CORNERS)]
             if progress:
                 progress(f"{label} (in the loop, {law})")
     return rows

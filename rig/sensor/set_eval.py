@@ -4,7 +4,8 @@ Why per set: the thesis's random split scores a sensor on samples of the runs it
 (a predictor that only interpolates the training targets in time reaches R^2 0.81 there). On a
 set, each scenario is a fresh passive drive (10 s lead dropped) and every row says whether the
 model was trained on that road (``in_sample``, from the model's metadata: rig/sensor/provenance.py).
-``sensor_metrics.csv`` has the columns model, set, scenario, corner, rmse, r2, in_sample, variant.
+``sensor_metrics.csv`` has the columns model, set, scenario, corner, rmse, r2, in_sample, variant,
+truth_rms.
 
 Variants (``variant``): ``nominal`` (the reference car, exact sensors), ``noise`` (the
 ``production`` sensor-error profile of plant/sensor_profiles.py, each scenario its own biases),
@@ -45,7 +46,13 @@ class SetSensorRow:
     r2: float
     in_sample: bool
     variant: str = "nominal"
+    truth_rms: float = float("nan")
+    """RMS of the true velocity [m/s]: a corner that hardly moves has an R^2 of no meaning (see MOVING_RMS_MPS)."""
 
+
+MOVING_RMS_MPS = 0.02
+"""A corner whose true velocity stays below this RMS [m/s] barely moves (the far side of a one-sided pothole):
+its R^2 divides by almost nothing (-300 for an error of 0.03 m/s), so summaries also give the mean without it."""
 
 VARIANTS = ("nominal", "noise", "payload", "tyre")
 PAYLOAD_KG = 250.0
@@ -120,7 +127,7 @@ def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
             for i, c in enumerate(CORNERS):
                 y = res[f"zu_dot_{c}"][ok]
                 rows.append(SetSensorRow(str(model), set_name, label, c, rmse(y, est[ok, i]), r2(y, est[ok, i]),
-                                         seen.covers(sc.road), variant))
+                                         seen.covers(sc.road), variant, float(np.sqrt(np.mean(y ** 2)))))
             if progress:
                 progress(f"{label} ({variant})")
     return rows
@@ -157,7 +164,11 @@ def write_set_report(rows: list[SetSensorRow], out: Path) -> Path:
 def set_summary(rows: list[SetSensorRow]) -> str:
     """One line: RMSE mean, R^2 mean, median and worst over corners and scenarios, in-sample count."""
     r2s = np.array([r.r2 for r in rows])  # a corner with almost no motion can have an R^2 of -1e5: see the median
+    moving = np.array([not r.truth_rms < MOVING_RMS_MPS for r in rows])
     return (f"Over the set: RMSE mean {np.mean([r.rmse for r in rows]):.4f} m/s; R^2 mean {np.mean(r2s):.3f}, "
-            f"median {np.median(r2s):.3f}, worst {np.min(r2s):.3f}; corners with R^2 > 0: {int(np.sum(r2s > 0))} of "
+            f"median {np.median(r2s):.3f}, worst {np.min(r2s):.3f}; over the {int(moving.sum())} corners that move "
+            f"(true RMS >= {MOVING_RMS_MPS} m/s): R^2 mean {np.mean(r2s[moving]):.3f}, "
+            f"worst {np.min(r2s[moving]):.3f}; "
+            f"corners with R^2 > 0: {int(np.sum(r2s > 0))} of "
             f"{r2s.size}; in-sample scenarios {sum(r.in_sample for r in rows) // len(CORNERS)} of "
             f"{len(rows) // len(CORNERS)}.")
