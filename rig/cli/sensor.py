@@ -8,10 +8,8 @@ from pathlib import Path
 
 from common.cli import positive_float
 from ecu.controllers import controller_names
-from ecu.virtual_sensor import SHIPPED_MODEL
+from ecu.virtual_sensor import SHIPPED_MODEL, THESIS_MODEL
 from plant.roads.cli_args import add_road_repeat_argument
-
-SHIPPED_MODELS = SHIPPED_MODEL
 
 
 def _hidden(text: str) -> tuple[int, ...]:
@@ -47,6 +45,10 @@ def _cmd_train_corpus(args: argparse.Namespace) -> int:
 
     from rig.sensor.corpus_train import CORPUS_TRAIN, train_corpus_model, write_corpus_card
 
+    if args.window is not None and (args.window < 1 or args.model == "gru"):
+        what = "the gru carries its own state" if args.model == "gru" else f"{args.window} is not a positive count"
+        print(f"rig train: error: --window: {what} (see 'rig train --help')", file=sys.stderr)
+        return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
 
@@ -69,7 +71,7 @@ def _cmd_train_corpus(args: argparse.Namespace) -> int:
                   f"(epoch {w.best_epoch}, {n} scenarios)")
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
-                                  on_epoch=on_epoch, progress=say)
+                                  window=args.window, on_epoch=on_epoch, progress=say)
     finally:
         bar.close()
     card = write_corpus_card(done)
@@ -127,6 +129,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     out = Path(args.out)
+    if args.models is None:
+        args.models = str(SHIPPED_MODEL if (args.set or args.road) else THESIS_MODEL)
     if args.set:
         if args.road or args.data:
             print("rig evaluate-sensor: error: --set names its own roads: give --set, --road/--speed or --data "
@@ -235,7 +239,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
                         progress=lambda _n: bar.update(1))
             rows += r
             thesis_random = [S.StudyRow("random split", "thesis-mlp", m.corner, m.val_rmse, m.test_rmse, m.r2, m.mae)
-                             for m in evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), data)]
+                             for m in evaluate_on_dataset(VirtualSensor.load(THESIS_MODEL), data)]
             parts.insert(0, summary(r, thesis_random))
             parts.append(S.markdown([x for x in r if x.table == "random split"], "Random split, per corner"))
             _write_study(out, parts, rows)
@@ -274,6 +278,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     "(tdnn-c correcting the quarter-car filter), gru (a recurrent network correcting the filter, its "
                     "state carried by the ECU); default hybrid")
     tr.add_argument("--limit", type=int, default=None, help="with --corpus: use only the first N scenarios")
+    tr.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
+                    "(default: the family's, 10 for tdnn-12, tdnn-c and hybrid, 1 for mlp-c; not for gru)")
     tr.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
     tr.add_argument("--out", required=True, help="model folder to write")
     tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "
@@ -287,8 +293,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("evaluate-sensor", help="Table 2.4 for a model folder, or its accuracy on any road",
                         description="Evaluate a virtual-sensor model folder through the ECU's ONNX runtime.")
     ev.add_argument("--out", required=True, help="output folder (sensor_metrics.csv, sensor_metrics.md, plots)")
-    ev.add_argument("--models", default=str(SHIPPED_MODELS), help="model file or folder (default: shipped); with "
-                    "--set, 'kalman' scores the ECU's quarter-car filter, the physics baseline")
+    ev.add_argument("--models", default=None, help="model file or folder (default: the ECU's shipped model; for "
+                    f"Table 2.4, without --set or --road, the thesis network {THESIS_MODEL.name}); with --set, "
+                    "'kalman' scores the ECU's quarter-car filter, the physics baseline")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
     ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
     ev.add_argument("--set", choices=("thesis", "tuning", "held-out"), default=None,

@@ -80,8 +80,9 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
     cols = data.columns
     q = {n: [float(np.quantile(cols[n], 0.001)), float(np.quantile(cols[n], 0.999))]
          for n in spec.inputs if n not in COMMAND_INPUTS and n not in KF_INPUTS}
-    speed = cols.get(SPEED_INPUT)
-    return {"speed_mps": [float(np.min(speed)), float(np.max(speed))] if speed is not None else None,
+    speed = cols.get(SPEED_INPUT)  # quantiles, not min/max: a wheel locked or spun up in a few runs reads -100 m/s
+    return {"speed_mps": [float(np.quantile(speed, 0.001)), float(np.quantile(speed, 0.999))] if speed is not None
+            else None,
             "input_quantiles": q, "policies": sorted({s["policy"] for s in data.scenarios}),
             "noise_profile": "production" if data.noise else "none"}
 
@@ -95,24 +96,25 @@ def split_by_scenario(scenario: np.ndarray, seed: int) -> np.ndarray:
 
 
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
-                       noise: bool = True, limit: int | None = None,
+                       noise: bool = True, limit: int | None = None, window: int | None = None,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None) -> TrainedCorpusModel:
-    """Load the corpus, train model ``name``, write ``OUT/<name>.onnx``."""
+    """Load the corpus, train model ``name`` (its history ``window`` [cycles] if given), write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
+    if window is not None:
+        spec = replace(spec, window=window)
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
     data = load_corpus(corpus_dir, names, noise=noise, limit=limit)
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
-    x, ends = windowed(data.columns, spec.inputs, spec.window)
+    x, ends = windowed(data.columns, spec.inputs, spec.window, dtype=np.float32)
     y = np.column_stack([data.columns[t][ends] for t in VIRTUAL_SENSOR_TARGETS])
     res_idx = _residual_columns(spec)
     base = x[:, res_idx] if res_idx is not None else 0.0
     val = split_by_scenario(data.columns["scenario"][ends], cfg.seed)
-    w = train_mlp(x[~val].astype(np.float32), (y - base)[~val], x[val].astype(np.float32), (y - base)[val],
-                  cfg, on_epoch=on_epoch)
+    w = train_mlp(x[~val], (y - base)[~val], x[val], (y - base)[val], cfg, on_epoch=on_epoch)
     pred = predict_weights(w, x[val], res_idx)
     val_rmse = float(np.sqrt(np.mean((pred - y[val]) ** 2)))
     path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse)

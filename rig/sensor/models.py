@@ -38,19 +38,25 @@ class ModelSpec:
 MODELS = {"mlp4": ModelSpec("mlp4"), "tdnn4": ModelSpec("tdnn4", window=10)}
 
 
-def windowed(data: dict[str, np.ndarray], inputs: Sequence[str], window: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rows [x(t-W+1) .. x(t)] flattened (oldest first), and the index of each window's last sample."""
-    x = np.column_stack([data[n] for n in inputs])
-    rows, ends = [], []
-    for sid in np.unique(data["scenario"]):
-        idx = np.flatnonzero(data["scenario"] == sid)
-        if idx.size < window:
-            continue
-        xs = x[idx]
-        blocks = [xs[k:idx.size - window + 1 + k] for k in range(window)]
-        rows.append(np.concatenate(blocks, axis=1))
-        ends.append(idx[window - 1:])
-    return np.concatenate(rows), np.concatenate(ends)
+def windowed(data: dict[str, np.ndarray], inputs: Sequence[str], window: int,
+             dtype: type = np.float64) -> tuple[np.ndarray, np.ndarray]:
+    """Rows [x(t-W+1) .. x(t)] flattened (oldest first), and the index of each window's last sample.
+
+    ``dtype=np.float32`` halves the memory of a large corpus (the network trains in float32 anyway).
+    """
+    x = np.column_stack([data[n] for n in inputs]).astype(dtype, copy=False)
+    per = [np.flatnonzero(data["scenario"] == sid) for sid in np.unique(data["scenario"])]
+    per = [idx for idx in per if idx.size >= window]
+    n_in = x.shape[1]
+    out = np.empty((sum(idx.size - window + 1 for idx in per), window * n_in), dtype=x.dtype)  # filled in place:
+    row = 0  # no list of blocks to concatenate, so a large corpus needs the output's memory only once
+    for idx in per:
+        xs, n = x[idx], idx.size - window + 1
+        for k in range(window):
+            out[row:row + n, k * n_in:(k + 1) * n_in] = xs[k:k + n]
+        row += n
+    ends = np.concatenate([idx[window - 1:] for idx in per]) if per else np.empty(0, dtype=np.int64)
+    return out, ends
 
 
 def _targets(data: dict[str, np.ndarray], ends: np.ndarray) -> np.ndarray:
