@@ -41,6 +41,12 @@ def test_the_csv_has_a_variant_column(tmp_path: Path) -> None:
     assert head[0] == "model,set,scenario,corner,rmse,r2,in_sample,variant,truth_rms"
     assert all(line.split(",")[-2] == "noise" for line in head[1:]) and len(head) == 1 + 48
     assert "thesis set, noise" in (tmp_path / "sensor_metrics.md").read_text()
+    table = subprocess.run([sys.executable, "-m", "rig.sensor.set_tables", str(tmp_path / "sensor_metrics.csv")],
+                           capture_output=True, text=True, timeout=60)
+    assert table.returncode == 0, table.stderr
+    row = table.stdout.splitlines()[2].split(" | ")
+    r2 = [float(line.split(",")[5]) for line in head[1:]]
+    assert row[:3] == ["| kalman", "thesis", "noise"] and float(row[4]) == round(sum(r2) / len(r2), 3)
 
 
 def test_in_loop_rows_score_the_estimates_the_ecu_computed_under_the_law() -> None:
