@@ -3,7 +3,7 @@
     python benchmarks/sensor_speed.py [--skip-training]
 
 Training: the 12-scenario dataset, 100 epochs per corner, on the CPU (2 threads).
-Latency: the four shipped per-corner models through the ECU's own VirtualSensor
+Latency: every model in ecu/models/ through the ECU's own VirtualSensor
 (onnxruntime, one thread), one estimate per cycle as the ECU calls it.
 """
 
@@ -19,12 +19,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from ecu.virtual_sensor import VirtualSensor
-from rig.cli.sensor import SHIPPED_MODELS
+from ecu.virtual_sensor import MODELS_DIR, SHIPPED_MODEL, VirtualSensor
 from rig.sensor.dataset import DatasetSpec, build_dataset, write_dataset
 
 
-def latency(model: Path = SHIPPED_MODELS, n: int = 20000) -> None:
+def latency(model: Path = SHIPPED_MODEL, n: int = 20000) -> None:
     sensor = VirtualSensor.load(model)
     rng = np.random.default_rng(0)
     x = rng.normal(size=(n, len(sensor.input_names)))
@@ -62,10 +61,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-training", action="store_true")
     args = ap.parse_args()
-    latency()
-    for extra in sorted(SHIPPED_MODELS.parent.glob("*/*.onnx")):
-        if extra.parent != SHIPPED_MODELS:
-            latency(extra)
+    for folder in sorted(p for p in MODELS_DIR.iterdir() if p.is_dir()):  # every shipped model
+        files = sorted(folder.glob("*.onnx"))
+        latency(folder if (folder / "fl.onnx").exists() or len(files) != 1 else files[0])
     if not args.skip_training:
         training()
 

@@ -36,8 +36,11 @@ from ecu.errors import ModelError
 
 #: Where the shipped models live, one folder each (``ecu/models/<name>/``).
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-#: The model ``ecu run`` loads by default.
+#: The model ``ecu run`` (and every bench and comfort command) loads by default.
 SHIPPED_MODEL = MODELS_DIR / "thesis-mlp"
+#: The thesis's network per corner (Table 2.3), trained on the thesis roads: the reproduction's model
+#: (Table 2.4, the chapter 4 tables), shipped beside the default.
+THESIS_MODEL = MODELS_DIR / "thesis-mlp"
 
 
 
@@ -182,6 +185,8 @@ class VirtualSensor:
     @classmethod
     def load(cls, path: str | Path) -> VirtualSensor:
         path = Path(path)
+        if path.is_dir() and not list(path.glob(f"*{CORNERS[0]}.onnx")) and len(list(path.glob("*.onnx"))) == 1:
+            path = next(path.glob("*.onnx"))  # a model folder: one four-output network beside its card
         if path.is_dir():
             files = []
             for suffix in CORNERS:

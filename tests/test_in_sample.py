@@ -93,10 +93,10 @@ def test_comfort_rows_of_a_sensor_trained_on_the_road_are_marked_in_sample(loro:
 
 
 def test_sensor_metrics_on_a_set_mark_the_rows_in_sample(tmp_path: Path) -> None:
-    from ecu.virtual_sensor import SHIPPED_MODEL
+    from ecu.virtual_sensor import THESIS_MODEL
     from rig.sensor.set_eval import evaluate_on_set, write_set_report
 
-    rows = evaluate_on_set(SHIPPED_MODEL, "thesis", duration_s=14.0)
+    rows = evaluate_on_set(THESIS_MODEL, "thesis", duration_s=14.0)
     assert len(rows) == 12 * 4 and all(r.in_sample for r in rows)
     write_set_report(rows, tmp_path)
     with (tmp_path / "sensor_metrics.csv").open(newline="") as fh:

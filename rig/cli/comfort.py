@@ -32,7 +32,7 @@ def _progress_bar(total: int, what: str):
 
 def _model_for(args: argparse.Namespace):
     """The sensor each road is driven with, and whether it was trained on that road."""
-    from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
+    from ecu.virtual_sensor import SHIPPED_MODEL, THESIS_MODEL, VirtualSensor
     from rig.sensor.provenance import training_set
 
     if args.leave_one_road_out:
@@ -41,7 +41,7 @@ def _model_for(args: argparse.Namespace):
         def model_for(road: str) -> Path:
             return model_without(args.leave_one_road_out, road)
     else:
-        model = Path(args.model) if args.model else SHIPPED_MODEL
+        model = Path(args.model) if args.model else (THESIS_MODEL if args.set == "thesis" else SHIPPED_MODEL)
         VirtualSensor.load(model)  # a bad model fails before any run
 
         def model_for(road: str) -> Path:
@@ -190,7 +190,8 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--params", help="TOML with the linear skyhook's alpha, d_min, d_max ([controller] table)")
     ev.add_argument("--over-bus", action="store_true",
                     help="run each closed loop through the plant and ECU processes in lock-step over the hub")
-    ev.add_argument("--model", help="virtual sensor model file or folder (default: the shipped thesis network)")
+    ev.add_argument("--model", help="virtual sensor model file or folder (default: the ECU's shipped model; for "
+                    "--set thesis, chapter 4's reproduction, the thesis network ecu/models/thesis-mlp)")
     ev.add_argument("--leave-one-road-out", metavar="DIR",
                     help="--set thesis: drive each road with the sensor trained without it (DIR from 'rig train "
                     "--leave-one-road-out --out DIR'); no run is then in-sample")

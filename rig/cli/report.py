@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rig.cli.sensor import SHIPPED_MODELS
+from ecu.virtual_sensor import SHIPPED_MODEL, THESIS_MODEL
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -28,13 +28,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
         from rig.sensor.evaluate import evaluate_on_dataset, write_report
 
         sensor = out / "sensor"
-        write_report(evaluate_on_dataset(VirtualSensor.load(SHIPPED_MODELS), build_dataset(DatasetSpec())),
-                     Path(sensor), "Table 2.4: shipped virtual sensor, random split", str(SHIPPED_MODELS))
+        write_report(evaluate_on_dataset(VirtualSensor.load(THESIS_MODEL), build_dataset(DatasetSpec())),
+                     Path(sensor), "Table 2.4: the thesis network, random split", str(THESIS_MODEL))
     from rig.cli.comfort import _cmd_evaluate
 
     def evaluate(folder: Path, set_name: str, params) -> None:
+        model = str(THESIS_MODEL) if set_name == "thesis" else None  # chapter 4's reproduction: the thesis network
         _cmd_evaluate(argparse.Namespace(out=str(folder), road=None, speed=None, systems=None, params=params,
-                                         over_bus=False, set=set_name, model=None, leave_one_road_out=None,
+                                         over_bus=False, set=set_name, model=model, leave_one_road_out=None,
                                          tuned=args.tuned if set_name != "thesis" else None, scheduler=None,
                                          workers=2, parser=args.parser))
 
@@ -56,7 +57,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     sections = [("Headline: the held-out set, against passive-equivalent", Path(held_out), "pareto_*.png"),
                 ("The tuning set (the tuned settings are in-sample here, and marked so)", Path(tuning_set),
                  "pareto_*.png"),
-                ("Virtual sensor: model card of the shipped networks", SHIPPED_MODELS),
+                ("Virtual sensor: model card of the ECU's default sensor", SHIPPED_MODEL),
+                *([("Virtual sensor: model card of the thesis network (the reproduction)", THESIS_MODEL)]
+                  if THESIS_MODEL != SHIPPED_MODEL else []),
                 ("Virtual sensor: metrics", Path(sensor)),
                 ("Virtual sensor: ablations, split by scenario, other models", study),
                 ("Ride comfort: the thesis set (chapter 4's reproduction; the sensor was trained on these roads)",
@@ -88,7 +91,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print("proposed: plant and ECU as separate processes over the CAN hub, lock-step, virtual sensor + "
           "linear skyhook")
     outcome = run_bench(BenchOptions(road=road, speed_kmh=speed, duration_s=duration, mode="lockstep",
-                                     controller="skyhook-linear", model=str(SHIPPED_MODELS),
+                                     controller="skyhook-linear", model=str(SHIPPED_MODEL),
                                      log=str(out / "demo.log"), record=str(out / "proposed.parquet")))
     if not outcome.ok:
         raise LaunchError(f"the bench run failed: {outcome.plant_summary}")
