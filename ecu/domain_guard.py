@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.stats import column_rms
 from ecu.calibration import EcuCalibration
 from ecu.derived_inputs import WHEEL_SPEEDS, is_derived
 from ecu.quarter_car_filter import QuarterCarFilter
@@ -124,8 +125,8 @@ class DomainGuard:
             self._k += 1
             self._filled = min(self._filled + 1, self.cfg.window_cycles)
             if self._filled == self.cfg.window_cycles and not self.reason:
-                d = np.sqrt(np.mean(self._diff ** 2, axis=0))
-                limit = self.cfg.abs_limit_mps + self.cfg.rel_limit * np.sqrt(np.mean(self._ref ** 2, axis=0))
+                d = column_rms(self._diff)
+                limit = self.cfg.abs_limit_mps + self.cfg.rel_limit * column_rms(self._ref)
                 if np.any(d > limit):
                     j = int(np.argmax(d - limit))
                     self.reason = f"estimate disagrees with the quarter-car filter (corner {j}: RMS {d[j]:.2f} m/s)"

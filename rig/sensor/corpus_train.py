@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from common.stats import rms
 from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
 from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT
 from rig.sensor.corpus_data import CorpusData, load_corpus
@@ -116,7 +117,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     val = split_by_scenario(data.columns["scenario"][ends], cfg.seed)
     w = train_mlp(x[~val], (y - base)[~val], x[val], (y - base)[val], cfg, on_epoch=on_epoch)
     pred = predict_weights(w, x[val], res_idx)
-    val_rmse = float(np.sqrt(np.mean((pred - y[val]) ** 2)))
+    val_rmse = rms(pred - y[val])
     path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse)
     return TrainedCorpusModel(path, spec, val_rmse, w.best_epoch, int((~val).sum()), len(data.scenarios))
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from common.stats import rms as rms_of
 from dbc.contract import load_contract
 from dbc.vocabulary import CORNERS
 from ecu.core import NO_FAULT, EcuCore
@@ -69,7 +70,7 @@ def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, f
             ok = scored(est[keep], label)
             e, y = est[keep][ok], truth[keep][ok]
             rows += [SetSensorRow(str(model), set_name, label, c, rmse(y[:, i], e[:, i]), r2(y[:, i], e[:, i]),
-                                  seen.covers(sc.road), f"in-loop {law}", float(np.sqrt(np.mean(y[:, i] ** 2))))
+                                  seen.covers(sc.road), f"in-loop {law}", rms_of(y[:, i]))
                      for i, c in enumerate(CORNERS)]
             if progress:
                 progress(f"{label} (in the loop, {law})")

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from common.atomic_io import atomic_path
+from common.stats import rms as rms_of
 from dbc.vocabulary import CORNERS
 from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
@@ -127,7 +128,7 @@ def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
             for i, c in enumerate(CORNERS):
                 y = res[f"zu_dot_{c}"][ok]
                 rows.append(SetSensorRow(str(model), set_name, label, c, rmse(y, est[ok, i]), r2(y, est[ok, i]),
-                                         seen.covers(sc.road), variant, float(np.sqrt(np.mean(y ** 2)))))
+                                         seen.covers(sc.road), variant, rms_of(y)))
             if progress:
                 progress(f"{label} ({variant})")
     return rows
