@@ -19,6 +19,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from ecu.calibration import EcuCalibration
+from ecu.derived_inputs import DerivedInputs, is_derived
+from ecu.domain_guard import DomainGuard, TrainingDomain
 from ecu.virtual_sensor import MODELS_DIR, SHIPPED_MODEL, VirtualSensor
 from rig.sensor.dataset import DatasetSpec, build_dataset, write_dataset
 
@@ -37,6 +40,32 @@ def latency(model: Path = SHIPPED_MODEL, n: int = 20000) -> None:
     us = t * 1e6
     print(f"{model.name}: 4 corners per ECU cycle ({n} cycles): p50 {np.percentile(us, 50):.1f} us, "
           f"p99 {np.percentile(us, 99):.1f} us, max {us.max():.0f} us")
+    if any(is_derived(name) for name in sensor.input_names):
+        with_ecu_side(model, sensor, n)
+
+
+def with_ecu_side(model: Path, sensor: VirtualSensor, n: int) -> None:
+    """The same, plus what the ECU computes for such a model each cycle: the derived inputs (its
+    quarter-car filter) and the out-of-domain guard's check of the inputs and the estimate."""
+    cal = EcuCalibration()
+    derived = DerivedInputs(sensor.input_names, cal)
+    guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names, None, cal)
+    rng = np.random.default_rng(1)
+    bus = [name for name in sensor.input_names if not is_derived(name)]
+    rows = [dict(zip(bus, rng.normal(size=len(bus)) * 0.1, strict=True)) for _ in range(n)]
+    for r in rows:
+        r.update(dict.fromkeys(("wheel_speed_fl", "wheel_speed_fr", "wheel_speed_rl", "wheel_speed_rr"), 40.0))
+    currents = np.full(4, 0.815)
+    t = np.empty(n)
+    for i, signals in enumerate(rows):
+        t0 = time.perf_counter()
+        full = {**signals, **derived.update(signals, currents)}
+        est = sensor.estimate(np.array([full[name] for name in sensor.input_names]))
+        guard.check(full, est.zu_dot)
+        t[i] = time.perf_counter() - t0
+    us = t[500:] * 1e6
+    print(f"{model.name} with the ECU's derived inputs and guard ({n - 500} cycles): p50 "
+          f"{np.percentile(us, 50):.1f} us, p99 {np.percentile(us, 99):.1f} us, max {us.max():.0f} us")
 
 
 def training() -> None:

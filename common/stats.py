@@ -17,8 +17,3 @@ def rms(x: ArrayLike) -> float:
     a = np.asarray(x, dtype=np.float64)
     return float(np.sqrt(np.mean(np.square(a)))) if a.size else math.nan
 
-
-def column_rms(x: ArrayLike) -> np.ndarray:
-    """Root mean square of each column of a 2-D ``x`` (one value per corner, say); NaN for no rows."""
-    a = np.asarray(x, dtype=np.float64)
-    return np.sqrt(np.mean(np.square(a), axis=0)) if a.shape[0] else np.full(a.shape[1:], math.nan)

@@ -26,9 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.stats import column_rms
 from ecu.calibration import EcuCalibration
-from ecu.derived_inputs import WHEEL_SPEEDS, is_derived
+from ecu.derived_inputs import KF_INPUTS, WHEEL_SPEEDS, is_derived
 from ecu.quarter_car_filter import QuarterCarFilter
 
 
@@ -93,6 +92,9 @@ class DomainGuard:
 
     def reset(self) -> None:
         self._kf.reset()
+        self._diff[:] = 0.0
+        self._ref[:] = 0.0
+        self._d2, self._r2 = np.zeros(4), np.zeros(4)
         self._k = 0
         self._filled = 0
         self._out_run = 0
@@ -100,7 +102,7 @@ class DomainGuard:
 
     def speed_mps(self, signals: Mapping[str, float | None]) -> float | None:
         w = [signals.get(n) for n in WHEEL_SPEEDS]
-        return None if any(v is None for v in w) else float(np.mean(w)) * self.cal.wheel_rolling_radius_m  # type: ignore[arg-type]
+        return None if None in w else sum(w) / len(w) * self.cal.wheel_rolling_radius_m  # type: ignore[arg-type]
 
     def check(self, signals: Mapping[str, float | None], estimate: np.ndarray) -> bool:
         """True if the estimate may be used this cycle; ``reason`` says why not."""
@@ -108,7 +110,8 @@ class DomainGuard:
         if a is None or p is None or q is None:
             self.reset()
             return True  # the IMU's own checks handle a lost IMU (FAILSAFE)
-        ref = self._kf.step(float(a), float(p), float(q))
+        kf = [signals.get(n) for n in KF_INPUTS]  # a model that reads the ECU's filter: reuse it, not a twin
+        ref = np.array(kf, dtype=np.float64) if None not in kf else self._kf.step(float(a), float(p), float(q))
         self.reason = ""
         v = self.speed_mps(signals)
         if v is not None and not self._speed[0] <= v <= self._speed[1]:
@@ -120,13 +123,20 @@ class DomainGuard:
             if self._out_run >= self.cfg.debounce_cycles and not self.reason:
                 self.reason = f"input {self._names[int(np.argmax(out))]} outside its training range"
         if np.all(np.isfinite(estimate)):
-            i = self._k % self.cfg.window_cycles
-            self._diff[i], self._ref[i] = estimate - ref, ref
+            n = self.cfg.window_cycles
+            i = self._k % n
+            diff = estimate - ref
+            # running sums of squares over the window: O(1) per cycle; recomputed exactly once per window
+            self._d2 += diff * diff - self._diff[i] * self._diff[i]
+            self._r2 += ref * ref - self._ref[i] * self._ref[i]
+            self._diff[i], self._ref[i] = diff, ref
             self._k += 1
-            self._filled = min(self._filled + 1, self.cfg.window_cycles)
-            if self._filled == self.cfg.window_cycles and not self.reason:
-                d = column_rms(self._diff)
-                limit = self.cfg.abs_limit_mps + self.cfg.rel_limit * column_rms(self._ref)
+            if i == n - 1:
+                self._d2, self._r2 = np.sum(self._diff ** 2, axis=0), np.sum(self._ref ** 2, axis=0)
+            self._filled = min(self._filled + 1, n)
+            if self._filled == n and not self.reason:
+                d = np.sqrt(np.maximum(self._d2, 0.0) / n)  # the RMS of each corner over the window
+                limit = self.cfg.abs_limit_mps + self.cfg.rel_limit * np.sqrt(np.maximum(self._r2, 0.0) / n)
                 if np.any(d > limit):
                     j = int(np.argmax(d - limit))
                     self.reason = f"estimate disagrees with the quarter-car filter (corner {j}: RMS {d[j]:.2f} m/s)"

@@ -74,16 +74,18 @@ class QuarterCarFilter:
         self.cal = cal or EcuCalibration()
         self.qc = qc or QuarterCarCalibration()
         mats = [steady_state_gain(self.qc, i, self.cal.cycle_s) for i in range(4)]
-        self._Ad = np.stack([m[0] for m in mats])  # (4, 4, 4)
-        self._K = np.stack([m[1] for m in mats])   # (4, 4, 2)
-        self._C = np.stack([m[2] for m in mats])   # (4, 2, 4)
+        # One affine update for all four corners: x' = (I - K C) Ad x + K z, block-diagonal (16 states,
+        # 8 measurements), two small products per cycle instead of a predict-correct pair per corner.
+        self._M = scipy.linalg.block_diag(*[(np.eye(4) - K @ C) @ Ad for Ad, K, C in mats])  # (16, 16)
+        self._Kz = scipy.linalg.block_diag(*[K for _, K, _ in mats])  # (16, 8)
+        self._z = np.empty(8)
         self._x = np.asarray(self.cal.corner_x_m, dtype=np.float64)
         self._y = np.asarray(self.cal.corner_y_m, dtype=np.float64)
         self.reset()
 
     def reset(self) -> None:
         """Back to rest (the IMU was lost: the states no longer describe the car)."""
-        self._state = np.zeros((4, 4))
+        self._state = np.zeros(16)  # four corners' states, one after the other
         self._heave = HeaveState()
         self._prev: tuple[float, float] | None = None
 
@@ -98,11 +100,9 @@ class QuarterCarFilter:
         self._heave = update_heave(self._heave, accel_z_mps2, self.cal)
         acc = accel_z_mps2 + self._y * p_dot - self._x * q_dot
         vel = self._heave.velocity_mps + self._y * roll_rate_rps - self._x * pitch_rate_rps
-        z = np.stack([acc, vel], axis=1)  # (4, 2)
-        xp = np.einsum("cij,cj->ci", self._Ad, self._state)
-        innov = z - np.einsum("cij,cj->ci", self._C, xp)
-        self._state = xp + np.einsum("cij,cj->ci", self._K, innov)
-        return self._state[:, 3].copy()
+        self._z[0::2], self._z[1::2] = acc, vel  # per corner: accel, velocity
+        self._state = self._M @ self._state + self._Kz @ self._z
+        return self._state[3::4].copy()
 
     def run(self, accel_z: np.ndarray, roll_rate: np.ndarray, pitch_rate: np.ndarray) -> np.ndarray:
         """The estimates (n, 4) over one time-ordered run, from rest: what the ECU would compute cycle by cycle."""
