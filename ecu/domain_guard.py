@@ -21,6 +21,7 @@ supervisor moves to DEGRADED; it comes back with the supervisor's usual hysteres
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -81,20 +82,23 @@ class DomainGuard:
             self._speed = (-np.inf, np.inf)
         names = [n for n in input_names if n in domain.quantiles and not is_derived(n)]
         self._names = tuple(names)
-        lo = np.array([domain.quantiles[n][0] for n in names])
-        hi = np.array([domain.quantiles[n][1] for n in names])
-        w = hi - lo
-        self._lo, self._hi = lo - c.quantile_margin * w, hi + c.quantile_margin * w
+        bounds = []
+        for n in names:
+            lo, hi = domain.quantiles[n]
+            bounds.append((n, lo - c.quantile_margin * (hi - lo), hi + c.quantile_margin * (hi - lo)))
+        self._bounds = tuple(bounds)
         self._kf = QuarterCarFilter(self.cal)
-        self._diff = np.zeros((c.window_cycles, 4))
-        self._ref = np.zeros((c.window_cycles, 4))
         self.reset()
 
     def reset(self) -> None:
+        # Plain floats, not numpy: four corners and a few comparisons a cycle cost less as Python than as
+        # array calls (the check runs every 10 ms cycle beside the network).
         self._kf.reset()
-        self._diff[:] = 0.0
-        self._ref[:] = 0.0
-        self._d2, self._r2 = np.zeros(4), np.zeros(4)
+        n = self.cfg.window_cycles
+        self._diff = [(0.0, 0.0, 0.0, 0.0)] * n
+        self._ref = [(0.0, 0.0, 0.0, 0.0)] * n
+        self._d2 = [0.0] * 4
+        self._r2 = [0.0] * 4
         self._k = 0
         self._filled = 0
         self._out_run = 0
@@ -111,33 +115,39 @@ class DomainGuard:
             self.reset()
             return True  # the IMU's own checks handle a lost IMU (FAILSAFE)
         kf = [signals.get(n) for n in KF_INPUTS]  # a model that reads the ECU's filter: reuse it, not a twin
-        ref = np.array(kf, dtype=np.float64) if None not in kf else self._kf.step(float(a), float(p), float(q))
+        ref = tuple(float(v) for v in kf) if None not in kf else tuple(
+            self._kf.step(float(a), float(p), float(q)).tolist())
         self.reason = ""
         v = self.speed_mps(signals)
         if v is not None and not self._speed[0] <= v <= self._speed[1]:
             self.reason = f"speed {v:.1f} m/s outside {self._speed[0]:.1f}..{self._speed[1]:.1f}"
-        if self._names:
-            x = np.array([np.nan if signals.get(n) is None else float(signals[n]) for n in self._names])  # type: ignore[arg-type]
-            out = ~((x >= self._lo) & (x <= self._hi))
-            self._out_run = self._out_run + 1 if out.any() else 0
+        if self._bounds:
+            outside = next((n for n, lo, hi in self._bounds
+                            if (x := signals.get(n)) is None or not lo <= x <= hi), None)
+            self._out_run = self._out_run + 1 if outside is not None else 0
             if self._out_run >= self.cfg.debounce_cycles and not self.reason:
-                self.reason = f"input {self._names[int(np.argmax(out))]} outside its training range"
-        if np.all(np.isfinite(estimate)):
+                self.reason = f"input {outside} outside its training range"
+        est = estimate.tolist()
+        if all(math.isfinite(e) for e in est):
             n = self.cfg.window_cycles
             i = self._k % n
-            diff = estimate - ref
+            diff = tuple(e - r for e, r in zip(est, ref, strict=True))
             # running sums of squares over the window: O(1) per cycle; recomputed exactly once per window
-            self._d2 += diff * diff - self._diff[i] * self._diff[i]
-            self._r2 += ref * ref - self._ref[i] * self._ref[i]
+            old_d, old_r = self._diff[i], self._ref[i]
+            for c in range(4):
+                self._d2[c] += diff[c] * diff[c] - old_d[c] * old_d[c]
+                self._r2[c] += ref[c] * ref[c] - old_r[c] * old_r[c]
             self._diff[i], self._ref[i] = diff, ref
             self._k += 1
             if i == n - 1:
-                self._d2, self._r2 = np.sum(self._diff ** 2, axis=0), np.sum(self._ref ** 2, axis=0)
+                self._d2 = [sum(d[c] * d[c] for d in self._diff) for c in range(4)]
+                self._r2 = [sum(r[c] * r[c] for r in self._ref) for c in range(4)]
             self._filled = min(self._filled + 1, n)
             if self._filled == n and not self.reason:
-                d = np.sqrt(np.maximum(self._d2, 0.0) / n)  # the RMS of each corner over the window
-                limit = self.cfg.abs_limit_mps + self.cfg.rel_limit * np.sqrt(np.maximum(self._r2, 0.0) / n)
-                if np.any(d > limit):
-                    j = int(np.argmax(d - limit))
-                    self.reason = f"estimate disagrees with the quarter-car filter (corner {j}: RMS {d[j]:.2f} m/s)"
+                lim = self.cfg.abs_limit_mps
+                for c in range(4):  # the RMS of each corner over the window against its limit
+                    d = math.sqrt(max(self._d2[c], 0.0) / n)
+                    if d > lim + self.cfg.rel_limit * math.sqrt(max(self._r2[c], 0.0) / n):
+                        self.reason = f"estimate disagrees with the quarter-car filter (corner {c}: RMS {d:.2f} m/s)"
+                        break
         return not self.reason
