@@ -91,7 +91,8 @@ def _main(argv: Sequence[str] | None) -> int:
                          "On the hub a lost bus is reported and rejoined. Runs until SIGINT/SIGTERM (exit 0).")
     run.add_argument("--model", default=str(SHIPPED_MODEL),
                      help="ONNX virtual sensor: a file with 4 outputs or a folder of 4 per-corner files (default: "
-                     "the shipped thesis network, ecu/models/thesis-mlp); 'none' runs without a sensor (laws that "
+                     "the corpus-trained ecu/models/hybrid; the thesis network is ecu/models/thesis-mlp); "
+                     "'none' runs without a sensor (laws that "
                      "need it then stay in FAILSAFE)")
     run.add_argument("--controller", default="passive", choices=controller_names(), help="control law")
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")

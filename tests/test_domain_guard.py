@@ -1,7 +1,8 @@
 """The out-of-domain guard: a sensor outside its training domain is not trusted, and no false alarm inside it.
 
 The failure it exists for: the thesis network (trained 10-25 km/h) on long undulations at 60 km/h
-made comfort far worse than passive while every estimate looked plausible.
+made comfort far worse than passive while every estimate looked plausible. The shipped sensor must
+raise no flag on any scenario of the thesis and held-out sets (the false alarm costs comfort too).
 """
 
 from __future__ import annotations
@@ -13,11 +14,12 @@ from common.stats import rms
 from dbc.contract import load_contract
 from ecu.core import NO_FAULT, EcuCore, EcuState, Fault
 from ecu.domain_guard import DomainGuard, TrainingDomain
-from ecu.virtual_sensor import MODELS_DIR, VirtualSensor
+from ecu.virtual_sensor import MODELS_DIR, SHIPPED_MODEL, VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
 from rig.bench.closed_loop import run_closed_loop
+from rig.comfort.sets import scenarios as _set_scenarios
 
 THESIS = MODELS_DIR / "thesis-mlp"
 WAVES = "waves:wavelength_m=15,amplitude_m=0.025"
@@ -70,3 +72,16 @@ def test_the_domain_comes_from_the_metadata() -> None:
     g.reset()
     assert not g.check(base | dict.fromkeys(wheels, 200.0), np.zeros(4))
     assert "speed" in g.reason
+
+
+@pytest.mark.parametrize("sc", [sc for s in ("thesis", "held-out") for sc in _set_scenarios(s)],
+                         ids=lambda sc: f"{sc.scenario_set}-{sc.road.split(':')[0]}-{sc.speed_kmh:g}")
+def test_no_false_alarm_for_the_shipped_sensor_on_any_thesis_or_held_out_scenario(sc) -> None:
+    from rig.comfort.tuned import load_tuned
+
+    tuned = load_tuned()
+    law = tuned.proposed_law("comfort")
+    states: list = []
+    _loop(EcuCore(VirtualSensor.load(SHIPPED_MODEL), law, tuned.params(law, "comfort")), sc.road, sc.speed_kmh,
+          seconds=15.0, states=states)
+    assert len(states) == 1499 and not any(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)

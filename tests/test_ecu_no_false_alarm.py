@@ -1,4 +1,8 @@
-"""The supervision never trips on a healthy car: all twelve thesis scenarios, every cycle ACTIVE, no fault bit."""
+"""The supervision never trips on a healthy car: all twelve thesis scenarios, every cycle ACTIVE, no fault bit.
+
+The shipped sensor is temporal: its first cycles, while its input history fills, are INIT with the
+sensor output not yet valid (and only those).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ import collections
 import pytest
 
 from dbc.contract import load_contract
-from ecu.core import EcuCore
+from ecu.core import EcuCore, Fault
 from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
@@ -22,7 +26,8 @@ def test_fault_free_run_stays_active_without_fault_flags(entry) -> None:
     duration = LEAD_S + WINDOW_S
     sim = Simulator(make_road(entry.road, length_m=road_length_for(entry.speed_kmh, duration)),
                     Scenario(speed_kmh=entry.speed_kmh, duration_s=duration, damper_mode="semi-active"))
-    core = EcuCore(VirtualSensor.load(SHIPPED_MODEL), "skyhook-linear")
+    sensor = VirtualSensor.load(SHIPPED_MODEL)
+    core = EcuCore(sensor, "skyhook-linear")
     seen: collections.Counter = collections.Counter()
     cycle = core.cycle
 
@@ -33,4 +38,6 @@ def test_fault_free_run_stays_active_without_fault_flags(entry) -> None:
 
     core.cycle = recording_cycle  # type: ignore[method-assign]
     run_closed_loop(sim, core, load_contract(), round(duration * 100))
-    assert dict(seen) == {("ACTIVE", 0): round(duration * 100) - 1}
+    warm_up = sensor.window - 1
+    expected = {("INIT", int(Fault.VS_INVALID)): warm_up} if warm_up else {}
+    assert dict(seen) == expected | {("ACTIVE", 0): round(duration * 100) - 1 - warm_up}

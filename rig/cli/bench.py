@@ -104,7 +104,8 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
         p.add_argument("--duration", type=float, default=30.0, help="simulated time [s] (default 30)")
         p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode")
     p.add_argument("--controller", default="passive", choices=controller_names(), help="ECU control law")
-    p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder)")
+    p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder; default: the ECU's, "
+                   "ecu/models/hybrid)")
     p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
     p.add_argument("--rate", type=float, default=default_contract().cycle_rate_hz,
                    help="cycle rate [Hz] (default: the DBC's cycle rate, %(default)g)")

@@ -21,10 +21,14 @@ from rig.sensor.set_eval import MOVING_RMS_MPS
 
 def _rows(paths: Sequence[Path]) -> dict[tuple[str, str, str], list[dict[str, str]]]:
     groups: dict[tuple[str, str, str], list[dict[str, str]]] = {}
+    seen: set[tuple[str, ...]] = set()
     for p in paths:
         with Path(p).open(newline="") as fh:
             for r in csv.DictReader(fh):
                 key = (Path(r["model"]).stem if r["model"] != "kalman" else "kalman", r["set"], r["variant"])
+                if (*key, r["scenario"], r["corner"]) in seen:  # the same row in two files counts once
+                    continue
+                seen.add((*key, r["scenario"], r["corner"]))
                 groups.setdefault(key, []).append(r)
     return groups
 
@@ -49,7 +53,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"set_tables: error: give sensor_metrics.csv files{f' ({missing[0]}: not found)' if missing else ''}",
               file=sys.stderr)
         return 2
-    print(summary_table(paths))
+    try:
+        print(summary_table(paths))
+    except BrokenPipeError:  # piped into head: the reader has what it wanted
+        sys.stderr.close()
     return 0
 
 

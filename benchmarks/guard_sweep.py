@@ -1,0 +1,83 @@
+"""Is any shipped sensor, guard on, worse than the passive-equivalent damper anywhere from 5 to 100 km/h?
+
+    python benchmarks/guard_sweep.py [--speeds 5,30,60,100] [--window 10] [--workers 2]
+
+Every road of the thesis and held-out sets at every speed of ``--speeds``; per road and speed the
+passive-equivalent car (0.815 A, no ECU) and, for each model in ``ecu/models/``, the comfort mode's
+tuned law with that sensor and the ECU's out-of-domain guard on. Prints each model's worst
+a_w ratio to passive-equivalent, how many cases are above 1.000 and 1.01, and the worst of them with
+the passive-equivalent a_w (a ratio of two imperceptible numbers, below about 0.02 m/s^2, says
+little). A measurement, not a timed test: it takes about 5 minutes on two cores (dask.distributed,
+bound to 127.0.0.1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from ecu.virtual_sensor import MODELS_DIR
+
+LISTED = 8
+"""The worst cases listed per model (the rest are counted)."""
+
+
+def shipped_models() -> list[Path]:
+    """Every model of ``ecu/models/``: a per-corner folder or the folder's single ONNX file."""
+    out = []
+    for d in sorted(p for p in MODELS_DIR.iterdir() if p.is_dir()):
+        files = sorted(d.glob("*.onnx"))
+        out.append(d if (d / "fl.onnx").exists() or len(files) != 1 else files[0])
+    return out
+
+
+def one_road(road: str, speed: float, models: list[str],
+             duration_s: float) -> list[tuple[str, str, float, float, float]]:
+    """(model, road, speed, a_w / a_w of passive-equivalent, that a_w [m/s^2]) for every model on one road."""
+    from rig.comfort.evaluate import score
+    from rig.comfort.runs import System, passive_equivalent, simulate
+    from rig.comfort.tuned import load_tuned
+
+    tuned = load_tuned()
+    law = tuned.proposed_law("comfort")
+    pe = score(simulate(passive_equivalent(), road, speed, duration_s=duration_s), road, speed, "pe", None).a_w
+    rows = []
+    for m in models:
+        res = simulate(System(law, law, params=tuned.params(law, "comfort")), road, speed, m, duration_s=duration_s)
+        rows.append((Path(m).name, road, speed, score(res, road, speed, law, None).a_w / pe, pe))
+    return rows
+
+
+def main() -> int:
+    from rig.comfort.runs import LEAD_S
+    from rig.comfort.sets import scenarios
+    from rig.dist.cluster import dask_client
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--speeds", default="5,30,60,100", help="km/h, comma-separated (default 5,30,60,100)")
+    ap.add_argument("--window", type=float, default=10.0, help="scored seconds after the 10 s lead (default 10)")
+    ap.add_argument("--workers", type=int, default=2, help="dask worker processes (default 2)")
+    args = ap.parse_args()
+    speeds = [float(v) for v in args.speeds.split(",")]
+    roads = list(dict.fromkeys(sc.road for s in ("thesis", "held-out") for sc in scenarios(s)))
+    models = [str(m) for m in shipped_models()]
+    print(f"{len(roads)} roads x {len(speeds)} speeds, models: {', '.join(Path(m).name for m in models)}", flush=True)
+    with dask_client(workers=args.workers) as client:
+        futs = [client.submit(one_road, r, v, models, LEAD_S + args.window, pure=False) for r in roads for v in speeds]
+        rows = [row for f in futs for row in f.result()]
+    for name in dict.fromkeys(r[0] for r in rows):
+        mine = [r for r in rows if r[0] == name]
+        worst = max(mine, key=lambda r: r[3])
+        over = [r for r in mine if r[3] > 1.0]
+        print(f"{name}: worst a_w / passive-equivalent {worst[3]:.3f} ({worst[1]} at {worst[2]:g} km/h); "
+              f"{len(over)} of {len(mine)} cases above 1.000, {sum(r[3] > 1.01 for r in mine)} above 1.01")
+        for r in sorted(over, key=lambda r: -r[3])[:LISTED]:
+            print(f"    {r[3]:.3f}  {r[1]} at {r[2]:g} km/h (passive-equivalent a_w {r[4]:.4f} m/s^2)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
