@@ -42,10 +42,13 @@ class QuarterCarCalibration:
     velocity_std_mps: float = 0.05
 
 
-def corner_matrices(cal: QuarterCarCalibration, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Continuous A, road-velocity input G and measurement C ([accel, body velocity]) of corner ``i``."""
-    ms, mu, k = cal.sprung_kg[i], cal.unsprung_kg[i], cal.spring_npm[i]
-    c, kt = cal.damping_nspm[i], cal.tyre_npm[i]
+def quarter_car_matrices(ms: float, mu: float, k: float, c: float,
+                         kt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous A, road-velocity input G and measurement C ([accel, body velocity]) of a quarter car.
+
+    States [zs - zu, zs_dot, zu - zr, zu_dot]; masses [kg], spring, tyre [N/m], damping [N s/m].
+    The one definition: the ECU's filter and the offline baseline (rig/sensor/kalman.py) use it.
+    """
     A = np.array([[0.0, -1.0, 0.0, 1.0],
                   [k / ms, -c / ms, 0.0, c / ms],
                   [0.0, 0.0, 0.0, 1.0],
@@ -53,6 +56,12 @@ def corner_matrices(cal: QuarterCarCalibration, i: int) -> tuple[np.ndarray, np.
     G = np.array([[0.0], [0.0], [-1.0], [0.0]])
     C = np.array([A[1], [0.0, 1.0, 0.0, 0.0]])
     return A, G, C
+
+
+def corner_matrices(cal: QuarterCarCalibration, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`quarter_car_matrices` of corner ``i`` of the calibration."""
+    return quarter_car_matrices(cal.sprung_kg[i], cal.unsprung_kg[i], cal.spring_npm[i], cal.damping_nspm[i],
+                                cal.tyre_npm[i])
 
 
 def steady_state_gain(cal: QuarterCarCalibration, i: int, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

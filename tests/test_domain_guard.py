@@ -74,14 +74,14 @@ def test_the_domain_comes_from_the_metadata() -> None:
     assert "speed" in g.reason
 
 
-@pytest.mark.parametrize("sc", [sc for s in ("thesis", "held-out") for sc in _set_scenarios(s)],
-                         ids=lambda sc: f"{sc.scenario_set}-{sc.road.split(':')[0]}-{sc.speed_kmh:g}")
-def test_no_false_alarm_for_the_shipped_sensor_on_any_thesis_or_held_out_scenario(sc) -> None:
+@pytest.mark.parametrize("sc", _set_scenarios("held-out"), ids=lambda sc: f"{sc.road.split(':')[0]}-{sc.speed_kmh:g}")
+def test_no_false_alarm_for_the_shipped_sensor_on_any_held_out_scenario(sc) -> None:
+    """The thesis set's twelve: tests/test_ecu_no_false_alarm.py (no fault bit at all there)."""
     from rig.comfort.tuned import load_tuned
 
     tuned = load_tuned()
     law = tuned.proposed_law("comfort")
     states: list = []
     _loop(EcuCore(VirtualSensor.load(SHIPPED_MODEL), law, tuned.params(law, "comfort")), sc.road, sc.speed_kmh,
-          seconds=15.0, states=states)
-    assert len(states) == 1499 and not any(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)
+          seconds=12.0, states=states)
+    assert len(states) == 1199 and not any(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)

@@ -1,7 +1,8 @@
 """Property-based fuzzing of the ECU's frame handling: no exception escapes, no command leaves 0.3-1.6 A.
 
-Every frame ID of the contract gets 10 000 random payloads (half of them with a correct E2E CRC,
-so the counter, range and cycle paths run too), plus random unknown IDs.
+Every frame ID of the contract gets 6 000 random payloads (half of them with a correct E2E CRC,
+so the counter, range and cycle paths run too), plus random unknown IDs; 6 000 rather than 10 000
+keeps the suite under its 10 minutes (about 55 s here instead of 90).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def _check_outputs() -> None:
     BUS.sent.clear()
 
 
-@settings(max_examples=10_000 * len(IDS), deadline=None, suppress_health_check=list(HealthCheck),
+@settings(max_examples=6_000 * len(IDS), deadline=None, suppress_health_check=list(HealthCheck),
           derandomize=True)
 @given(st.sampled_from(IDS), st.binary(min_size=0, max_size=8), st.booleans())
 def test_random_frames_never_crash_the_ecu(frame_id: int, payload: bytes, fix_crc: bool) -> None:

@@ -53,7 +53,7 @@ CORPUS_MODELS = {
     "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
 }
-CORPUS_TRAIN = TrainConfig(epochs=12, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
+CORPUS_TRAIN = TrainConfig(epochs=16, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""
 VAL_FRACTION = 0.1
 

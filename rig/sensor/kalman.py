@@ -53,14 +53,10 @@ class QuarterCar:
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Continuous A, noise input G (road velocity) and measurement C for [accel, velocity]."""
-        ms, mu, k, c, kt = self.sprung_kg, self.unsprung_kg, self.spring_npm, self.damping_nspm, self.tyre_npm
-        A = np.array([[0.0, -1.0, 0.0, 1.0],
-                      [k / ms, -c / ms, 0.0, c / ms],
-                      [0.0, 0.0, 0.0, 1.0],
-                      [-k / mu, c / mu, -kt / mu, -c / mu]])
-        G = np.array([[0.0], [0.0], [-1.0], [0.0]])
-        C = np.array([A[1], [0.0, 1.0, 0.0, 0.0]])
-        return A, G, C
+        from ecu.quarter_car_filter import quarter_car_matrices
+
+        return quarter_car_matrices(self.sprung_kg, self.unsprung_kg, self.spring_npm, self.damping_nspm,
+                                    self.tyre_npm)
 
 
 def steady_state_filter(qc: QuarterCar, road_noise: float, meas_std: tuple[float, float] = (0.3, 0.05)):

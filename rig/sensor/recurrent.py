@@ -36,6 +36,9 @@ GRU_INPUTS = (*CORPUS_INPUTS, *KF_INPUTS)
 
 @dataclass(frozen=True)
 class GruConfig:
+    """Training of the recurrent sensor: ``chunk`` cycles per sequence, the first ``burn_in`` of them
+    only warm the state (not scored), so the network learns from a state it built itself."""
+
     hidden: int = 64
     chunk: int = 200
     burn_in: int = 50

@@ -16,6 +16,7 @@ import numpy as np
 
 from dbc.codec import Validity
 from ecu.status_flags import EcuState
+from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 from plant.sim_result import read_parquet
 from rig.bench.decode import read_log
 from rig.bench.launcher import Bench
@@ -78,11 +79,12 @@ def test_kill_9_ecu_plant_fails_safe_within_3_cycles_and_a_restarted_ecu_takes_o
     # record row i is the step integrated with what was applied after publishing step i - 1
     entered = next(i for i in range(last_before + 1, len(flag)) if flag[i] == 1)
     assert entered - (last_before + 1) <= 3, (last_before, entered)
-    assert flag[first_after + 2] == 0 and flag[-1] == 0  # the new ECU has control again
+    warm_up = VirtualSensor.load(SHIPPED_MODEL).window - 1  # INIT (fail-safe) while its input history fills
+    assert flag[first_after + warm_up + 2] == 0 and flag[-1] == 0  # the new ECU has control again
     assert rec["failsafe_events"][-1] == 1
     after_restart_states = [state for st, state in statuses if st >= first_after]
     assert after_restart_states and after_restart_states[-1] == EcuState.ACTIVE
-    assert EcuState.ACTIVE in after_restart_states[:20]  # INIT -> ACTIVE as soon as its inputs are valid
+    assert EcuState.ACTIVE in after_restart_states[:20 + warm_up]  # INIT -> ACTIVE once its inputs are valid
 
 
 def test_sigterm_to_each_node_exits_0_and_leaves_complete_files(tmp_path: Path) -> None:
