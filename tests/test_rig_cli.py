@@ -43,7 +43,8 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
     assert set(table["validity"]) == {"OK"}
     assert {"PLANT_IMU_ACCEL", "ECU_DAMPER_CMD", "RIG_STEP_SYNC"} <= set(table["message"])
     text = rig("decode", "run.log", cwd=tmp_path).stdout.splitlines()
-    assert any("ECU_DAMPER_CMD" in ln and "step_echo=" in ln for ln in text)
+    assert any("ECU_DAMPER_CMD" in ln and "step_echo: " in ln and " A," in ln for ln in text)  # units, as cantools
+    assert any("ECU_STATUS" in ln and "state: ACTIVE" in ln for ln in text)  # the DBC's value table
     # other tools read both files: cantools decodes the candump log with the DBC
     dbc = Path(__file__).resolve().parent.parent / "dbc" / "suspension.dbc"
     with (tmp_path / "run.log").open() as fh:
@@ -53,13 +54,15 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
     assert "PLANT_WHEEL_SPEEDS_R(" in ct.stdout and "current_fl:" in ct.stdout
 
 
-def test_rig_run_reports_a_part_refusing_its_input_as_bad_input(tmp_path: Path) -> None:
+def test_rig_run_refuses_a_bad_model_or_road_before_starting_anything(tmp_path: Path) -> None:
     (tmp_path / "broken.onnx").write_bytes(b"not a model")
-    proc = rig("run", "--road", "parallel", "--speed", "20", "--duration", "3", "--controller", "skyhook-2state",
-               "--model", "broken.onnx", cwd=tmp_path)
-    assert proc.returncode == 2
-    assert "ecu exited with code 2" in proc.stderr and "broken.onnx" in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+    for bad, says in ((["--road", "parallel", "--model", "broken.onnx"], "broken.onnx"),
+                      (["--road", "cleets"], "did you mean cleats?")):
+        proc = rig("run", *bad, "--speed", "20", "--duration", "3", "--controller", "skyhook-2state",
+                   "--log", "run.log", cwd=tmp_path)
+        assert proc.returncode == 2 and says in proc.stderr, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+        assert not (tmp_path / "run.log").exists()  # no logger (nor hub, ECU, plant) was started
 
 
 def test_rig_up_stops_everything_on_sigterm(tmp_path: Path) -> None:

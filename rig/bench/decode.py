@@ -75,11 +75,22 @@ def write_parquet(frames: Iterator[LogFrame], path: str | Path) -> int:
     return n
 
 
-def format_frame(f: LogFrame) -> str:
+def format_value(contract: Contract, message: str, signal: str, value: float) -> str:
+    """One signal as cantools prints it: the value table's name where the DBC has one, else the number
+    and its unit (``state: ACTIVE``, ``current_fl: 0.815 A``)."""
+    sig = contract.by_name(message).db_message.get_signal_by_name(signal)
+    if sig.choices and float(value).is_integer() and int(value) in sig.choices:
+        return f"{signal}: {sig.choices[int(value)]}"
+    return f"{signal}: {value:.6g}{f' {sig.unit}' if sig.unit else ''}"
+
+
+def format_frame(f: LogFrame, contract: Contract | None = None) -> str:
+    """``(time) ID NAME signal: value unit, ...`` with INVALID and the reasons for a rejected frame."""
     d = f.decoded
     head = f"({f.timestamp:.6f}) {d.frame_id:03X} {d.name or '?'}"
     if not d.ok:
         head += " INVALID " + "|".join(d.validity.reasons)
-    if d.values:
-        head += " " + " ".join(f"{k}={v:.6g}" for k, v in d.values.items())
+    if d.values and d.name:
+        c = contract or load_contract()
+        head += " " + ", ".join(format_value(c, d.name, k, v) for k, v in d.values.items())
     return head

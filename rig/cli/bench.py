@@ -53,11 +53,26 @@ def _cmd_matrix(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_before_start(args: argparse.Namespace) -> None:
+    """Refuse a misspelt road or a broken model at once, not after hub, logger and ECU have started."""
+    import plant.roads.registry  # noqa: F401  (registers the road families)
+    from ecu.virtual_sensor import VirtualSensor
+    from plant.errors import RoadError
+    from plant.roads.spec import parse_road_spec
+
+    spec = parse_road_spec(args.road)  # a family name with a "did you mean", and its parameters
+    if spec.path is not None and not spec.path.is_file():
+        raise RoadError(f"{spec.path}: road file not found")
+    if args.model and args.model != "none":
+        VirtualSensor.load(args.model)
+
+
 def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     from common.stop import StopFlag
     from rig.bench.launcher import rt_priority_allowed
     from rig.bench.run import BenchOptions, run_bench
 
+    _check_before_start(args)
     stop = StopFlag().install()
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
@@ -90,8 +105,11 @@ def _cmd_decode(args: argparse.Namespace) -> int:
         n = write_parquet(frames, args.out)
         print(f"decoded {n} frames into {args.out}")
         return 0
+    from dbc.contract import load_contract
+
+    contract = load_contract()
     for f in frames:
-        print(format_frame(f))
+        print(format_frame(f, contract))
     return 0
 
 
