@@ -58,6 +58,9 @@ def test_bus_args_are_typed_and_round_trip() -> None:
 def test_defaults_and_last_duplicate_wins() -> None:
     assert parse() == BusConfig(None, None, ())
     assert parse(default_interface="remote").interface == "remote"
+    assert parse("--interface", "remote").channel == "ws://127.0.0.1:54701/"  # rig bus's default hub
+    assert parse("--interface", "remote", "--channel", "ws://127.0.0.1:9/").channel == "ws://127.0.0.1:9/"
+    assert parse("--interface", "virtual").channel is None  # no default for other interfaces
     assert parse("--bus-arg", "bitrate=250000", "--bus-arg", "bitrate=500000").kwargs == (("bitrate", 500000),)
     assert "python-can configuration" in parse().describe()
 

@@ -120,6 +120,11 @@ def parse_bus_arg(text: str) -> tuple[str, object]:
     return key, _parse_value(value)
 
 
+DEFAULT_HUB_URL = "ws://127.0.0.1:54701/"
+"""Where ``rig bus`` listens by default (python-can-remote's port): ``--interface remote`` without
+``--channel`` joins it, so a node started by hand needs no URL typed out."""
+
+
 def add_bus_arguments(parser: argparse.ArgumentParser, default_interface: str | None = None) -> None:
     """Add ``--interface``, ``--channel`` and repeatable ``--bus-arg KEY=VALUE`` (dests ``bus_*``)."""
     group = parser.add_argument_group(
@@ -132,8 +137,9 @@ def add_bus_arguments(parser: argparse.ArgumentParser, default_interface: str | 
                        help="python-can interface: remote (the rig's hub), socketcan, udp_multicast, virtual, "
                             "pcan, kvaser, ..." + default_note)
     group.add_argument("--channel", dest="bus_channel", default=None, metavar="CHANNEL",
-                       help="interface channel: the hub URL ws://127.0.0.1:PORT/ for remote, vcan0/can0 for "
-                            "socketcan, a multicast group for udp_multicast")
+                       help="interface channel: the hub URL ws://127.0.0.1:PORT/ for remote (default "
+                            f"{DEFAULT_HUB_URL}, where 'rig bus' listens), vcan0/can0 for socketcan, a multicast "
+                            "group for udp_multicast")
     group.add_argument("--bus-arg", dest="bus_args", action="append", type=parse_bus_arg, default=[],
                        metavar="KEY=VALUE",
                        help="interface keyword argument, repeatable; numbers and true/false are typed "
@@ -151,6 +157,8 @@ def bus_config_from_args(ns: argparse.Namespace) -> BusConfig:
         merged[key] = value  # the last --bus-arg for a key wins, like any repeated flag
     interface = getattr(ns, "bus_interface", None) or None
     channel = getattr(ns, "bus_channel", None) or None
+    if interface == "remote" and channel is None:
+        channel = DEFAULT_HUB_URL
     return BusConfig(interface=interface, channel=channel, kwargs=tuple(merged.items()))
 
 
