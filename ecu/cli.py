@@ -21,7 +21,7 @@ from dbc.contract import default_contract, load_contract
 from dbc.errors import DbcError
 from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
-from ecu.controllers import controller_names, describe, load_controller_params
+from ecu.controllers import DEFAULT_CONTROLLER, controller_names, describe, load_controller_params
 from ecu.core import EcuCore
 from ecu.errors import EcuError
 from ecu.node import EcuNode
@@ -52,7 +52,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_controllers(_args: argparse.Namespace) -> int:
     for name in controller_names():
-        print(f"{name:16s} {describe(name)}")
+        label = f"{name} (default)" if name == DEFAULT_CONTROLLER else name
+        print(f"{label:26s} {describe(name)}")
     return 0
 
 
@@ -94,7 +95,8 @@ def _main(argv: Sequence[str] | None) -> int:
                      "the corpus-trained ecu/models/hybrid; the thesis network is ecu/models/thesis-mlp); "
                      "'none' runs without a sensor (laws that "
                      "need it then stay in FAILSAFE)")
-    run.add_argument("--controller", default="passive", choices=controller_names(), help="control law")
+    run.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
+                     help="control law (default %(default)s; 'ecu controllers' lists them)")
     run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
     run.add_argument("--no-guard", action="store_true",
                      help="do not check the virtual sensor against its training domain and the quarter-car filter "

@@ -101,6 +101,11 @@ def register(name: str, defaults: Mapping[str, float], doc: str) -> Callable[[Co
     return deco
 
 
+DEFAULT_CONTROLLER = "skyhook-linear"
+"""The law ``ecu run``, ``rig run``, ``rig up`` and ``rig campaign`` use without ``--controller``: the
+thesis's proposed controller, so a bare run exercises control (``passive`` is one flag away)."""
+
+
 def controller_names() -> tuple[str, ...]:
     return tuple(_LAWS)
 

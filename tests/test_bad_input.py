@@ -199,7 +199,7 @@ CASES = [
          id="controller-not-a-table"),
     case("ecu", *ECU, "--params", "{d}/absent.toml", says=("absent.toml", "not found"), id="controller-missing"),
     case("ecu", *ECU, "--params", "{d}/nomodels", says=("nomodels", "cannot read"), id="controller-a-folder"),
-    case("ecu", "run", *NO_BUS, "--model", "none", "--params", "{d}/c_negative.toml",
+    case("ecu", "run", *NO_BUS, "--model", "none", "--controller", "passive", "--params", "{d}/c_negative.toml",
          says=("c_negative.toml", "d_min", "passive"), id="controller-passive-takes-none"),
     case("rig", "evaluate-comfort", "--out", "{d}/comfort", "--road", "cleats", "--speed", "10", "--systems",
          "passive", "--params", "{d}/c_unknown.toml", says=("c_unknown.toml", "d_mni"), id="controller-rig-comfort"),

@@ -122,3 +122,21 @@ def test_core_rate_limits_the_current() -> None:
     assert steps[0] == pytest.approx(CAL.failsafe_current_a + limit)
     assert steps[-1] == pytest.approx(CAL.current_max_a)
     assert np.all(np.diff(steps) <= limit + 1e-12)
+
+
+def test_one_default_controller_for_every_command_marked_in_the_list() -> None:
+    import subprocess
+    import sys
+
+    from ecu.controllers import DEFAULT_CONTROLLER
+
+    def help_text(*cmd: str) -> str:  # the --help output, its line wrapping undone
+        out = subprocess.run([sys.executable, "-m", *cmd, "--help"], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        return " ".join(out.stdout.split())
+
+    for cmd in (("ecu", "run"), ("rig", "run"), ("rig", "up"), ("rig", "campaign")):
+        assert f"law (default {DEFAULT_CONTROLLER}" in help_text(*cmd), cmd
+    listing = subprocess.run([sys.executable, "-m", "ecu", "controllers"], capture_output=True, text=True,
+                             timeout=120).stdout.splitlines()
+    assert [ln.split()[0] for ln in listing if "(default)" in ln] == [DEFAULT_CONTROLLER]

@@ -114,14 +114,15 @@ def _cmd_decode(args: argparse.Namespace) -> int:
 
 
 def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
-    from ecu.controllers import controller_names
+    from ecu.controllers import DEFAULT_CONTROLLER, controller_names
 
     p.add_argument("--road", required=True, help="road name or .crg file (see 'plant roads list')")
     p.add_argument("--speed", type=float, required=True, help="target speed [km/h]")
     if not up:
         p.add_argument("--duration", type=float, default=30.0, help="simulated time [s] (default 30)")
         p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode")
-    p.add_argument("--controller", default="passive", choices=controller_names(), help="ECU control law")
+    p.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
+                   help="ECU control law (default %(default)s; 'ecu controllers' lists them)")
     p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder; default: the ECU's, "
                    "ecu/models/hybrid)")
     p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")

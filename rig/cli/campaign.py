@@ -41,7 +41,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def add_campaign_commands(sub: argparse._SubParsersAction) -> None:
-    from ecu.controllers import controller_names
+    from ecu.controllers import DEFAULT_CONTROLLER, controller_names
 
     p = sub.add_parser(
         "campaign", help="run a scenario under each fault and tabulate detection, recovery and comfort",
@@ -61,7 +61,7 @@ def add_campaign_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=positive_float, default=12.0, help="simulated time per run [s] (default 12)")
     p.add_argument("--start", type=float, default=5.0, help="fault starts at this simulated time [s] (default 5)")
     p.add_argument("--stop", type=float, default=8.0, help="fault ends at this simulated time [s] (default 8)")
-    p.add_argument("--controller", default="skyhook-linear", choices=controller_names(),
-                   help="ECU control law (default skyhook-linear)")
+    p.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
+                   help="ECU control law (default %(default)s)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=_cmd_campaign, parser=p)
