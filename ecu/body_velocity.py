@@ -29,6 +29,12 @@ def update_heave(state: HeaveState, accel_z_mps2: float, cal: EcuCalibration) ->
     return HeaveState(lam * state.velocity_mps + accel_z_mps2 * cal.cycle_s)
 
 
+def corner_body_acceleration(accel_z_mps2: float, roll_accel: float, pitch_accel: float,
+                             cal: EcuCalibration) -> np.ndarray:
+    """Body vertical acceleration above FL, FR, RL, RR [m/s^2] (roll and pitch accelerations in rad/s^2)."""
+    return accel_z_mps2 + np.asarray(cal.corner_y_m) * roll_accel - np.asarray(cal.corner_x_m) * pitch_accel
+
+
 def corner_body_velocity(heave_mps: float, roll_rate: float, pitch_rate: float, cal: EcuCalibration) -> np.ndarray:
     """Body vertical velocity above FL, FR, RL, RR [m/s]."""
     x = np.asarray(cal.corner_x_m)

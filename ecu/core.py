@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ecu.body_velocity import HeaveState, corner_body_velocity, update_heave
+from ecu.body_velocity import HeaveState, corner_body_acceleration, corner_body_velocity, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
 from ecu.derived_inputs import DerivedInputs, is_derived
@@ -100,8 +100,7 @@ class EcuCore:
             p_dot, q_dot = (p - self._prev[0]) / dt, (q - self._prev[1]) / dt
             zu_ddot = np.where(np.isfinite(zu - self._prev[2]), (zu - self._prev[2]) / dt, 0.0)
         self._prev = (p, q, zu.copy())
-        x, y = np.asarray(self.cal.corner_x_m), np.asarray(self.cal.corner_y_m)
-        return float(signals["accel_z"]) + y * p_dot - x * q_dot, zu_ddot  # type: ignore[arg-type]
+        return corner_body_acceleration(float(signals["accel_z"]), p_dot, q_dot, self.cal), zu_ddot  # type: ignore[arg-type]
 
     def _rate_limited(self, wanted: np.ndarray) -> np.ndarray:
         step = self.cal.current_rate_limit_a_per_s * self.cal.cycle_s

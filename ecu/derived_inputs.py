@@ -39,6 +39,12 @@ def is_derived(name: str) -> bool:
     return name in DERIVED_INPUTS
 
 
+def wheel_speed_mps(signals: Mapping[str, float | None], cal: EcuCalibration) -> float | None:
+    """The car's speed [m/s] from the four wheel speeds (None if one is missing)."""
+    w = [signals.get(n) for n in WHEEL_SPEEDS]
+    return None if None in w else sum(w) / len(w) * cal.wheel_rolling_radius_m  # type: ignore[arg-type]
+
+
 class DerivedInputs:
     """Computes the derived inputs a model asks for, one ECU cycle at a time."""
 
@@ -68,19 +74,21 @@ class DerivedInputs:
             else:
                 out.update(zip(KF_INPUTS, map(float, self._kf.step(float(a), float(p), float(q))), strict=True))
         if self._speed:
-            w = [signals.get(n) for n in WHEEL_SPEEDS]
-            out[SPEED_INPUT] = None if any(v is None for v in w) else (
-                float(np.mean(np.asarray(w, dtype=np.float64))) * self.cal.wheel_rolling_radius_m)
+            out[SPEED_INPUT] = wheel_speed_mps(signals, self.cal)
         return out
 
 
-def derived_columns(columns: Mapping[str, np.ndarray], commands_a: np.ndarray,
-                    cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:
+def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:
     """The derived inputs over one time-ordered run, as the ECU computes them cycle by cycle.
 
-    ``commands_a`` (n, 4): the currents applied while each row was measured (the ECU's last command).
+    The ECU's last command is the run's ``command_current_*`` (the currents applied while each row was
+    measured, as a corpus run records them) where given, else the fail-safe (passive-equivalent)
+    current: what the ECU commands with a passive car, and before its first command.
     """
     cal = cal or EcuCalibration()
+    n = len(columns["accel_z"])
+    commands_a = np.column_stack([columns.get(c, np.full(n, np.nan)) for c in COMMAND_INPUTS])
+    commands_a = np.where(np.isfinite(commands_a), commands_a, cal.failsafe_current_a)
     kf = QuarterCarFilter(cal).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"])
     out = {n: np.asarray(commands_a[:, i], dtype=np.float64) for i, n in enumerate(COMMAND_INPUTS)}
     out |= {n: kf[:, i] for i, n in enumerate(KF_INPUTS)}

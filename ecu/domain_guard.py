@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ecu.calibration import EcuCalibration
-from ecu.derived_inputs import KF_INPUTS, WHEEL_SPEEDS, is_derived
+from ecu.derived_inputs import KF_INPUTS, is_derived, wheel_speed_mps
 from ecu.quarter_car_filter import QuarterCarFilter
 
 
@@ -104,10 +104,6 @@ class DomainGuard:
         self._out_run = 0
         self.reason = ""
 
-    def speed_mps(self, signals: Mapping[str, float | None]) -> float | None:
-        w = [signals.get(n) for n in WHEEL_SPEEDS]
-        return None if None in w else sum(w) / len(w) * self.cal.wheel_rolling_radius_m  # type: ignore[arg-type]
-
     def check(self, signals: Mapping[str, float | None], estimate: np.ndarray) -> bool:
         """True if the estimate may be used this cycle; ``reason`` says why not."""
         a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
@@ -118,7 +114,7 @@ class DomainGuard:
         ref = tuple(float(v) for v in kf) if None not in kf else tuple(
             self._kf.step(float(a), float(p), float(q)).tolist())
         self.reason = ""
-        v = self.speed_mps(signals)
+        v = wheel_speed_mps(signals, self.cal)
         if v is not None and not self._speed[0] <= v <= self._speed[1]:
             self.reason = f"speed {v:.1f} m/s outside {self._speed[0]:.1f}..{self._speed[1]:.1f}"
         if self._bounds:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ecu.body_velocity import HeaveState, update_heave
+from ecu.body_velocity import HeaveState, corner_body_acceleration, corner_body_velocity, update_heave
 from ecu.calibration import EcuCalibration
 
 Corner4 = tuple[float, float, float, float]
@@ -88,8 +88,6 @@ class QuarterCarFilter:
         self._M = scipy.linalg.block_diag(*[(np.eye(4) - K @ C) @ Ad for Ad, K, C in mats])  # (16, 16)
         self._Kz = scipy.linalg.block_diag(*[K for _, K, _ in mats])  # (16, 8)
         self._z = np.empty(8)
-        self._x = np.asarray(self.cal.corner_x_m, dtype=np.float64)
-        self._y = np.asarray(self.cal.corner_y_m, dtype=np.float64)
         self.reset()
 
     def reset(self) -> None:
@@ -107,9 +105,8 @@ class QuarterCarFilter:
             p_dot, q_dot = (roll_rate_rps - self._prev[0]) / dt, (pitch_rate_rps - self._prev[1]) / dt
         self._prev = (roll_rate_rps, pitch_rate_rps)
         self._heave = update_heave(self._heave, accel_z_mps2, self.cal)
-        acc = accel_z_mps2 + self._y * p_dot - self._x * q_dot
-        vel = self._heave.velocity_mps + self._y * roll_rate_rps - self._x * pitch_rate_rps
-        self._z[0::2], self._z[1::2] = acc, vel  # per corner: accel, velocity
+        self._z[0::2] = corner_body_acceleration(accel_z_mps2, p_dot, q_dot, self.cal)  # per corner: accel,
+        self._z[1::2] = corner_body_velocity(self._heave.velocity_mps, roll_rate_rps, pitch_rate_rps, self.cal)
         self._state = self._M @ self._state + self._Kz @ self._z
         return self._state[3::4].copy()
 

@@ -159,8 +159,8 @@ class VirtualSensor:
         self._buf = np.zeros((1, window * len(input_names)), dtype=np.float32)
         self._hist = np.full((window, len(input_names)), np.nan)
         self.metadata: dict[str, str] = dict(sessions[0].get_modelmeta().custom_metadata_map)
-        self._state: np.ndarray | None = None  # a recurrent model's state, [1, H] float32
         """The (first) model file's ONNX metadata: provenance and training domain for the guard."""
+        self._state: np.ndarray | None = None  # a recurrent model's state, [1, H] float32
 
     def reset(self) -> None:
         """Forget the history of a temporal model (after a gap in the inputs)."""
@@ -185,8 +185,9 @@ class VirtualSensor:
     @classmethod
     def load(cls, path: str | Path) -> VirtualSensor:
         path = Path(path)
-        if path.is_dir() and not list(path.glob(f"*{CORNERS[0]}.onnx")) and len(list(path.glob("*.onnx"))) == 1:
-            path = next(path.glob("*.onnx"))  # a model folder: one four-output network beside its card
+        onnx_files = sorted(path.glob("*.onnx")) if path.is_dir() else []
+        if len(onnx_files) == 1 and not onnx_files[0].name.endswith(f"{CORNERS[0]}.onnx"):
+            path = onnx_files[0]  # a model folder: one four-output network beside its card
         if path.is_dir():
             files = []
             for suffix in CORNERS:

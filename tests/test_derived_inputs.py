@@ -114,6 +114,6 @@ def test_derived_inputs_are_none_without_the_imu() -> None:
     assert all(got[k] is None for k in KF_INPUTS) and got["vehicle_speed_wheels"] is None
     assert got["command_current_fl"] == 0.8
     full = derived_columns({"accel_z": np.zeros(3), "roll_rate": np.zeros(3), "pitch_rate": np.zeros(3),
-                            **{f"wheel_speed_{c}": np.full(3, 10.0) for c in ("fl", "fr", "rl", "rr")}},
-                           np.full((3, 4), 0.5))
+                            **{f"wheel_speed_{c}": np.full(3, 10.0) for c in ("fl", "fr", "rl", "rr")},
+                            **{f"command_current_{c}": np.full(3, 0.5) for c in ("fl", "fr", "rl", "rr")}})
     np.testing.assert_allclose(full["vehicle_speed_wheels"], 3.6)

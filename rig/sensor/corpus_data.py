@@ -30,7 +30,7 @@ import numpy as np
 
 from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS
-from ecu.derived_inputs import COMMAND_INPUTS, derived_columns
+from ecu.derived_inputs import derived_columns
 from plant.sensor_profiles import apply_to_columns, sensor_profile
 from plant.sim_result import read_parquet
 from rig.errors import RigError
@@ -72,9 +72,7 @@ def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
     cols = {n: res[n] for n in res.names}
     if noise:
         cols = apply_to_columns(cols, sensor_profile("production", seed=index))
-    commands = np.column_stack([cols[n] for n in COMMAND_INPUTS])
-    commands = np.where(np.isfinite(commands), commands, cal.failsafe_current_a)
-    cols |= derived_columns(cols, commands, cal)
+    cols |= derived_columns(cols, cal)
     keep = cols["time"] >= DROP_FIRST_S - 1e-9
     return {n: np.asarray(cols[n])[keep] for n in ("time", *names, *VIRTUAL_SENSOR_TARGETS)}
 
@@ -110,5 +108,7 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
                      "tyre_stiffness_factor": spec["tyre_stiffness_factor"]})
         if progress:
             progress(k + 1, len(done))
+    if not parts:
+        raise CorpusDataError(f"{root}: every scenario is on a road of an evaluation set; nothing left to train on")
     columns = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
     return CorpusData(columns, kept, excluded, noise)

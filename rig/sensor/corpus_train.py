@@ -127,13 +127,18 @@ def predict_weights(w: MlpWeights, x: np.ndarray, residual_of: Sequence[int] | N
     return out + x[:, list(residual_of)] if residual_of is not None else out
 
 
-def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    meta = {**metadata_entries(data.scenarios), "window": str(spec.window), "model": spec.name,
+def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, best_epoch: int) -> dict[str, str]:
+    """The ONNX metadata every corpus-trained family carries: provenance, domain, validation."""
+    return {**metadata_entries(data.scenarios), "window": str(spec.window), "model": spec.name,
             "training_source": "corpus", "training_policies": json.dumps(sorted({s["policy"] for s in data.scenarios})),
             "training_domain": json.dumps(training_domain(data, spec)), "validation": "by scenario",
-            "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(w.best_epoch),
+            "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(best_epoch),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
+
+
+def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    meta = corpus_metadata(data, spec, val_rmse, w.best_epoch)
     model = mlp_to_onnx(w, spec.inputs, list(VIRTUAL_SENSOR_TARGETS), meta, residual_of=_residual_columns(spec))
     return save_onnx(model, out / f"{spec.name}.onnx")
 

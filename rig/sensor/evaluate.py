@@ -19,12 +19,11 @@ from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
+from rig.comfort.runs import LEAD_S  # the flat lead-in every road starts with: not scored
 from rig.errors import RigError
 from rig.sensor.metrics import CornerMetrics, mae, plot_time_series, r2, rmse, table_2_4_markdown
 from rig.sensor.metrics import write_metrics_csv as _write_csv
 
-LEAD_S = 10.0
-"""The flat lead-in every road starts with [s]: not scored."""
 MIN_SCORED_S = 2.0
 """A run must score at least this long after the lead-in [s]: fewer samples make RMSE and R^2 noise."""
 
@@ -55,18 +54,11 @@ def with_derived_inputs(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -
     The ECU's last command is the run's ``command_current_*`` columns where the run has them (a corpus
     run), else the passive-equivalent current (what the ECU commands with a passive car in the loop).
     """
-    from ecu.calibration import EcuCalibration
-    from ecu.derived_inputs import COMMAND_INPUTS, derived_columns, is_derived
+    from ecu.derived_inputs import derived_columns, is_derived
 
     if not any(is_derived(n) and n not in columns for n in sensor.input_names):
         return columns
-    n = len(columns["accel_z"])
-    if all(c in columns for c in COMMAND_INPUTS):
-        cmd = np.column_stack([columns[c] for c in COMMAND_INPUTS])
-    else:
-        cmd = np.full((n, 4), np.nan)
-    cmd = np.where(np.isfinite(cmd), cmd, EcuCalibration().failsafe_current_a)
-    return {**columns, **derived_columns(columns, cmd)}
+    return {**columns, **derived_columns(columns)}
 
 
 def predict(sensor: VirtualSensor, columns: dict[str, np.ndarray], mask: np.ndarray | None = None) -> np.ndarray:

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from common.stats import rms as rms_of
 from dbc.contract import load_contract
 from dbc.vocabulary import CORNERS
 from ecu.core import NO_FAULT, EcuCore
@@ -26,9 +25,8 @@ from plant.scenario import Scenario
 from plant.simulator import Simulator
 from rig.bench.closed_loop import run_closed_loop
 from rig.sensor.evaluate import LEAD_S, check_duration, scored
-from rig.sensor.metrics import r2, rmse
 from rig.sensor.provenance import training_set
-from rig.sensor.set_eval import SetSensorRow
+from rig.sensor.set_eval import SetSensorRow, corner_rows
 
 
 def estimates_in_loop(model: str | Path, law: str, params: dict[str, float], road: str, speed_kmh: float,
@@ -68,10 +66,8 @@ def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, f
             keep = t >= LEAD_S - 1e-9
             label = f"{sc.road}@{sc.speed_kmh:g}"
             ok = scored(est[keep], label)
-            e, y = est[keep][ok], truth[keep][ok]
-            rows += [SetSensorRow(str(model), set_name, label, c, rmse(y[:, i], e[:, i]), r2(y[:, i], e[:, i]),
-                                  seen.covers(sc.road), f"in-loop {law}", rms_of(y[:, i]))
-                     for i, c in enumerate(CORNERS)]
+            rows += corner_rows(model, set_name, label, truth[keep][ok], est[keep][ok], seen.covers(sc.road),
+                                f"in-loop {law}")
             if progress:
                 progress(f"{label} (in the loop, {law})")
     return rows

@@ -26,9 +26,8 @@ from onnx import TensorProto, helper, numpy_helper
 from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT, is_derived
 from rig.sensor.corpus_data import load_corpus
-from rig.sensor.corpus_train import CORPUS_INPUTS, CorpusModelSpec, split_by_scenario, training_domain
+from rig.sensor.corpus_train import CORPUS_INPUTS, CorpusModelSpec, corpus_metadata, split_by_scenario
 from rig.sensor.export import OPSET, save_onnx
-from rig.sensor.provenance import metadata_entries
 from rig.sensor.train import zscore_stats
 
 GRU_INPUTS = (*CORPUS_INPUTS, *KF_INPUTS)
@@ -205,10 +204,7 @@ def train_gru_model(corpus_dir: str | Path, out_dir: str | Path, cfg: GruConfig 
     y = np.column_stack([cols[t] for t in VIRTUAL_SENSOR_TARGETS])
     w = train_gru(x, y - kf, cols["scenario"], cfg, on_epoch)
     spec = CorpusModelSpec("gru", 1, GRU_INPUTS, residual=True, hidden=(cfg.hidden,))
-    meta = {**metadata_entries(data.scenarios), "window": "1", "model": "gru", "state_size": str(cfg.hidden),
-            "training_source": "corpus", "training_domain": json.dumps(training_domain(data, spec)),
-            "validation": "by scenario", "val_rmse_mps": f"{w.val_rmse_mps:.6g}", "best_epoch": str(w.best_epoch),
-            "residual_of": json.dumps(list(KF_INPUTS))}
+    meta = {**corpus_metadata(data, spec, w.val_rmse_mps, w.best_epoch), "state_size": str(cfg.hidden)}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return save_onnx(gru_to_onnx(w, GRU_INPUTS, meta), out / "gru.onnx"), w, len(data.scenarios)

@@ -26,6 +26,7 @@ import numpy as np
 from common.atomic_io import atomic_path
 from common.stats import rms as rms_of
 from dbc.vocabulary import CORNERS
+from ecu.derived_inputs import KF_INPUTS
 from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
@@ -62,6 +63,13 @@ NOISE_SEED = 900_000
 """Test-time sensor-error seeds start here, far from the corpus's per-scenario training seeds."""
 
 
+def corner_rows(model: str | Path, set_name: str, scenario: str, truth: np.ndarray, est: np.ndarray,
+                in_sample: bool, variant: str) -> list[SetSensorRow]:
+    """The four rows of one scored drive (``truth`` and ``est`` (n, 4), FL FR RL RR)."""
+    return [SetSensorRow(str(model), set_name, scenario, c, rmse(truth[:, i], est[:, i]), r2(truth[:, i], est[:, i]),
+                         in_sample, variant, rms_of(truth[:, i])) for i, c in enumerate(CORNERS)]
+
+
 def variant_simulator(road, scenario: Scenario, variant: str, k: int) -> Simulator:
     """The plant of one evaluation drive in ``variant`` (k: the scenario's position, for the noise seed)."""
     from plant.sensor_profiles import sensor_profile
@@ -85,8 +93,7 @@ KALMAN = "kalman"
 class KalmanSensor:
     """The quarter-car filter in the virtual sensor's shape (its inputs are the ECU's ``kf_zu_dot_*``)."""
 
-    from ecu.derived_inputs import KF_INPUTS as input_names
-
+    input_names = KF_INPUTS
     window = 1
 
     def reset(self) -> None:
@@ -125,10 +132,8 @@ def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
             est = predict(sensor, {n: res[n] for n in res.names})
             label = f"{sc.road}@{sc.speed_kmh:g}"
             ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
-            for i, c in enumerate(CORNERS):
-                y = res[f"zu_dot_{c}"][ok]
-                rows.append(SetSensorRow(str(model), set_name, label, c, rmse(y, est[ok, i]), r2(y, est[ok, i]),
-                                         seen.covers(sc.road), variant, rms_of(y)))
+            truth = np.column_stack([res[f"zu_dot_{c}"] for c in CORNERS])
+            rows += corner_rows(model, set_name, label, truth[ok], est[ok], seen.covers(sc.road), variant)
             if progress:
                 progress(f"{label} ({variant})")
     return rows
