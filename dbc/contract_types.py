@@ -6,7 +6,7 @@ data with lookups and the raw/physical arithmetic every codec shares.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -175,6 +175,29 @@ class Contract:
             return self._by_signal[name]
         except KeyError:
             raise UnknownMessageError(f"{self.path.name}: no message carries a signal {name!r}") from None
+
+    def require(self, who: str, messages: Mapping[str, Iterable[str]] = MappingProxyType({}),
+                signals: Iterable[str] = (), sender: str | None = None) -> None:
+        """Refuse, in one line, a DBC that lacks what ``who`` needs, before the node joins a bus.
+
+        ``messages`` maps each message the node sends or reads to the signals it must carry;
+        ``signals`` must each be carried by some message (sent by anyone but ``sender``, if given).
+        A node run with ``--dbc PATH`` calls this, so a trimmed or foreign DBC fails at start
+        with the missing name, not on the first frame with a KeyError.
+        """
+        for name, needed in messages.items():
+            if name not in self._by_name:
+                raise UnknownMessageError(f"{self.path}: {who} needs message {name}, which this DBC lacks")
+            have = set(self._by_name[name].signal_names)
+            missing = [s for s in needed if s not in have]
+            if missing:
+                raise UnknownMessageError(f"{self.path}: {who} needs signal {name}.{missing[0]}, which this DBC "
+                                          f"lacks" + (f" ({len(missing)} missing)" if len(missing) > 1 else ""))
+        carried = {s for m in self.messages if sender is None or m.sender != sender for s in m.signal_names}
+        for s in signals:
+            if s not in carried:
+                raise UnknownMessageError(f"{self.path}: {who} needs signal {s}, which no message of this DBC "
+                                          "carries" + (f" (from a node other than {sender})" if sender else ""))
 
     @property
     def signal_names(self) -> frozenset[str]:

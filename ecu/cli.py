@@ -17,13 +17,15 @@ from common.cli import OneLineArgumentParser, positive_float, run_cli
 from common.stop import StopFlag
 from common.summary import add_summary_argument, write_summary
 from dbc.bus.config import BusConfigError, add_bus_arguments, bus_config_from_args, open_bus
-from dbc.contract import default_contract, load_contract
+from dbc.contract import default_contract
+from dbc.dbc_option import add_dbc_argument, contract_from_args
 from dbc.errors import DbcError
 from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import DEFAULT_CONTROLLER, controller_names, describe, load_controller_params
 from ecu.core import EcuCore
 from ecu.errors import EcuError
+from ecu.frames import check_ecu_contract
 from ecu.node import EcuNode
 from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 
@@ -34,7 +36,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
     core = EcuCore(sensor, args.controller, load_controller_params(args.params, args.controller), cal,
                    oracle=args.oracle, guard=not args.no_guard)
-    contract = load_contract()
+    contract = contract_from_args(args)
+    check_ecu_contract(contract, core.required_signals)
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
     node = EcuNode(core, bus, contract)
@@ -79,7 +82,7 @@ def _cmd_inputs(args: argparse.Namespace) -> int:
     return 0
 
 
-def _main(argv: Sequence[str] | None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = OneLineArgumentParser(prog="ecu", description="Suspension ECU: virtual sensor and damper control.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
     run = sub.add_parser("run", help="run the ECU as a CAN node",
@@ -97,7 +100,8 @@ def _main(argv: Sequence[str] | None) -> int:
                      "need it then stay in FAILSAFE)")
     run.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
                      help="control law (default %(default)s; 'ecu controllers' lists them)")
-    run.add_argument("--params", help="TOML file with the controller's parameters ([controller] table)")
+    run.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
+                     help="TOML file with the controller's parameters ([controller] table; --params is the old name)")
     run.add_argument("--no-guard", action="store_true",
                      help="do not check the virtual sensor against its training domain and the quarter-car filter "
                      "(ecu/domain_guard.py; on by default: outside the domain the ECU goes DEGRADED)")
@@ -106,9 +110,12 @@ def _main(argv: Sequence[str] | None) -> int:
     run.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,
                      help="control rate [Hz] (default: the DBC's cycle rate, %(default)g)")
     add_summary_argument(run)
+    add_dbc_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=_cmd_run)
-    sub.add_parser("controllers", help="list the control laws").set_defaults(func=_cmd_controllers)
+    sub.add_parser("controllers", help="list the control laws",
+                   description="List the control laws 'ecu run --controller' accepts, one line each, the default "
+                   "marked; their parameters load with --controller-params FILE.").set_defaults(func=_cmd_controllers)
     inputs = sub.add_parser("inputs", help="print a virtual sensor's inputs, in order, and where each comes from",
                             description="List the inputs a virtual-sensor model asks for (its metadata "
                             "'input_names'), in ONNX order with units, and whether each is read from the bus or "
@@ -117,7 +124,11 @@ def _main(argv: Sequence[str] | None) -> int:
     inputs.add_argument("--model", default=str(SHIPPED_MODEL), help="model file or folder (default: the shipped "
                         "default, %(default)s)")
     inputs.set_defaults(func=_cmd_inputs)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(argv)
     return int(args.func(args))
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dbc.contract import MessageSpec
+from dbc.contract import Contract, MessageSpec
 from dbc.vocabulary import CORNERS
 from ecu.core import CycleOutput
 
@@ -44,3 +44,18 @@ def status_values(out: CycleOutput, cycle_time_s: float, rx_invalid: int, overru
         "cycle_time_max": float(min(round(cycle_time_s * 1e6), top("cycle_time_max"))),
         "rx_invalid": float(min(rx_invalid, top("rx_invalid"))), "overruns": float(min(overruns, top("overruns"))),
     }
+
+
+def ecu_messages_needed() -> dict[str, tuple[str, ...]]:
+    """The signals the ECU fills in each message it sends (what the builders above write)."""
+    return {
+        "ECU_DAMPER_CMD": ("mode", "step_echo", *(f"current_{c}" for c in CORNERS)),
+        "ECU_VS_ESTIMATES": (*(f"est_zu_dot_{c}" for c in CORNERS), *(f"vs_valid_{c}" for c in CORNERS)),
+        "ECU_STATUS": ("state", "fault_flags", "cycle_time_max", "rx_invalid", "overruns"),
+    }
+
+
+def check_ecu_contract(contract: Contract, required_signals: tuple[str, ...]) -> None:
+    """Refuse a DBC the ECU cannot run on: its own messages and every input its sensor and law read."""
+    contract.require("the ECU", ecu_messages_needed(), signals=required_signals, sender="ECU")
+

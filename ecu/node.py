@@ -48,11 +48,14 @@ class EcuStats:
     spoofed_frames: int = 0
     unknown_id_frames: int = 0
     state_cycles: dict[str, int] = field(default_factory=dict)
+    fault_cycles: dict[str, int] = field(default_factory=dict)
+    """Cycles in which each fault flag of ECU_STATUS was set, by flag name."""
 
     def summary(self) -> dict[str, object]:
         """Counters as integers, the longest cycle in microseconds (what ``--summary-json`` writes)."""
         out = {k: v for k, v in self.__dict__.items() if k != "cycle_time_max_s"}
         out["state_cycles"] = dict(self.state_cycles)
+        out["fault_cycles"] = dict(self.fault_cycles)
         out["cycle_time_max_us"] = round(self.cycle_time_max_s * 1e6, 1)
         return out
 
@@ -134,6 +137,9 @@ class EcuNode:
         out = self.core.cycle(self.monitors.usable(self.signals), faults)
         key = out.state.name
         self.stats.state_cycles[key] = self.stats.state_cycles.get(key, 0) + 1
+        if out.faults:
+            for flag in out.faults:  # the set bits only
+                self.stats.fault_cycles[flag.name] = self.stats.fault_cycles.get(flag.name, 0) + 1
         elapsed = time.perf_counter() - t0
         self.stats.cycle_time_max_s = max(self.stats.cycle_time_max_s, elapsed)
         if elapsed > self._cycle_budget_s:

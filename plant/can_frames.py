@@ -15,6 +15,7 @@ import numpy as np
 
 from dbc.codec import clamp
 from dbc.contract import Contract, MessageSpec, SignalSpec
+from dbc.errors import DbcError
 from dbc.vocabulary import per_corner
 from plant.layout import CH
 
@@ -66,3 +67,14 @@ def command_currents(values: Mapping[str, float]) -> tuple[np.ndarray, bool]:
     """Currents [A] of a decoded damper command and whether it asks for the fail-safe."""
     currents = np.array([values[s] for s in CURRENT_SIGNALS], dtype=np.float64)
     return currents, int(values["mode"]) in FAILSAFE_MODES
+
+
+def check_plant_contract(contract: Contract) -> None:
+    """Refuse a DBC the plant cannot run on: it must fill every signal it sends and read the command."""
+    contract.require("the plant", {COMMAND_MESSAGE: (*CURRENT_SIGNALS, "mode", "step_echo"), SYNC_MESSAGE: ("step",)})
+    for spec in plant_messages(contract):
+        for name in spec.signal_names:
+            if name not in CH and name not in _BENCH_SIGNALS:
+                raise DbcError(f"{contract.path}: the plant has no value for signal {spec.name}.{name} "
+                               "(it sends channels of plant/layout.py and its step bookkeeping only)")
+

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import gc
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import can
@@ -41,6 +42,7 @@ from plant.sim_result import SimResult
 from plant.simulator import Simulator
 
 MISSING_CYCLES_TO_FAILSAFE = 3
+_AZ_COG = L.CH["az_cog"]
 RESEND_S = 0.5
 """Lock-step after a reconnect: publish the waiting step again this often until the ECU answers."""
 
@@ -65,11 +67,16 @@ class NodeStats:
     missed_cycles: int = 0
     wall_time_s: float = 0.0
     latencies_s: list[float] = field(default_factory=list)
+    az_cog_sq_sum: float = 0.0
+    """Running sum of the body's vertical acceleration squared [m^2/s^4]: RMS az without keeping rows."""
 
     def summary(self) -> dict[str, int | float]:
         """Counters as integers, times and latencies as floats (what ``--summary-json`` writes)."""
         lat = np.array(self.latencies_s) * 1e6
-        out: dict[str, int | float] = {k: v for k, v in self.__dict__.items() if k != "latencies_s"}
+        out: dict[str, int | float] = {k: v for k, v in self.__dict__.items()
+                                       if k not in ("latencies_s", "az_cog_sq_sum")}
+        if self.steps:
+            out["az_cog_rms_mps2"] = float(np.sqrt(self.az_cog_sq_sum / self.steps))
         if lat.size:
             out.update(latency_p50_us=float(np.percentile(lat, 50)), latency_p99_us=float(np.percentile(lat, 99)))
         return out
@@ -96,11 +103,14 @@ class PlantNode:
         self.applied = self.failsafe_current.copy()
         self.in_failsafe = True
         self.failsafe_by_timeout = False  # the plant's own decision (no usable command), not the ECU's request
+        self.command_fresh = False  # a command was applied since the last step: the plant's view of the ECU
         self.stats = NodeStats()
         self.rows: list[np.ndarray] = []
-        self.failsafe_rows: list[tuple[bool, bool, int]] = []
+        self.failsafe_rows: list[tuple[bool, bool, int, bool]] = []
         self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
         self._last_send_t = 0.0
+        self.on_first_step: Callable[[], None] | None = None
+        """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
 
     # ---------------------------------------------------------------- frames
     def _publish(self, row: np.ndarray, step: int) -> None:
@@ -113,6 +123,9 @@ class PlantNode:
             self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
             self.stats.frames_sent += 1
         self._last_send_t = time.perf_counter()
+        if self.on_first_step is not None:
+            hook, self.on_first_step = self.on_first_step, None
+            hook()
 
     def _command(self, msg: can.Message) -> tuple[np.ndarray, bool, int] | None:
         """A valid damper command's (currents, failsafe?, step echo), else None (counted if invalid)."""
@@ -129,6 +142,7 @@ class PlantNode:
 
     def _apply(self, currents: np.ndarray, failsafe: bool) -> None:
         self.failsafe_by_timeout = False
+        self.command_fresh = True
         if failsafe:
             if not self.in_failsafe:
                 self.stats.failsafe_events += 1
@@ -143,9 +157,12 @@ class PlantNode:
 
     def _step(self) -> np.ndarray:
         row = self.sim.step(self.applied)
+        self.stats.az_cog_sq_sum += float(row[_AZ_COG]) ** 2
         if self.keep_rows:
             self.rows.append(row)
-            self.failsafe_rows.append((self.in_failsafe, self.failsafe_by_timeout, self.stats.failsafe_events))
+            self.failsafe_rows.append((self.in_failsafe, self.failsafe_by_timeout, self.stats.failsafe_events,
+                                       self.command_fresh))
+        self.command_fresh = False
         self.stats.steps += 1
         return row
 
@@ -236,7 +253,7 @@ class PlantNode:
         data = np.array(self.rows) if self.rows else np.empty((0, L.N_CHANNEL))
         time_s = np.arange(1, len(self.rows) + 1) * self.sim.config.dt_output_s
         cols = {"time": time_s, **{name: data[:, i] for i, name in enumerate(L.CHANNELS)}}
-        flags = np.array(self.failsafe_rows, dtype=np.float64).reshape(-1, 3)
-        cols["damper_failsafe"], cols["failsafe_timeout"], cols["failsafe_events"] = flags.T
+        flags = np.array(self.failsafe_rows, dtype=np.float64).reshape(-1, 4)
+        cols["damper_failsafe"], cols["failsafe_timeout"], cols["failsafe_events"], cols["command_fresh"] = flags.T
         meta = {**self.sim.describe(), "node": self.stats.summary()}
         return SimResult(cols, meta)

@@ -111,7 +111,7 @@ def _print_summary(summary: dict[str, float], road_name: str, spec: ScenarioFile
 def _cmd_params(_args: argparse.Namespace) -> int:
     vp = VehicleParams()
     print("# Vehicle parameters (SI units). Table 2.1 of the thesis plus documented estimates;")
-    print("# see plant/vehicle_params.py for the source of each value. Load with --params FILE.")
+    print("# see plant/vehicle_params.py for the source of each value. Load with --vehicle FILE.")
     print("[vehicle]")
     for f in fields(vp):
         if f.name != "damper":
@@ -139,7 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "steering; see plant/scenario_file.py); replaces --road, --speed, --duration, --seed and "
                      "the steering options, which may then not be given")
     sim.add_argument("--out", required=True, help="output Parquet file")
-    sim.add_argument("--params", help="vehicle parameter TOML file (see 'plant params')")
+    sim.add_argument("--vehicle", "--params", dest="params", metavar="FILE",
+                     help="vehicle parameter TOML file (see 'plant params'; --params is the old name)")
     add_driving_arguments(sim)
     sim.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
                      help="passive = Table 2.1 linear damping (default); semi-active = current-controlled map")
@@ -157,7 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_run_parser(sub, _ROAD_HELP, positive_float, _speed)
 
-    pp = sub.add_parser("params", help="print the default vehicle parameters as TOML")
+    pp = sub.add_parser("params", help="print the default vehicle parameters as TOML",
+                        description="Print every vehicle parameter with its default as TOML (units in the names, "
+                        "sources in plant/vehicle_params.py). Edit a copy and load it with --vehicle FILE in "
+                        "'plant simulate', 'plant run' and 'rig run'.")
     pp.set_defaults(func=_cmd_params)
     return parser
 

@@ -147,6 +147,6 @@ def speed_profile_from_args(args: argparse.Namespace, start_kmh: float) -> Speed
 
 
 def vehicle_from_args(args: argparse.Namespace) -> VehicleParams:
-    """--params (or the defaults), then the payload and the tyre stiffness factor."""
+    """--vehicle (or the defaults), then the payload and the tyre stiffness factor."""
     vehicle = load_vehicle_params(args.params) if args.params else VehicleParams()
     return vehicle.with_payload(args.payload_kg).with_tyre_stiffness_factor(args.tyre_stiffness_factor)

@@ -58,11 +58,16 @@ def add_roads_parser(sub: argparse._SubParsersAction, parser_class: type, positi
                            description="Road families and their parameters; any road as an OpenCRG file or a "
                            "height-map plot.")
     rsub = roads.add_subparsers(dest="roads_command", required=True, parser_class=parser_class)
-    rl = rsub.add_parser("list", help="list the road families with their parameters and defaults")
+    rl = rsub.add_parser("list", help="list the road families with their parameters and defaults",
+                         description="Every road family --road accepts (a name, or FAMILY:KEY=VALUE,...) with its "
+                         "parameters, their defaults and units; a .crg file path is accepted as well.")
     rl.add_argument("--brief", action="store_true", help="one line per family, without the parameters")
     rl.set_defaults(func=_cmd_list)
     for name, func, what in (("export", _cmd_export, "OpenCRG .crg file"), ("plot", _cmd_plot, "height-map PNG")):
-        p = rsub.add_parser(name, help=f"write a road as a {what}")
+        p = rsub.add_parser(name, help=f"write a road as a {what}",
+                            description=f"Build ROAD as the plant drives it and write it as a {what}"
+                            + (" (OpenCRG, readable by pycrg and any OpenCRG tool)." if name == "export" else
+                               " (heights in colour over x and y; --from/--to zoom into a stretch)."))
         p.add_argument("road", help=ROAD_HELP)
         p.add_argument("--out", required=True, help=f"output {what}")
         p.add_argument("--length", type=positive_float, default=250.0, help="road length [m] (default 250)")

@@ -9,7 +9,8 @@ wheel held at zero at constant speed, like the rig's in-process runs.
 
 Without ``--duration`` a real-time run is endless: the car drives the road's
 profile lap after lap (a 60 s lap; the seam between laps is a small step on
-non-periodic roads). Prints ``READY`` (one line) once it is on the bus, a summary line at the end,
+non-periodic roads). Prints ``READY`` (one line) once it is on the bus, ``STEPPING`` once the first
+step's frames are sent, a summary line at the end,
 and writes the record (the full-precision truth of every step) on exit, also
 after SIGINT or SIGTERM, which stop the run cleanly with exit code 0.
 """
@@ -22,7 +23,9 @@ import sys
 from common.stop import StopFlag
 from common.summary import add_summary_argument, summary_line, write_summary
 from dbc.bus.config import add_bus_arguments, bus_config_from_args, open_bus
-from dbc.contract import default_contract, load_contract
+from dbc.contract import default_contract
+from dbc.dbc_option import add_dbc_argument, contract_from_args
+from plant.can_frames import check_plant_contract
 from plant.can_node import PlantNode
 from plant.cli_driving import add_driving_arguments, speed_profile_from_args, steering_from_args, vehicle_from_args
 from plant.roads.cli_args import add_road_repeat_argument
@@ -46,17 +49,20 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
     run.add_argument("--duration", type=positive_float, default=None,
                      help="simulated time [s] (default: 30 in lock-step; until SIGINT/SIGTERM in real time)")
     run.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
-                     help="lockstep: wait for the ECU's answer every step (deterministic); realtime: wall clock")
+                     help="lockstep: wait for the ECU's answer every step (deterministic; the default); "
+                          "realtime: wall clock")
     run.add_argument("--rate", type=positive_float, default=default_contract().cycle_rate_hz,
                      help="cycle rate [Hz] (default: the DBC's cycle rate, %(default)g)")
     run.add_argument("--record", help="write the truth of every step to this Parquet file at the end")
-    run.add_argument("--params", help="vehicle parameter TOML file")
+    run.add_argument("--vehicle", "--params", dest="params", metavar="FILE",
+                     help="vehicle parameter TOML file (see 'plant params'; --params is the old name)")
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
                      help="lock-step: seconds to wait for the ECU's command before failing (default 5)")
     run.add_argument("--seed", type=int, default=None, help="seed of random roads")
     add_road_repeat_argument(run)
     add_driving_arguments(run)
     add_summary_argument(run)
+    add_dbc_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=cmd_run)
 
@@ -72,10 +78,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     road = make_road(args.road, length_m=road_length_for(scenario.max_speed_kmh, length_s, vehicle.wheelbase_m),
                      seed=args.seed, repeat=args.road_repeat, lazy=not endless)  # only the road around the car
     sim = Simulator(road, scenario, vehicle=vehicle, config=SimConfig(output_rate_hz=args.rate), endless=endless)
-    contract = load_contract()
+    contract = contract_from_args(args)
+    check_plant_contract(contract)
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
     node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout, keep_rows=bool(args.record))
+    node.on_first_step = lambda: print("STEPPING", flush=True)  # for launchers: the run has really begun
     try:
         print("READY", flush=True)
         n = None if duration is None else round(duration * args.rate)

@@ -22,7 +22,7 @@ Without ``steering`` the wheel is held at zero, open loop (the thesis's data: th
 car drifts slowly on rough roads); ``"straight"`` keeps the lane, as ``--steer
 straight`` does on the command line (``lane_keeping = false`` holds the wheel instead).
 
-The file describes the manoeuvre only; how the car is built and recorded (``--params``,
+The file describes the manoeuvre only; how the car is built and recorded (``--vehicle``,
 ``--damper``, ``--rate``, ``--out``) stays on the command line. Loading is strict: a missing
 file, bad TOML, an unknown key, a wrong type or an out-of-range value is a one-line
 :class:`~plant.errors.ScenarioError` that names the file.

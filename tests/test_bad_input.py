@@ -41,6 +41,8 @@ def _write_files(d: Path) -> None:
     (d / "renamed.dbc").write_text(dbc.replace("BO_ 256 ECU_DAMPER_CMD:", "BO_ 256 OTHER_CMD:", 1),
                                    encoding="cp1252")
     (d / "empty.dbc").write_bytes(b"")
+    (d / "no_current_rr.dbc").write_text(dbc.replace(" SG_ current_rr ", " SG_ current_rx ", 1), encoding="cp1252")
+    (d / "no_yaw.dbc").write_text(dbc.replace(" SG_ yaw_rate ", " SG_ yaw_rat ", 1), encoding="cp1252")
 
     (d / "random.onnx").write_bytes(np.random.default_rng(0).bytes(512))
     (d / "empty.onnx").write_bytes(b"")
@@ -120,12 +122,25 @@ def case(prog: str, *argv: str, says: tuple[str, ...], id: str):
 
 
 CASES = [
-    # --- DBC (the one command that reads a user's DBC) ---
+    # --- DBC (every node and tool takes --dbc) ---
     case("bus_load", "--dbc", "{d}/syntax.dbc", says=("syntax.dbc", "invalid DBC"), id="dbc-syntax"),
     case("bus_load", "--dbc", "{d}/foreign.dbc", says=("foreign.dbc", "GenMsgCycleTime", "missing"),
          id="dbc-not-the-contract"),
     case("bus_load", "--dbc", "{d}/empty.dbc", says=("empty.dbc", "empty"), id="dbc-empty"),
     case("bus_load", "--dbc", "{d}/absent.dbc", says=("absent.dbc", "not found"), id="dbc-missing"),
+    case("plant", "run", *NO_BUS, "--road", "cleats", "--speed", "10", "--dbc", "{d}/no_current_rr.dbc",
+         says=("no_current_rr.dbc", "the plant needs signal ECU_DAMPER_CMD.current_rr"), id="dbc-plant-lacks-command"),
+    case("plant", "run", *NO_BUS, "--road", "cleats", "--speed", "10", "--dbc", "{d}/no_yaw.dbc",
+         says=("no_yaw.dbc", "the plant has no value for signal", "yaw_rat"), id="dbc-plant-unknown-signal"),
+    case("ecu", "run", *NO_BUS, "--dbc", "{d}/no_current_rr.dbc",
+         says=("no_current_rr.dbc", "the ECU needs signal ECU_DAMPER_CMD.current_rr"), id="dbc-ecu-lacks-own"),
+    case("ecu", "run", *NO_BUS, "--dbc", "{d}/no_yaw.dbc", says=("no_yaw.dbc", "the ECU needs signal yaw_rate"),
+         id="dbc-ecu-lacks-input"),
+    case("ecu", "run", *NO_BUS, "--dbc", "{d}/syntax.dbc", says=("syntax.dbc", "invalid DBC"), id="dbc-ecu-syntax"),
+    case("rig", "decode", "{d}/absent.log", "--dbc", "{d}/foreign.dbc", says=("foreign.dbc", "GenMsgCycleTime"),
+         id="dbc-decode"),
+    case("rig", "log", *NO_BUS, "--out", "{d}/x.log", "--dbc", "{d}/empty.dbc", says=("empty.dbc", "empty"),
+         id="dbc-log"),
     # --- ONNX models ---
     case("ecu", "run", *NO_BUS, "--model", "{d}/random.onnx", says=("random.onnx", "not a loadable ONNX model"),
          id="onnx-random-bytes"),
