@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -36,7 +37,17 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
     proc = rig("run", "--road", "parallel", "--speed", "20", "--duration", "3", "--controller", "skyhook-2state",
                "--model", str(model), "--log", "run.log", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert "exit codes: plant 0, ecu 0, logger 0, hub 0" in proc.stdout
+    out = proc.stdout
+    assert "exit codes" not in out  # printed only when a process failed
+    ride = re.search(r"^ride: RMS az (\d+\.\d+) m/s\^2, a_w (\d+\.\d+) m/s\^2 .* over 3\.0 s, "
+                     r"controller skyhook-2state", out, re.M)
+    assert ride and 0.05 < float(ride.group(2)) < float(ride.group(1)) * 1.5, out  # a_w: Wk-weighted az
+    assert re.search(r"^ECU states: ACTIVE \d+ \(\d+ %\)", out, re.M), out
+    assert re.search(r"^plant: steps 300, commands applied 29\d, invalid frames 0, missed cycles 0", out, re.M), out
+    assert re.search(r"^bus: frame-to-command latency p50 \d+\.\d\d ms, p99 \d+\.\d\d ms; commands outside the "
+                     r"damper's range 0, sensor values saturated to their DBC range \d+; \d+\.\dx real time$",
+                     out, re.M), out
+    assert "steps 300.0" not in out
     dec = rig("decode", "run.log", "--out", "run.parquet", cwd=tmp_path)
     assert dec.returncode == 0, dec.stderr
     table = pq.read_table(tmp_path / "run.parquet").to_pydict()
@@ -54,11 +65,18 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
     assert "PLANT_WHEEL_SPEEDS_R(" in ct.stdout and "current_fl:" in ct.stdout
 
 
-def test_rig_run_refuses_a_bad_model_or_road_before_starting_anything(tmp_path: Path) -> None:
+def test_rig_run_refuses_a_bad_model_road_or_file_before_starting_anything(tmp_path: Path) -> None:
     (tmp_path / "broken.onnx").write_bytes(b"not a model")
+    (tmp_path / "law.toml").write_text("[controller]\nd_mni = 1000.0\n")
+    (tmp_path / "car.toml").write_text("mas_kg = 1\n")
+    (tmp_path / "trimmed.dbc").write_text("VERSION \"\"\n")
     for bad, says in ((["--road", "parallel", "--model", "broken.onnx"], "broken.onnx"),
-                      (["--road", "cleets"], "did you mean cleats?")):
-        proc = rig("run", *bad, "--speed", "20", "--duration", "3", "--controller", "skyhook-2state",
+                      (["--road", "cleets"], "did you mean cleats?"),
+                      (["--road", "parallel", "--controller-params", "law.toml"], "d_mni"),
+                      (["--road", "parallel", "--params", "law.toml"], "d_mni"),  # the old name
+                      (["--road", "parallel", "--vehicle", "car.toml"], "mas_kg"),
+                      (["--road", "parallel", "--dbc", "trimmed.dbc"], "trimmed.dbc")):
+        proc = rig("run", *bad, "--speed", "20", "--duration", "3", "--controller", "skyhook-linear",
                    "--log", "run.log", cwd=tmp_path)
         assert proc.returncode == 2 and says in proc.stderr, proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
@@ -83,3 +101,42 @@ def test_rig_up_stops_everything_on_sigterm(tmp_path: Path) -> None:
         assert not os.path.exists(f"/proc/{pid}") or "zombie" in Path(f"/proc/{pid}/status").read_text()
     lines = (tmp_path / "up.log").read_text().splitlines()
     assert len(lines) > 100 and all(ln.startswith("(") for ln in lines)
+
+
+def _up(tmp_path: Path, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "rig", "up", "--road", "parallel", "--speed", "10", "--port", "0",
+                             *extra], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_rig_up_says_running_only_once_the_plant_steps_and_prints_a_hub_url_to_attach_to(tmp_path: Path) -> None:
+    import can
+
+    p = _up(tmp_path)
+    try:
+        first = p.stdout.readline()  # type: ignore[union-attr]
+        m = re.search(r"^bench up: plant stepping in real time; hub (ws://127\.0\.0\.1:\d+/)", first)
+        assert m, first + p.stderr.read()  # type: ignore[union-attr]
+        with can.Bus(interface="remote", channel=m.group(1)) as bus:  # a tool attaching to the printed URL
+            received = [bus.recv(2.0) for _ in range(30)]
+        assert all(msg is not None for msg in received)  # frames flow at once: the plant steps, the ECU answers
+        ids = {msg.arbitration_id for msg in received if msg is not None}
+        assert len(ids) >= 3
+    finally:
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err
+    steps = re.search(r"^plant: steps (\d+),", out, re.M)
+    assert steps and int(steps.group(1)) > 10, out
+    assert re.search(r"^ride: RMS az \d+\.\d+ m/s\^2 over \d+ steps", out, re.M), out
+
+
+def test_rig_up_stopped_before_the_plant_steps_exits_1(tmp_path: Path) -> None:
+    p = _up(tmp_path)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not _children_of(p.pid):
+        time.sleep(0.05)  # the hub is starting: the bench is not up yet
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 1, (out, err)
+    assert "bench up" not in out
+    assert "the plant ran no step (stopped during start-up)" in err and "Traceback" not in err

@@ -1,7 +1,7 @@
 """Decode a bus log with the contract: every frame checked (CRC, counter, length, ID) and its signals.
 
 Reads any python-can log format by extension (``.log`` candump, ``.asc``,
-``.blf`` ...). The Parquet form is a long table (time, frame_id, message,
+``.blf``, ``.mf4`` ...). The Parquet form is a long table (time, frame_id, message,
 counter, validity, signal, value), one row per signal of each frame, which
 every dataframe tool can pivot.
 """
@@ -17,6 +17,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from common.atomic_io import atomic_path
+from common.deferred_mf4 import enable_mf4
 from dbc.codec import Decoded, Receiver
 from dbc.contract import Contract, load_contract
 from rig.errors import RigError
@@ -38,6 +39,8 @@ def read_log(path: str | Path, contract: Contract | None = None) -> Iterator[Log
     if not path.is_file():
         raise LogError(f"{path}: log file not found")
     rx = Receiver(contract or load_contract())
+    if path.suffix.lower() == ".mf4" and not enable_mf4():
+        raise LogError(f"{path}: reading MF4 needs asammdf (pip install asammdf)")
     try:
         reader = can.LogReader(str(path))
     except ValueError as exc:

@@ -79,10 +79,12 @@ class Child:
     lines: queue.Queue = field(default_factory=queue.Queue)
     stderr_tail: list[str] = field(default_factory=list)
 
-    def wait_ready(self, marker: str, timeout_s: float) -> str:
-        """Block until a stdout line contains ``marker``; returns that line."""
+    def wait_ready(self, marker: str, timeout_s: float, should_stop=lambda: False) -> str | None:
+        """Block until a stdout line contains ``marker``; returns that line (None if ``should_stop()``)."""
         deadline = time.monotonic() + timeout_s
         while True:
+            if should_stop():
+                return None
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise LaunchError(f"{self.name} was not ready within {timeout_s:g} s{self._why()}")
@@ -114,11 +116,12 @@ class Bench:
         self.grace_s = grace_s
         self.workdir = workdir
 
-    def start(self, name: str, args: list[str]) -> Child:
+    def start(self, name: str, args: list[str], realtime: bool = True) -> Child:
+        """Start ``python ARGS``; ``realtime=False`` keeps a viewer (the dashboard) off SCHED_FIFO."""
+        priority = self.rt_priority if realtime else 0
         proc = subprocess.Popen([sys.executable, *args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, bufsize=1, cwd=self.workdir, env=pythonpath_env(),
-                                preexec_fn=_child_setup(self.rt_priority) if sys.platform.startswith("linux")
-                                else None)
+                                preexec_fn=_child_setup(priority) if sys.platform.startswith("linux") else None)
         child = Child(name, proc)
         threading.Thread(target=self._pump, args=(proc.stdout, child.lines.put), daemon=True).start()
         threading.Thread(target=self._pump, args=(proc.stderr, self._keep_tail(child)), daemon=True).start()
@@ -129,7 +132,7 @@ class Bench:
                   timeout_s: float = READY_TIMEOUT_S) -> str:
         """Start a CAN hub (``rig bus``'s process) and return the ``ws://`` URL it listens on."""
         hub = self.start(name, ["-m", "rig.bench.hub", "--host", host, "--port", str(port)])
-        match = _URL_RE.search(hub.wait_ready("hub listening on", timeout_s))
+        match = _URL_RE.search(hub.wait_ready("hub listening on", timeout_s) or "")
         if match is None:
             raise LaunchError(f"{name} did not say where it listens")
         return match.group(1)

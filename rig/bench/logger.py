@@ -27,9 +27,7 @@ writes the BLF trailer), so the file is complete when the process exits with cod
 
 from __future__ import annotations
 
-import copy
-import gzip
-import importlib.util
+import argparse
 import re
 import signal
 import sys
@@ -37,17 +35,21 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import can
 from can.io.logger import MESSAGE_WRITERS
 
 from common.cli import OneLineArgumentParser, positive_float
+from common.deferred_mf4 import enable_mf4, mf4_installed
 from common.stop import StopFlag
 from dbc.bus.config import BusConfig, BusConfigError, add_bus_arguments, bus_config_from_args, close_bus, open_bus
+from dbc.contract import Contract, default_contract
+from dbc.dbc_option import add_dbc_argument, contract_from_args
+from dbc.errors import DbcError
+from rig.bench.log_writers import DEFAULT_DEVICE, CandumpWriter, ChannelSafeWriter
 
 READY_PREFIX = "logger ready: "
-DEFAULT_DEVICE = "vcan0"
 _DEVICE_RE = re.compile(r"[A-Za-z][A-Za-z0-9_.-]{0,14}")  # a Linux interface name (IFNAMSIZ 16)
 _POLL_S = 0.05
 _DRAIN_QUIET_S = 0.05  # stop draining once the bus has been silent this long ...
@@ -62,68 +64,9 @@ class BusLostError(CanLogError):
     """The bus failed while logging; the file was still closed cleanly."""
 
 
-class CandumpWriter(can.Listener):
-    """Writes ``candump -l`` lines: ``(%010d.%06d) DEVICE ID#DATA`` with no direction suffix.
-
-    IDs are 3 hex digits (8 for extended), FD frames ``ID##<flags>DATA``, remote frames ``ID#R``;
-    timestamps never run backwards (an earlier one repeats the last written, as python-can does).
-    """
-
-    def __init__(self, path: str | Path, device: str = DEFAULT_DEVICE) -> None:
-        p = Path(path)
-        self.device = device
-        self.file: TextIO = (gzip.open(p, "wt", encoding="ascii") if p.suffix.lower() == ".gz"  # noqa: SIM115
-                             else p.open("w", encoding="ascii"))
-        self._last_us = 0
-
-    def on_message_received(self, msg: can.Message) -> None:
-        us = max(round((msg.timestamp or 0.0) * 1e6), self._last_us)
-        self._last_us = us
-        sec, usec = divmod(us, 1_000_000)
-        if msg.is_error_frame:
-            frame = f"{0x20000080:08X}#{bytes(msg.data).hex().upper()}"
-        else:
-            can_id = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
-            if msg.is_remote_frame:
-                frame = f"{can_id}#R"
-            elif msg.is_fd:
-                flags = (1 if msg.bitrate_switch else 0) | (2 if msg.error_state_indicator else 0)
-                frame = f"{can_id}##{flags:X}{bytes(msg.data).hex().upper()}"
-            else:
-                frame = f"{can_id}#{bytes(msg.data).hex().upper()}"
-        self.file.write(f"({sec:010d}.{usec:06d}) {self.device} {frame}\n")
-
-    def stop(self) -> None:
-        self.file.flush()
-        self.file.close()
-
-
-class _ChannelSafeWriter(can.Listener):
-    """python-can's writer for ``.blf``/``.asc``/..., fed frames whose channel it can store.
-
-    BLF and ASC keep a small channel number that python-can takes from the trailing digits of the
-    bus channel's name; a name like the rig's ``virtual`` channels that ends in a long run of digits
-    (``log-...e664493``) would not fit the 16-bit field and fail the first write. Such frames are
-    written without a channel (the format's default channel), everything else unchanged.
-    """
-
-    def __init__(self, writer: can.Listener) -> None:
-        self.writer = writer
-
-    def on_message_received(self, msg: can.Message) -> None:
-        number = can.util.channel2int(msg.channel)
-        if msg.channel is not None and (number is None or not 0 <= number < 0xFFFF):
-            msg = copy.copy(msg)
-            msg.channel = None
-        self.writer.on_message_received(msg)
-
-    def stop(self) -> None:
-        self.writer.stop()
-
-
 def supported_extensions() -> list[str]:
     """File extensions this machine can write (``.mf4`` only with asammdf installed)."""
-    exts = [e for e in MESSAGE_WRITERS if e != ".mf4" or importlib.util.find_spec("asammdf") is not None]
+    exts = [e for e in MESSAGE_WRITERS if e != ".mf4" or mf4_installed()]
     return sorted(exts)
 
 
@@ -162,14 +105,20 @@ def open_writer(path: str | Path, device: str = DEFAULT_DEVICE) -> can.Listener:
         p.parent.mkdir(parents=True, exist_ok=True)
         if fmt == ".log":
             return CandumpWriter(p, device)
-        return _ChannelSafeWriter(can.Logger(p))
+        if fmt == ".mf4":
+            enable_mf4()  # python-can's MF4Writer needs asammdf, deferred until here
+        return ChannelSafeWriter(can.Logger(p))
     except OSError as exc:
         raise CanLogError(f"cannot write {p}: {exc.strerror or exc}; choose a writable --out") from exc
 
 
 def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | None = None,
-               stop_after_s: float | None = None, log_channel: str | None = None, reconnect: bool = False) -> int:
+               stop_after_s: float | None = None, log_channel: str | None = None, reconnect: bool = False,
+               on_frame: Callable[[can.Message], None] | None = None) -> int:
     """Log every frame on the bus to ``path`` until SIGINT/SIGTERM or ``stop_after_s``; return frames written.
+
+    ``on_frame(msg)`` sees every frame after it was written (the command line counts the IDs its DBC
+    does not define).
 
     ``ready()`` is called once the bus and the file are both open. Signal handlers are installed only
     when called from the main thread (Python allows no other), and the previous ones are restored.
@@ -198,6 +147,8 @@ def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | 
                 if msg is not None:
                     writer.on_message_received(msg)
                     count += 1
+                    if on_frame is not None:
+                        on_frame(msg)
             drain_end = time.monotonic() + _DRAIN_MAX_S
             while time.monotonic() < drain_end:
                 msg = bus.recv(_DRAIN_QUIET_S)
@@ -205,6 +156,8 @@ def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | 
                     break
                 writer.on_message_received(msg)
                 count += 1
+                if on_frame is not None:
+                    on_frame(msg)
         except Exception as exc:  # the hub closed, the adapter vanished: keep what we have
             lost = exc
     finally:
@@ -220,20 +173,37 @@ def run_logger(cfg: BusConfig, path: str | Path, *, ready: Callable[[], None] | 
     return count
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m rig.bench.logger``: prints ``logger ready: PATH`` when logging has begun."""
-    parser = OneLineArgumentParser(prog="python -m rig.bench.logger",
-                                     description="Write every frame on the CAN bus to a file; "
-                                     "the extension picks the format (.log is candump -l).")
+LOGGER_DESCRIPTION = ("Write every frame on the CAN bus to a file until Ctrl-C (or --duration); the extension "
+                      "picks the format: .log is candump -l, .asc and .blf are Vector's, .mf4 is ASAM MDF 4 "
+                      "(asammdf), .csv/.db/.trc/.txt are python-can's. The file is flushed and complete on SIGINT "
+                      "and SIGTERM. With --interface remote and no --channel it joins rig bus's default hub.")
+
+
+def add_logger_arguments(parser: argparse.ArgumentParser) -> None:
+    """The logger's options, shared by ``rig log`` and ``python -m rig.bench.logger``."""
     add_bus_arguments(parser)
-    parser.add_argument("--out", required=True, help=f"log file ({', '.join(supported_extensions())})")
+    parser.add_argument("--out", required=True, metavar="FILE",
+                        help=f"log file; its extension picks the format ({', '.join(supported_extensions())})")
     parser.add_argument("--log-channel", default=None, metavar="NAME",
                         help="device name on .log lines (default: the bus channel if it is a device name, "
                              "else vcan0)")
     parser.add_argument("--duration", type=positive_float, default=None, metavar="S",
                         help="stop after S seconds (default: run until SIGINT/SIGTERM)")
     parser.add_argument("--quiet", action="store_true", help="print no ready or summary line")
-    args = parser.parse_args(argv)
+
+
+def run_from_args(args: argparse.Namespace, prog: str, contract: Contract | None = None) -> int:
+    """Log as the parsed options say; prints ``logger ready: PATH`` once logging has begun.
+
+    The log holds every frame as it was on the bus; ``contract`` (the ``--dbc``) only counts the frames
+    whose ID it does not define, reported in the closing line.
+    """
+    known = {m.frame_id for m in (contract or default_contract())}
+    unknown = [0]
+
+    def _count(msg: can.Message) -> None:
+        if msg.arbitration_id not in known or msg.is_extended_id:
+            unknown[0] += 1
 
     def _ready() -> None:
         if not args.quiet:
@@ -242,15 +212,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         cfg = bus_config_from_args(args)
         n = run_logger(cfg, args.out, ready=_ready, stop_after_s=args.duration, log_channel=args.log_channel,
-                       reconnect=cfg.interface == "remote")
+                       reconnect=cfg.interface == "remote", on_frame=_count)
     except (BusConfigError, CanLogError) as exc:
         StopFlag.ignore_further()
-        print(f"can_logger: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, BusLostError) else 2
     StopFlag.ignore_further()  # stopping: a second signal during interpreter shutdown must not kill us
     if not args.quiet:
-        print(f"logged {n} frames to {args.out}", flush=True)
+        extra = f" ({unknown[0]} with an ID the DBC does not define)" if unknown[0] else ""
+        print(f"logged {n} frames to {args.out}{extra}", flush=True)
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m rig.bench.logger`` (``rig log`` is the same)."""
+    parser = OneLineArgumentParser(prog="python -m rig.bench.logger", description=LOGGER_DESCRIPTION)
+    add_logger_arguments(parser)
+    add_dbc_argument(parser)
+    args = parser.parse_args(argv)
+    try:
+        contract = contract_from_args(args)
+    except DbcError as exc:
+        print(f"can_logger: error: {exc}", file=sys.stderr)
+        return 2
+    return run_from_args(args, "can_logger", contract)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,10 @@ succeeded.
 from __future__ import annotations
 
 import contextlib
+import re
 import subprocess
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +21,7 @@ from typing import Any
 from common.summary import SUMMARY_FLAG, read_summary, summary_line
 from dbc.contract import default_contract
 from rig.bench.launcher import READY_TIMEOUT_S, Bench
+from rig.dashboard import READY_PREFIX as DASHBOARD_READY
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,14 @@ class BenchOptions:
     rt_priority: int = 0
     params: str | None = None
     """TOML file with the controller's parameters."""
+    vehicle: str | None = None
+    """TOML file with the vehicle's parameters (``plant params`` writes the defaults)."""
+    dbc: str | None = None
+    """The DBC every node reads (None: the project's)."""
+    port: int = 0
+    """The hub's TCP port on ``host`` (0 = any free port, so runs can go side by side)."""
+    dashboard_port: int | None = None
+    """Start ``rig dashboard`` on this port (0 = any free port); None: no dashboard."""
     road_repeat: str | int = "auto"
     """How a road file shorter than the run is repeated (``plant run --road-repeat``)."""
 
@@ -53,10 +64,19 @@ class BenchOutcome:
     """The ECU's ``--summary-json`` (None if it wrote none)."""
     error: str = ""
     """The last error line a process printed, when a summary is missing."""
+    record: dict[str, Any] | None = None
+    """The plant's record (columns by name) of a run with a duration or a ``record`` file."""
+    url: str = ""
+    """The hub's ``ws://`` URL."""
 
     @property
     def ok(self) -> bool:
         return all(code == 0 for code in self.exit_codes.values())
+
+    @property
+    def steps(self) -> int:
+        """Steps the plant ran (0 when it wrote no summary)."""
+        return int((self.plant or {}).get("steps", 0))
 
     @property
     def plant_summary(self) -> str:
@@ -68,41 +88,67 @@ def _bus(url: str) -> list[str]:
     return ["--interface", "remote", "--channel", url]
 
 
-def run_bench(opt: BenchOptions, should_stop=lambda: False) -> BenchOutcome:
-    """Start everything, run the scenario, stop everything; never leaves a process behind."""
+def run_bench(opt: BenchOptions, should_stop=lambda: False,
+              on_running: Callable[[dict[str, str]], None] | None = None) -> BenchOutcome:
+    """Start everything, run the scenario, stop everything; never leaves a process behind.
+
+    ``on_running(urls)`` is called once the plant has sent its first step (not when it was merely
+    started), with ``{"hub": ws://..., "dashboard": http://...}`` (the dashboard's only if one runs),
+    so ``rig up`` says "running" only about a bench that runs.
+    """
     with tempfile.TemporaryDirectory(prefix="rig-run-") as tmp, Bench(rt_priority=opt.rt_priority) as bench:
         summaries = {name: str(Path(tmp) / f"{name}.json") for name in ("plant", "ecu")}
-        url = bench.start_hub(host=opt.host)
+        record = opt.record or (str(Path(tmp) / "plant.parquet") if opt.duration_s is not None else None)
+        url = bench.start_hub(host=opt.host, port=opt.port)
+        dbc = ["--dbc", opt.dbc] if opt.dbc else []
+        urls = {"hub": url}
+        if opt.dashboard_port is not None and not should_stop():
+            dash = bench.start("dashboard", ["-m", "rig", "dashboard", *_bus(url), "--port", str(opt.dashboard_port),
+                                             "--host", opt.host, *dbc], realtime=False)
+            line = dash.wait_ready(DASHBOARD_READY, READY_TIMEOUT_S, should_stop) or ""
+            found = re.search(r"(http://\S+)", line)
+            if found:
+                urls["dashboard"] = found.group(1)
         if opt.log:
             Path(opt.log).parent.mkdir(parents=True, exist_ok=True)
-            logger = bench.start("logger", ["-m", "rig.bench.logger", *_bus(url), "--out", opt.log])
-            logger.wait_ready("logger ready", READY_TIMEOUT_S)
+            logger = bench.start("logger", ["-m", "rig.bench.logger", *_bus(url), "--out", opt.log, *dbc])
+            logger.wait_ready("logger ready", READY_TIMEOUT_S, should_stop)
         ecu_args = ["-m", "ecu", "run", "--controller", opt.controller, "--rate", str(opt.rate_hz), *_bus(url),
-                    SUMMARY_FLAG, summaries["ecu"]]
+                    SUMMARY_FLAG, summaries["ecu"], *dbc]
         if opt.model:
             ecu_args += ["--model", opt.model]
         if opt.oracle:
             ecu_args.append("--oracle")
         if opt.params:
-            ecu_args += ["--params", opt.params]
-        ecu = bench.start("ecu", ecu_args)
-        ecu.wait_ready("READY", READY_TIMEOUT_S)
+            ecu_args += ["--controller-params", opt.params]
+        ecu = bench.start("ecu", ecu_args) if not should_stop() else None
+        if ecu is not None:
+            ecu.wait_ready("READY", READY_TIMEOUT_S, should_stop)
         plant_args = ["-m", "plant", "run", "--road", opt.road, "--speed", str(opt.speed_kmh), "--mode", opt.mode,
-                      "--rate", str(opt.rate_hz), *_bus(url), SUMMARY_FLAG, summaries["plant"]]
+                      "--rate", str(opt.rate_hz), *_bus(url), SUMMARY_FLAG, summaries["plant"], *dbc]
         if opt.duration_s is not None:
             plant_args += ["--duration", str(opt.duration_s)]
-        if opt.record:
-            plant_args += ["--record", opt.record]
+        if record:
+            plant_args += ["--record", record]
+        if opt.vehicle:
+            plant_args += ["--vehicle", opt.vehicle]
         if opt.seed is not None:
             plant_args += ["--seed", str(opt.seed)]
         if opt.road_repeat != "auto":
             plant_args += ["--road-repeat", str(opt.road_repeat)]
-        plant = bench.start("plant", plant_args)
-        plant.wait_ready("READY", READY_TIMEOUT_S)
-        while plant.proc.poll() is None and not should_stop():
+        plant = bench.start("plant", plant_args) if not should_stop() else None  # Ctrl-C in start-up: no run
+        if plant is not None and plant.wait_ready("READY", READY_TIMEOUT_S, should_stop) is not None \
+                and on_running is not None and plant.wait_ready("STEPPING", READY_TIMEOUT_S, should_stop) is not None:
+            on_running(urls)
+        while plant is not None and plant.proc.poll() is None and not should_stop():
             with contextlib.suppress(subprocess.TimeoutExpired):  # keep polling the stop flag
                 plant.proc.wait(0.2)
         codes = bench.stop_all()
         errors = [ln.strip() for c in bench.children for ln in c.stderr_tail if "error:" in ln]
+        rec = None
+        if record and Path(record).is_file():
+            from plant.sim_result import read_parquet
+
+            rec = dict(read_parquet(record).columns)
         return BenchOutcome(codes, read_summary(summaries["plant"]), read_summary(summaries["ecu"]),
-                            errors[-1] if errors else "")
+                            errors[-1] if errors else "", rec, url)

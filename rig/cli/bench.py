@@ -15,12 +15,15 @@ import sys
 from pathlib import Path
 
 from dbc.contract import default_contract
+from dbc.dbc_option import add_dbc_argument
 from plant.roads.cli_args import add_road_repeat_argument
+from rig.bench.hub import DEFAULT_PORT as DEFAULT_UP_PORT
 from rig.bench.hub import tcp_port
-from rig.comfort.matrix import run_matrix, thesis_matrix, write_summary
 
 
 def _cmd_scenarios(_args: argparse.Namespace) -> int:
+    from rig.comfort.matrix import thesis_matrix
+
     print(f"{'road':10s} {'speed [km/h]':>12s} {'duration [s]':>12s}")
     for e in thesis_matrix():
         print(f"{e.road:10s} {e.speed_kmh:12g} {e.duration_s:12g}")
@@ -29,6 +32,8 @@ def _cmd_scenarios(_args: argparse.Namespace) -> int:
 
 def _cmd_matrix(args: argparse.Namespace) -> int:
     from tqdm import tqdm
+
+    from rig.comfort.matrix import run_matrix, thesis_matrix, write_summary
 
     out = Path(args.out)
     entries = thesis_matrix()
@@ -54,9 +59,8 @@ def _cmd_matrix(args: argparse.Namespace) -> int:
 
 
 def _check_before_start(args: argparse.Namespace) -> None:
-    """Refuse a misspelt road or a broken model at once, not after hub, logger and ECU have started."""
+    """Refuse a misspelt road, a broken model or a bad parameter file at once, before any process starts."""
     import plant.roads.registry  # noqa: F401  (registers the road families)
-    from ecu.virtual_sensor import VirtualSensor
     from plant.errors import RoadError
     from plant.roads.spec import parse_road_spec
 
@@ -64,7 +68,17 @@ def _check_before_start(args: argparse.Namespace) -> None:
     if spec.path is not None and not spec.path.is_file():
         raise RoadError(f"{spec.path}: road file not found")
     if args.model and args.model != "none":
+        from ecu.virtual_sensor import VirtualSensor
         VirtualSensor.load(args.model)
+    if args.params:
+        from ecu.controllers import load_controller_params
+        load_controller_params(args.params, args.controller)
+    if args.vehicle:
+        from plant.vehicle_params import load_vehicle_params  # numba: only when there is a file to check
+        load_vehicle_params(args.vehicle)
+    if args.dbc:
+        from dbc.contract import load_contract
+        load_contract(args.dbc)
 
 
 def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
@@ -77,18 +91,36 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
                        oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
-                       rt_priority=args.rt_priority, road_repeat=args.road_repeat)
+                       rt_priority=args.rt_priority, road_repeat=args.road_repeat, params=args.params,
+                       vehicle=args.vehicle, port=args.port, dbc=args.dbc,
+                       dashboard_port=args.dashboard_port if up and args.dashboard else None)
     if args.rt_priority and not rt_priority_allowed(args.rt_priority):
         print(f"rig: warning: SCHED_FIFO priority {args.rt_priority} is not permitted here; normal scheduling",
               file=sys.stderr)
-    if up:
-        print("bench up: hub, logger, ECU and plant running; Ctrl-C stops", flush=True)
-    outcome = run_bench(opt, should_stop=stop)
+
+    def running(urls: dict[str, str]) -> None:
+        hub = urls["hub"]
+        dash = f"; dashboard {urls['dashboard']}" if "dashboard" in urls else ""
+        print(f"bench up: plant stepping in real time; hub {hub} (attach with --interface remote --channel {hub})"
+              f"{dash}; Ctrl-C stops", flush=True)
+
+    outcome = run_bench(opt, should_stop=stop, on_running=running if up else None)
     if not args.quiet:
-        print(outcome.plant_summary)
-        print("exit codes: " + ", ".join(f"{k} {v}" for k, v in outcome.exit_codes.items()))
-        if args.log:
-            print(f"wrote {args.log}")
+        from rig.bench.run_summary import format_run_summary, ride_figures  # scipy: only once there is a result
+
+        ride = ride_figures(outcome.record, args.rate)
+        lines = format_run_summary(outcome.plant, outcome.ecu, ride, args.controller, opt.mode)
+        print("\n".join(lines) if lines else outcome.error)
+        bad = {k: v for k, v in outcome.exit_codes.items() if v != 0}
+        if bad and not (stop() and outcome.steps == 0):  # a stop during start-up ends children mid-import
+            print("exit codes: " + ", ".join(f"{k} {v}" for k, v in outcome.exit_codes.items()))
+        for path in (args.log, args.record):
+            if path:
+                print(f"wrote {path}")
+    if outcome.steps == 0:
+        why = "stopped during start-up" if stop() else "see the error above"
+        print(f"rig: error: the plant ran no step ({why}); nothing was simulated", file=sys.stderr)
+        return 1
     return 0 if outcome.ok else 1
 
 
@@ -97,17 +129,33 @@ def _cmd_bus(args: argparse.Namespace) -> int:
     return serve(args.host, args.port)
 
 
+def logger_description() -> str:
+    from rig.bench.logger import LOGGER_DESCRIPTION
+    return LOGGER_DESCRIPTION + " Prints 'logger ready: FILE' once logging has begun."
+
+
+def add_logger_cli(parser: argparse.ArgumentParser) -> None:
+    from rig.bench.logger import add_logger_arguments
+    add_logger_arguments(parser)
+    add_dbc_argument(parser)
+
+
+def _cmd_log(args: argparse.Namespace) -> int:
+    from dbc.dbc_option import contract_from_args
+    from rig.bench.logger import run_from_args
+    return run_from_args(args, "rig log", contract_from_args(args))
+
+
 def _cmd_decode(args: argparse.Namespace) -> int:
+    from dbc.dbc_option import contract_from_args
     from rig.bench.decode import format_frame, read_log, write_parquet
 
-    frames = read_log(args.log)
+    contract = contract_from_args(args)
+    frames = read_log(args.log, contract)
     if args.out:
         n = write_parquet(frames, args.out)
         print(f"decoded {n} frames into {args.out}")
         return 0
-    from dbc.contract import load_contract
-
-    contract = load_contract()
     for f in frames:
         print(format_frame(f, contract))
     return 0
@@ -120,54 +168,88 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--speed", type=float, required=True, help="target speed [km/h]")
     if not up:
         p.add_argument("--duration", type=float, default=30.0, help="simulated time [s] (default 30)")
-        p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode")
+        p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                       help="lockstep: the plant waits for each command (deterministic; default); realtime: wall "
+                            "clock at --rate")
     p.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
                    help="ECU control law (default %(default)s; 'ecu controllers' lists them)")
     p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder; default: the ECU's, "
                    "ecu/models/hybrid)")
     p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
+    p.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
+                   help="TOML file with the control law's parameters ([controller] table; --params is the old name)")
+    p.add_argument("--vehicle", metavar="FILE", help="vehicle parameter TOML file ('plant params' prints the defaults)")
+    p.add_argument("--port", type=tcp_port, default=DEFAULT_UP_PORT if up else 0,
+                   help="the hub's TCP port on 127.0.0.1 (default %(default)s" + (", rig bus's; 0 = any free port)"
+                        if up else " = any free port, so runs can go side by side)"))
     p.add_argument("--rate", type=float, default=default_contract().cycle_rate_hz,
                    help="cycle rate [Hz] (default: the DBC's cycle rate, %(default)g)")
-    p.add_argument("--log", help="bus log file (.log = candump -l format, .asc, .blf)")
+    p.add_argument("--log", help="bus log file; the extension picks the format (.log = candump -l, .asc, .blf, "
+                   ".mf4)")
     p.add_argument("--record", help="plant truth of every step (Parquet)")
+    add_dbc_argument(p)
     p.add_argument("--seed", type=int, default=None, help="seed of random roads")
     add_road_repeat_argument(p)
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
                    help="run the bench processes under SCHED_FIFO priority N (1-99; needs root or CAP_SYS_NICE); "
                         "0 = normal scheduling (default)")
+    if up:
+        p.add_argument("--dashboard", action="store_true",
+                       help="also serve the live dashboard (rig dashboard) on 127.0.0.1; its URL is printed")
+        p.add_argument("--dashboard-port", type=tcp_port, default=8050, metavar="P",
+                       help="the dashboard's TCP port (default %(default)s; 0 = any free port)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
 
 
 def add_bench_commands(sub: argparse._SubParsersAction) -> None:
-    """``run``, ``up``, ``bus`` and ``decode``."""
+    """``run``, ``up``, ``bus``, ``log`` and ``decode``."""
     run = sub.add_parser("run", help="run a scenario with hub, logger, ECU and plant as separate processes",
                          description="Start a CAN hub on 127.0.0.1 (free port), the logger, the ECU and the plant "
                          "as separate processes, run the scenario, stop everything. Exit code 0 only if every "
                          "process succeeded.")
     _add_run_args(run, up=False)
     run.set_defaults(func=_cmd_run)
-    up = sub.add_parser("up", help="the same bench in real time, until Ctrl-C")
+    up = sub.add_parser("up", help="the same bench in real time, until Ctrl-C",
+                        description="Start hub, logger (with --log), ECU and plant in real time, as 'rig run' does, "
+                        "and keep them running until Ctrl-C or SIGTERM. Prints one line with the hub's URL (and "
+                        "the dashboard's, with --dashboard) once the plant is stepping, and a summary at the end. "
+                        "Exit code 0 if every process ended cleanly, 1 if one failed or no step ran.")
     _add_run_args(up, up=True)
     up.set_defaults(func=lambda a: _cmd_run(a, up=True))
-    bus = sub.add_parser("bus", help="serve a CAN hub (python-can-remote) for nodes started by hand")
+    bus = sub.add_parser("bus", help="serve a CAN hub (python-can-remote) for nodes started by hand",
+                         description="Serve the CAN hub that nodes started by hand join with --interface remote "
+                         "(no --channel needed on the default port): plant run, ecu run, rig log, rig dashboard, "
+                         "rig inject, 'python -m cantools monitor -i remote -c ws://127.0.0.1:54701/ "
+                         "dbc/suspension.dbc'. Ctrl-C stops it.")
     bus.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, this machine only)")
     bus.add_argument("--port", type=tcp_port, default=54701, help="TCP port (default 54701; 0 = any free port)")
     bus.set_defaults(func=_cmd_bus)
-    dec = sub.add_parser("decode", help="decode a bus log with the DBC (validity of every frame)")
-    dec.add_argument("log", help="log file (.log candump, .asc, .blf, ...)")
+    lg = sub.add_parser("log", help="log the bus to a file (.log candump, .asc, .blf, .mf4, ...) until Ctrl-C",
+                        description=logger_description())
+    add_logger_cli(lg)
+    lg.set_defaults(func=_cmd_log)
+    dec = sub.add_parser("decode", help="decode a bus log with the DBC (validity of every frame)",
+                         description="Read a bus log (any python-can format by its extension: .log candump, .asc, "
+                         ".blf, .mf4, ...), check every frame (CRC, counter, length, ID) and print it decoded, "
+                         "value tables and units as cantools prints them; --out writes a long-format Parquet "
+                         "table instead (time, frame_id, message, counter, validity, signal, value).")
+    dec.add_argument("log", help="log file (.log candump, .asc, .blf, .mf4, ...)")
+    add_dbc_argument(dec)
     dec.add_argument("--out", help="write a long-format Parquet table instead of printing")
     dec.set_defaults(func=_cmd_decode)
 
 
 def add_matrix_commands(sub: argparse._SubParsersAction) -> None:
     """``scenarios`` and ``matrix``: the thesis scenario matrix offline."""
-    sub.add_parser("scenarios", help="print the thesis scenario matrix").set_defaults(func=_cmd_scenarios)
+    sub.add_parser("scenarios", help="print the thesis scenario matrix",
+                   description="Print the thesis's twelve scenarios (4 roads x 10, 20, 25 km/h) with the durations "
+                   "of its Table 2.2; 'rig matrix' runs them.").set_defaults(func=_cmd_scenarios)
     m = sub.add_parser("matrix", help="run the thesis scenario matrix offline and write its tables",
                        description="Run the twelve thesis scenarios in-process (no bus) and write one Parquet "
                        "file per scenario plus summary.csv.")
     m.add_argument("--out", required=True, help="output folder")
     m.add_argument("--damper", choices=("passive", "semi-active"), default="passive",
-                   help="damper mode (semi-active holds the fail-safe current)")
-    m.add_argument("--drop", type=float, default=10.0, help="seconds dropped at the start (thesis: 10)")
+                   help="damper mode (default passive; semi-active holds the fail-safe current)")
+    m.add_argument("--drop", type=float, default=10.0, help="seconds dropped at the start (default and thesis: 10)")
     m.add_argument("--quiet", action="store_true", help="print nothing on success")
     m.set_defaults(func=_cmd_matrix)

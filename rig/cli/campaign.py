@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 from common.cli import positive_float
-from rig.injection.campaign import DEFAULT_FAULTS, CampaignOptions, markdown_table, run_campaign
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from common.stop import StopFlag
+    from rig.injection.campaign import DEFAULT_FAULTS, CampaignOptions, markdown_table, run_campaign
 
     if args.list:
         for f in DEFAULT_FAULTS:

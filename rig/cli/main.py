@@ -10,34 +10,52 @@
 
 from __future__ import annotations
 
+import importlib
 import sys
 from collections.abc import Sequence
 
 from common.cli import OneLineArgumentParser, run_cli
 from plant.errors import PlantError
-from rig.cli.bench import add_bench_commands, add_matrix_commands
-from rig.cli.campaign import add_campaign_commands
-from rig.cli.comfort import add_comfort_commands
-from rig.cli.corpus import add_corpus_commands
-from rig.cli.inject import add_inject_commands
-from rig.cli.report import add_report_commands
-from rig.cli.sensor import add_sensor_commands
-from rig.cli.tune import add_tune_command
+
+GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("rig.cli.bench", "add_bench_commands", ("run", "up", "bus", "decode", "log")),
+    ("rig.cli.dashboard", "add_dashboard_command", ("dashboard",)),
+    ("rig.cli.corpus", "add_corpus_commands", ("corpus",)),
+    ("rig.cli.sensor", "add_sensor_commands", ("dataset", "train", "evaluate-sensor", "sensor-study")),
+    ("rig.cli.comfort", "add_comfort_commands", ("evaluate-comfort",)),
+    ("rig.cli.tune", "add_tune_command", ("tune",)),
+    ("rig.cli.inject", "add_inject_commands", ("inject",)),
+    ("rig.cli.campaign", "add_campaign_commands", ("campaign",)),
+    ("rig.cli.report", "add_report_commands", ("report", "demo")),
+    ("rig.cli.bench", "add_matrix_commands", ("scenarios", "matrix")),
+)
+"""(module, function, the commands it adds), in the order of ``rig --help``."""
+
+
+def _groups_for(argv: Sequence[str]) -> list[tuple[str, str, tuple[str, ...]]]:
+    """Only the group of the command asked for, so a command's start (and its refusals) stay fast.
+
+    Each group imports what its options need (the DBC, the road registry, the fault kinds, ...);
+    building all of them costs about a second before the first line of work. ``rig``, ``rig --help``
+    or an unknown command builds every group, so help and "invalid choice" list them all.
+    """
+    first = next((a for a in argv if not a.startswith("-")), None)
+    chosen = [g for g in GROUPS if first in g[2]]
+    return chosen or list(GROUPS)
+
+
+def build_parser(argv: Sequence[str] = ()) -> OneLineArgumentParser:
+    """The ``rig`` parser with the group of ``argv``'s command (every group when there is none)."""
+    parser = OneLineArgumentParser(prog="rig", description="The bench: scenarios, datasets, evaluation.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
+    for module, function, _commands in _groups_for(argv):
+        getattr(importlib.import_module(module), function)(sub)
+    return parser
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    parser = OneLineArgumentParser(prog="rig", description="The bench: scenarios, datasets, evaluation.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineArgumentParser)
-    add_bench_commands(sub)
-    add_corpus_commands(sub)
-    add_sensor_commands(sub)
-    add_comfort_commands(sub)
-    add_tune_command(sub)
-    add_inject_commands(sub)
-    add_campaign_commands(sub)
-    add_report_commands(sub)
-    add_matrix_commands(sub)
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(argv).parse_args(argv)
     return int(args.func(args))
 
 

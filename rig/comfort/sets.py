@@ -15,8 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
-
 SET_NAMES = ("thesis", "tuning", "held-out")
 
 
@@ -53,6 +51,8 @@ _HELD_OUT = (
 def scenarios(name: str) -> tuple[EvalScenario, ...]:
     """The scenarios of set ``name`` (ValueError naming the sets otherwise)."""
     if name == "thesis":
+        from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH  # the plant's modules only when a set is built
+
         return tuple(EvalScenario(r, v, name) for r in THESIS_ROADS for v in THESIS_SPEEDS_KMH)
     table = {"tuning": _TUNING, "held-out": _HELD_OUT}.get(name)
     if table is None:

@@ -1,0 +1,75 @@
+"""A causal (running) ISO 2631 weighting for live displays: Wk or Wd as a digital IIR filter.
+
+The evaluation weights whole records in the frequency domain (:func:`rig.comfort.metrics.weighted_signal`),
+which is exact but needs the whole record. A live dashboard sees one sample at a time, so it filters
+with the same ISO 8041 transfer function (high-pass Hh, transition Ht, step Hs) mapped to the
+sampling rate by the bilinear transform with each stage's corner frequency prewarped. The 100 Hz band
+limit Hl is left out: above the Nyquist frequency of a 100-500 Hz bus it cannot be represented and
+below it its gain is within 2 % of 1 up to 20 Hz. At 100 Hz sampling what remains agrees with the exact
+response within 1 % up to 12.5 Hz and is 8 % low at 20 Hz (at 500 Hz: within 0.5 % up to 25 Hz; tested).
+A car body's acceleration lies mostly below 12.5 Hz, so the running a_w is close to the evaluation's
+(tested on a plant record), but it is a live display figure, not a substitute for the evaluation's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+
+from rig.comfort.metrics import WEIGHTINGS, Weighting
+
+
+def _prewarped(f_hz: float, fs_hz: float) -> float:
+    """The analog angular frequency that the bilinear transform maps onto ``f_hz`` exactly."""
+    return 2.0 * fs_hz * math.tan(math.pi * min(f_hz, 0.45 * fs_hz) / fs_hz)
+
+
+def weighting_sos(fs_hz: float, kind: Weighting = "wk") -> np.ndarray:
+    """Second-order sections of the causal weighting at ``fs_hz`` (Hh Ht [Hs], no Hl)."""
+    p = WEIGHTINGS[kind]
+    w1, w3, w4 = (_prewarped(f, fs_hz) for f in (p.f1, p.f3, p.f4))
+    stages = [
+        ([1.0, 0.0, 0.0], [1.0, w1 / p.q1, w1**2]),  # Hh: s^2 / (s^2 + w1 s / Q1 + w1^2)
+        ([0.0, w4**2 / w3, w4**2], [1.0, w4 / p.q4, w4**2]),  # Ht: (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)
+    ]
+    if p.f5 is not None and p.f6 is not None and p.q5 is not None and p.q6 is not None:
+        w5, w6 = _prewarped(p.f5, fs_hz), _prewarped(p.f6, fs_hz)
+        stages.append(([1.0, w5 / p.q5, w5**2], [1.0, w6 / p.q6, w6**2]))  # Hs, the upward step
+    sos = []
+    for b, a in stages:
+        bz, az = signal.bilinear(b, a, fs=fs_hz)
+        sos.append(np.concatenate([np.pad(bz, (3 - len(bz), 0)), np.pad(az, (3 - len(az), 0))]) / az[0])
+    return np.array(sos)
+
+
+class RunningWeightedRms:
+    """RMS of a signal and of its causal weighting, updated one sample at a time (m/s^2 in, m/s^2 out)."""
+
+    def __init__(self, fs_hz: float, kind: Weighting = "wk") -> None:
+        self.fs_hz = fs_hz
+        self._sos = weighting_sos(fs_hz, kind)
+        self._zi = np.zeros((self._sos.shape[0], 2))
+        self.n = 0
+        self._sq = 0.0
+        self._sq_w = 0.0
+
+    def add(self, samples: np.ndarray | list[float]) -> None:
+        """Take the next samples in order."""
+        x = np.asarray(samples, dtype=float)
+        if x.size == 0:
+            return
+        y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
+        self.n += x.size
+        self._sq += float(np.dot(x, x))
+        self._sq_w += float(np.dot(y, y))
+
+    @property
+    def rms(self) -> float:
+        return math.sqrt(self._sq / self.n) if self.n else float("nan")
+
+    @property
+    def a_w(self) -> float:
+        """The running weighted RMS, m/s^2."""
+        return math.sqrt(self._sq_w / self.n) if self.n else float("nan")
