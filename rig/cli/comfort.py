@@ -9,7 +9,6 @@ from pathlib import Path
 
 from common.atomic_io import atomic_path
 from common.cli import positive_float, whole_number
-from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
 from rig.comfort.sets import SET_NAMES
 
 
@@ -86,9 +85,10 @@ def _cmd_evaluate_set(args: argparse.Namespace, out: Path) -> int:
     for sc, res in zip(chosen, results, strict=True):
         plot_road(sc.road, {(sc.speed_kmh, "passive-equivalent"): res.kept["passive-equivalent"],
                             (sc.speed_kmh, "proposed"): res.kept["proposed"]}, out)
-    print(md)
-    print(f"wrote {out / 'comfort.csv'}, {out / 'comfort.md'}, {out / 'headline.json'}, "
-          f"{out / f'pareto_{args.set}.png'} and {2 * len(chosen)} figures")
+    if not getattr(args, "quiet", False):  # rig report gathers the tables itself
+        print(md)
+        print(f"wrote {out / 'comfort.csv'}, {out / 'comfort.md'}, {out / 'headline.json'}, "
+              f"{out / f'pareto_{args.set}.png'} and {2 * len(chosen)} figures")
     return 0
 
 
@@ -107,13 +107,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         return _cmd_evaluate_set(args, out)
     if args.tuned:
-        args.parser.error("--tuned applies to --set tuning|held-out; --set thesis reproduces chapter 4 with --params")
+        args.parser.error("--tuned applies to --set tuning|held-out; "
+                          "--set thesis reproduces chapter 4 with --controller-params")
     if args.leave_one_road_out and (args.over_bus or args.model):
         args.parser.error("--leave-one-road-out picks the sensor per road: not with --over-bus or --model")
     systems = default_systems(load_controller_params(args.params, "skyhook-linear"))  # a bad file fails first
     systems = [systems[0], passive_equivalent(), *systems[1:]]  # both references first
     model_for, in_sample_for = _model_for(args)
     out.mkdir(parents=True, exist_ok=True)
+    from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+
     roads = [args.road] if args.road else list(THESIS_ROADS)
     speeds = [args.speed] if args.speed is not None else list(THESIS_SPEEDS_KMH)
     if args.systems:
@@ -163,8 +166,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         tmp.write_text(md)
     for road, runs in kept.items():
         plot_road(road, runs, out)
-    print(md)
-    print(f"wrote {out / 'comfort.csv'}, {out / 'comfort.md'} and {2 * len(kept)} figures")
+    if not getattr(args, "quiet", False):
+        print(md)
+        print(f"wrote {out / 'comfort.csv'}, {out / 'comfort.md'} and {2 * len(kept)} figures")
     return 0
 
 
@@ -187,7 +191,9 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
                     "(disjoint fresh roads at 10-80 km/h; see rig/comfort/sets.py)")
     ev.add_argument("--systems", nargs="+", help="only these systems (passive and passive-equivalent are always "
                     "included)")
-    ev.add_argument("--params", help="TOML with the linear skyhook's alpha, d_min, d_max ([controller] table)")
+    ev.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
+                    help="TOML with the linear skyhook's alpha, d_min, d_max ([controller] table; --params is the "
+                         "old name)")
     ev.add_argument("--over-bus", action="store_true",
                     help="run each closed loop through the plant and ECU processes in lock-step over the hub")
     ev.add_argument("--model", help="virtual sensor model file or folder (default: the ECU's shipped model; for "

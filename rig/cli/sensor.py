@@ -217,7 +217,7 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ds.add_argument("--controller", choices=controller_names(), default=None,
                     help="collect under this semi-active law (ECU in oracle mode) instead of the passive car")
     ds.add_argument("--steering", choices=("straight", "sine"), default="straight",
-                    help="steering during collection (sine: 15 deg, 0.5 Hz, as Table 2.7)")
+                    help="steering during collection (default straight; sine: 15 deg, 0.5 Hz, as Table 2.7)")
     ds.add_argument("--seed", type=int, default=2023, help="seed of the split (default 2023)")
     ds.set_defaults(func=_cmd_dataset)
     tr = sub.add_parser("train", help="train the thesis network per corner and export ONNX",

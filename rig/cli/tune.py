@@ -145,7 +145,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         tmp.write_text("[controller]\n" + "".join(f"{k} = {glob[k]!r}\n" for k in ("alpha", "d_min", "d_max")))
     print(text)
     print(f"wrote {out / 'tune_runs.csv'}, {out / 'tune_summary.md'}, {out / 'tuned_global.toml'} "
-          "(use it with: rig evaluate-comfort --params)")
+          "(use it with: rig evaluate-comfort --controller-params)")
     return 0
 
 
