@@ -17,9 +17,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/rig demo --out $(OUT)/demo
 
+# Everything but the timing tests on every core (pytest-xdist), then the timing tests alone.
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto -m "not timing"
+	$(BIN)/python -m pytest -m timing
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -11,7 +11,7 @@ ONLY = ("drop-wheel-speeds-r", "bitflip-imu-rates", "spoof-command-data-id")
 
 
 def test_short_campaign_detects_recovers_and_keeps_commands_in_limits(tmp_path: Path) -> None:
-    opt = CampaignOptions(out=tmp_path, duration_s=8.0, start_s=4.0, stop_s=6.0, only=ONLY)
+    opt = CampaignOptions(out=tmp_path, duration_s=6.0, start_s=3.0, stop_s=4.5, only=ONLY)
     rows = {r["fault"]: r for r in run_campaign(opt)}
     assert list(rows) == ["none", *ONLY]
     assert all(r["commands_outside_limits"] == 0 for r in rows.values()), rows
@@ -36,7 +36,7 @@ def test_short_campaign_detects_recovers_and_keeps_commands_in_limits(tmp_path: 
         assert [r["fault"] for r in csv.DictReader(fh)] == ["none", *ONLY]
     assert (tmp_path / "campaign.md").read_text().count("\n") == 2 + 4
     stamp = (tmp_path / "runs" / "none" / "record.parquet").stat().st_mtime_ns
-    again = run_campaign(CampaignOptions(out=tmp_path, duration_s=8.0, start_s=4.0, stop_s=6.0, only=ONLY,
+    again = run_campaign(CampaignOptions(out=tmp_path, duration_s=6.0, start_s=3.0, stop_s=4.5, only=ONLY,
                                          resume=True))
     assert len(again) == 4 and (tmp_path / "runs" / "none" / "record.parquet").stat().st_mtime_ns == stamp
 

@@ -1,0 +1,22 @@
+"""Suite-wide marks: the tests whose outcome depends on wall-clock timing run alone, after the rest.
+
+``make test`` runs everything else on two workers (pytest-xdist) and then these serially, so a
+real-time run never shares the machine's two cores with another test (their timing bounds are
+about the bench, not about a neighbour test's load).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+TIMING_MODULES = {"test_node_behaviour.py", "test_rig_cli.py", "test_reconnecting_bus.py", "test_can_logger.py",
+                  "test_node_interfaces.py", "test_hub.py", "test_fault_proxy.py"}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        path = Path(str(item.fspath))
+        if path.parent.name == "hil" or path.name in TIMING_MODULES:
+            item.add_marker(pytest.mark.timing)
