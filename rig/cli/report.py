@@ -3,14 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ecu.virtual_sensor import SHIPPED_MODEL, THESIS_MODEL
 
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _note(text: str) -> None:
+    """Progress goes to stderr, one line per step, so stdout holds only the page's path."""
+    print(f"rig report: {text}", file=sys.stderr, flush=True)
+
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from plant.scenario import THESIS_ROADS
     from rig.errors import RigError
-    from rig.report.page import build_report
+    from rig.report.page import build_report, figure_key, markdown_to_html
+    from rig.report.provenance import provenance, provenance_html
 
     out = Path(args.out)
     if args.readme:  # checked before minutes of evaluation, not after
@@ -28,6 +38,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         from rig.sensor.evaluate import evaluate_on_dataset, write_report
 
         sensor = out / "sensor"
+        _note("Table 2.4: the thesis network on the thesis dataset (random split)")
         write_report(evaluate_on_dataset(VirtualSensor.load(THESIS_MODEL), build_dataset(DatasetSpec())),
                      Path(sensor), "Table 2.4: the thesis network, random split", str(THESIS_MODEL))
     from rig.cli.comfort import _cmd_evaluate
@@ -37,42 +48,65 @@ def _cmd_report(args: argparse.Namespace) -> int:
         _cmd_evaluate(argparse.Namespace(out=str(folder), road=None, speed=None, systems=None, params=params,
                                          over_bus=False, set=set_name, model=model, leave_one_road_out=None,
                                          tuned=args.tuned if set_name != "thesis" else None, scheduler=None,
-                                         workers=2, parser=args.parser))
+                                         workers=2, parser=args.parser, quiet=True))
 
     held_out = args.held_out
     if held_out is None:
         held_out = out / "held-out"
-        print("rig report: evaluating the held-out set (the headline)", flush=True)
+        _note("evaluating the held-out set (the headline)")
         evaluate(held_out, "held-out", None)
     tuning_set = args.tuning_set
     if tuning_set is None:
         tuning_set = out / "tuning"
-        print("rig report: evaluating the tuning set (in-sample for the tuned settings, by design)", flush=True)
+        _note("evaluating the tuning set (in-sample for the tuned settings, by design)")
         evaluate(tuning_set, "tuning", None)
     if comfort is None:
         comfort = out / "comfort"
-        print("rig report: evaluating the thesis set (chapter 4's reproduction)", flush=True)
+        _note("evaluating the thesis set (chapter 4's reproduction)")
         evaluate(comfort, "thesis", args.params)
     study = Path(args.study) if args.study else None
     sections = [("Headline: the held-out set, against passive-equivalent", Path(held_out), "pareto_*.png"),
                 ("The tuning set (the tuned settings are in-sample here, and marked so)", Path(tuning_set),
                  "pareto_*.png"),
                 ("Virtual sensor: model card of the ECU's default sensor", SHIPPED_MODEL),
-                *([("Virtual sensor: model card of the thesis network (the reproduction)", THESIS_MODEL)]
-                  if THESIS_MODEL != SHIPPED_MODEL else []),
-                ("Virtual sensor: metrics", Path(sensor)),
+                ("Virtual sensor: Table 2.4, the thesis network on the random split (computed now; "
+                 f"its model card is {THESIS_MODEL.relative_to(ROOT)}/MODEL_CARD.md)", Path(sensor)),
                 ("Virtual sensor: ablations, split by scenario, other models", study),
                 ("Ride comfort: the thesis set (chapter 4's reproduction; the sensor was trained on these roads)",
                  Path(comfort)),
                 ("Controller tuning", Path(args.tune) if args.tune else None)]
-    page = build_report(sections, out / "report.html", "Ride comfort by virtual sensing of unsprung velocity")
+    _note("writing the page")
+    config = {"held-out set": _given(args.held_out), "tuning set": _given(args.tuning_set),
+              "thesis set": _given(args.comfort), "sensor metrics": _given(args.sensor),
+              "tuned settings": args.tuned or "the shipped rig/comfort/tuned/",
+              "controller parameters (thesis set)": args.params or "the thesis's",
+              "studies": args.study or "not given", "tuning runs": args.tune or "not given"}
+    summary_md = _summary_markdown(Path(held_out))
+    preface = ("<div class='summary'><h2>Summary</h2>" + markdown_to_html(summary_md) + "</div>" if summary_md
+               else "") + "<h2>Provenance</h2>" + provenance_html(
+        provenance(["rig", *sys.argv[1:]], [SHIPPED_MODEL, THESIS_MODEL], config))
+    page = build_report(sections, out / "report.html", "Ride comfort by virtual sensing of unsprung velocity",
+                        preface=preface, key=figure_key(THESIS_ROADS), drop_text=summary_md)
     if args.readme:
         from rig.report.readme_headline import update_readme
 
         update_readme(Path(args.readme), Path(held_out) / "headline.json")
-        print(f"updated the headline of {args.readme} from {Path(held_out) / 'headline.json'}")
-    print(f"wrote {page} ({page.stat().st_size // 1024} kB, self-contained)")
+        _note(f"updated the headline of {args.readme} from {Path(held_out) / 'headline.json'}")
+    _note(f"{page.stat().st_size // 1024} kB, self-contained")
+    print(page)
     return 0
+
+
+def _given(folder: str | None) -> str:
+    return folder if folder else "computed now"
+
+
+def _summary_markdown(held_out: Path) -> str:
+    """The held-out set's headline (the README's, from the same file), shown once, on top of the page."""
+    from rig.comfort.headline import headline_text, read_headline
+
+    path = held_out / "headline.json"
+    return headline_text(read_headline(path)) if path.is_file() else ""
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -121,7 +155,8 @@ def add_report_commands(sub: argparse._SubParsersAction) -> None:
                     "rig/comfort/tuned/)")
     rp.add_argument("--study", help="folder from 'rig sensor-study'")
     rp.add_argument("--tune", help="folder from 'rig tune'")
-    rp.add_argument("--params", help="linear skyhook parameters TOML for the comfort evaluation")
+    rp.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
+                    help="linear skyhook parameters TOML for the comfort evaluation (--params is the old name)")
     rp.add_argument("--readme", help="also rewrite this README's headline block from the held-out headline.json")
     rp.set_defaults(func=_cmd_report, parser=rp)
     dm = sub.add_parser("demo", help="the headline: cleats at 20 km/h, passive vs proposed over the bus",
