@@ -17,7 +17,7 @@ from pathlib import Path
 from dbc.contract import default_contract
 from dbc.dbc_option import add_dbc_argument
 from plant.roads.cli_args import add_road_repeat_argument
-from rig.bench.hub import DEFAULT_PORT as DEFAULT_UP_PORT
+from rig.bench.hub import DEFAULT_PORT as DEFAULT_HUB_PORT
 from rig.bench.hub import tcp_port
 
 
@@ -179,7 +179,7 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
                    help="TOML file with the control law's parameters ([controller] table; --params is the old name)")
     p.add_argument("--vehicle", metavar="FILE", help="vehicle parameter TOML file ('plant params' prints the defaults)")
-    p.add_argument("--port", type=tcp_port, default=DEFAULT_UP_PORT if up else 0,
+    p.add_argument("--port", type=tcp_port, default=DEFAULT_HUB_PORT if up else 0,
                    help="the hub's TCP port on 127.0.0.1 (default %(default)s" + (", rig bus's; 0 = any free port)"
                         if up else " = any free port, so runs can go side by side)"))
     p.add_argument("--rate", type=float, default=default_contract().cycle_rate_hz,
@@ -222,7 +222,8 @@ def add_bench_commands(sub: argparse._SubParsersAction) -> None:
                          "rig inject, 'python -m cantools monitor -i remote -c ws://127.0.0.1:54701/ "
                          "dbc/suspension.dbc'. Ctrl-C stops it.")
     bus.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, this machine only)")
-    bus.add_argument("--port", type=tcp_port, default=54701, help="TCP port (default 54701; 0 = any free port)")
+    bus.add_argument("--port", type=tcp_port, default=DEFAULT_HUB_PORT,
+                     help="TCP port (default %(default)s; 0 = any free port)")
     bus.set_defaults(func=_cmd_bus)
     lg = sub.add_parser("log", help="log the bus to a file (.log candump, .asc, .blf, .mf4, ...) until Ctrl-C",
                         description=logger_description())
