@@ -45,31 +45,51 @@ def weighting_sos(fs_hz: float, kind: Weighting = "wk") -> np.ndarray:
 
 
 class RunningWeightedRms:
-    """RMS of a signal and of its causal weighting, updated one sample at a time (m/s^2 in, m/s^2 out)."""
+    """RMS of a signal and of its causal weighting, updated sample by sample (m/s^2 in, m/s^2 out).
+
+    Samples wait in a short list and are filtered in batches (scipy's sosfilt costs about the same
+    for 1 sample as for 64), when :attr:`rms` or :attr:`a_w` is read or 64 have gathered.
+    """
+
+    BATCH = 64
 
     def __init__(self, fs_hz: float, kind: Weighting = "wk") -> None:
         self.fs_hz = fs_hz
         self._sos = weighting_sos(fs_hz, kind)
         self._zi = np.zeros((self._sos.shape[0], 2))
-        self.n = 0
+        self._pending: list[float] = []
+        self._n = 0
         self._sq = 0.0
         self._sq_w = 0.0
 
     def add(self, samples: np.ndarray | list[float]) -> None:
         """Take the next samples in order."""
-        x = np.asarray(samples, dtype=float)
-        if x.size == 0:
+        self._pending.extend(float(v) for v in np.ravel(samples))
+        if len(self._pending) >= self.BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self._pending:
             return
+        x = np.asarray(self._pending, dtype=float)
+        self._pending.clear()
         y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
-        self.n += x.size
+        self._n += x.size
         self._sq += float(np.dot(x, x))
         self._sq_w += float(np.dot(y, y))
 
     @property
+    def n(self) -> int:
+        """Samples taken so far."""
+        return self._n + len(self._pending)
+
+    @property
     def rms(self) -> float:
-        return math.sqrt(self._sq / self.n) if self.n else float("nan")
+        self._flush()
+        return math.sqrt(self._sq / self._n) if self._n else float("nan")
 
     @property
     def a_w(self) -> float:
         """The running weighted RMS, m/s^2."""
-        return math.sqrt(self._sq_w / self.n) if self.n else float("nan")
+        self._flush()
+        return math.sqrt(self._sq_w / self._n) if self._n else float("nan")

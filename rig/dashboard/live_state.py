@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from itertools import islice
 from typing import Any
 
 import numpy as np
@@ -51,11 +52,11 @@ class Series:
         self.total += 1
 
     def since(self, seen: int) -> tuple[list[float], list[float]]:
-        """Samples added after the first ``seen`` (at most what is still kept)."""
+        """Samples added after the first ``seen`` (at most what is still kept); costs the new samples only."""
         n = min(self.total - seen, len(self.t))
         if n <= 0:
             return [], []
-        return list(self.t)[-n:], list(self.v)[-n:]
+        return list(islice(reversed(self.t), n))[::-1], list(islice(reversed(self.v), n))[::-1]
 
 
 @dataclass
