@@ -44,7 +44,6 @@ from common.cli import OneLineArgumentParser, positive_float
 from common.deferred_mf4 import enable_mf4, mf4_installed
 from common.stop import StopFlag
 from dbc.bus.config import BusConfig, BusConfigError, add_bus_arguments, bus_config_from_args, close_bus, open_bus
-from dbc.contract import Contract, default_contract
 from dbc.dbc_option import add_dbc_argument, contract_from_args
 from dbc.errors import DbcError
 from rig.bench.log_writers import DEFAULT_DEVICE, CandumpWriter, ChannelSafeWriter
@@ -190,15 +189,20 @@ def add_logger_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=positive_float, default=None, metavar="S",
                         help="stop after S seconds (default: run until SIGINT/SIGTERM)")
     parser.add_argument("--quiet", action="store_true", help="print no ready or summary line")
+    add_dbc_argument(parser)
 
 
-def run_from_args(args: argparse.Namespace, prog: str, contract: Contract | None = None) -> int:
+def run_from_args(args: argparse.Namespace, prog: str) -> int:
     """Log as the parsed options say; prints ``logger ready: PATH`` once logging has begun.
 
-    The log holds every frame as it was on the bus; ``contract`` (the ``--dbc``) only counts the frames
-    whose ID it does not define, reported in the closing line.
+    The log holds every frame as it was on the bus; the ``--dbc`` only counts the frames whose ID it
+    does not define, reported in the closing line.
     """
-    known = {m.frame_id for m in (contract or default_contract())}
+    try:
+        known = {m.frame_id for m in contract_from_args(args)}
+    except DbcError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
     unknown = [0]
 
     def _count(msg: can.Message) -> None:
@@ -228,14 +232,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rig.bench.logger`` (``rig log`` is the same)."""
     parser = OneLineArgumentParser(prog="python -m rig.bench.logger", description=LOGGER_DESCRIPTION)
     add_logger_arguments(parser)
-    add_dbc_argument(parser)
-    args = parser.parse_args(argv)
-    try:
-        contract = contract_from_args(args)
-    except DbcError as exc:
-        print(f"can_logger: error: {exc}", file=sys.stderr)
-        return 2
-    return run_from_args(args, "can_logger", contract)
+    return run_from_args(parser.parse_args(argv), "can_logger")
 
 
 if __name__ == "__main__":

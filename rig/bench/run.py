@@ -66,8 +66,6 @@ class BenchOutcome:
     """The last error line a process printed, when a summary is missing."""
     record: dict[str, Any] | None = None
     """The plant's record (columns by name) of a run with a duration or a ``record`` file."""
-    url: str = ""
-    """The hub's ``ws://`` URL."""
 
     @property
     def ok(self) -> bool:
@@ -151,4 +149,4 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False,
 
             rec = dict(read_parquet(record).columns)
         return BenchOutcome(codes, read_summary(summaries["plant"]), read_summary(summaries["ecu"]),
-                            errors[-1] if errors else "", rec, url)
+                            errors[-1] if errors else "", rec)

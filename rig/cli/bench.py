@@ -137,13 +137,11 @@ def logger_description() -> str:
 def add_logger_cli(parser: argparse.ArgumentParser) -> None:
     from rig.bench.logger import add_logger_arguments
     add_logger_arguments(parser)
-    add_dbc_argument(parser)
 
 
 def _cmd_log(args: argparse.Namespace) -> int:
-    from dbc.dbc_option import contract_from_args
     from rig.bench.logger import run_from_args
-    return run_from_args(args, "rig log", contract_from_args(args))
+    return run_from_args(args, "rig log")
 
 
 def _cmd_decode(args: argparse.Namespace) -> int:
