@@ -18,7 +18,7 @@ import math
 import numpy as np
 from scipy import signal
 
-from rig.comfort.metrics import WEIGHTINGS, Weighting
+from rig.comfort.metrics import Weighting, weighting_stages
 
 
 def _prewarped(f_hz: float, fs_hz: float) -> float:
@@ -28,17 +28,8 @@ def _prewarped(f_hz: float, fs_hz: float) -> float:
 
 def weighting_sos(fs_hz: float, kind: Weighting = "wk") -> np.ndarray:
     """Second-order sections of the causal weighting at ``fs_hz`` (Hh Ht [Hs], no Hl)."""
-    p = WEIGHTINGS[kind]
-    w1, w3, w4 = (_prewarped(f, fs_hz) for f in (p.f1, p.f3, p.f4))
-    stages = [
-        ([1.0, 0.0, 0.0], [1.0, w1 / p.q1, w1**2]),  # Hh: s^2 / (s^2 + w1 s / Q1 + w1^2)
-        ([0.0, w4**2 / w3, w4**2], [1.0, w4 / p.q4, w4**2]),  # Ht: (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)
-    ]
-    if p.f5 is not None and p.f6 is not None and p.q5 is not None and p.q6 is not None:
-        w5, w6 = _prewarped(p.f5, fs_hz), _prewarped(p.f6, fs_hz)
-        stages.append(([1.0, w5 / p.q5, w5**2], [1.0, w6 / p.q6, w6**2]))  # Hs, the upward step
     sos = []
-    for b, a in stages:
+    for b, a in weighting_stages(kind, omega=lambda f: _prewarped(f, fs_hz), band_limit=False):
         bz, az = signal.bilinear(b, a, fs=fs_hz)
         sos.append(np.concatenate([np.pad(bz, (3 - len(bz), 0)), np.pad(az, (3 - len(az), 0))]) / az[0])
     return np.array(sos)

@@ -45,18 +45,32 @@ WD = WeightingParams(f1=0.4, f2=100.0, f3=2.0, f4=2.0, q4=0.63)
 WEIGHTINGS: dict[str, WeightingParams] = {"wk": WK, "wd": WD}
 
 
+def weighting_stages(kind: Weighting = "wk", omega=lambda f_hz: 2.0 * math.pi * f_hz,
+                     band_limit: bool = True) -> list[tuple[list[float], list[float]]]:
+    """The ISO 8041 stages as analog (numerator, denominator) polynomials in s, highest power first.
+
+    Hh, Hl (only with ``band_limit``), Ht and, for Wk, Hs. ``omega(f)`` maps each corner frequency [Hz]
+    to its angular frequency: 2 pi f for the exact response, a prewarped one for a digital filter
+    (:mod:`rig.comfort.causal_weighting`), so both use the same stages.
+    """
+    p = WEIGHTINGS[kind]
+    w1, w2, w3, w4 = (omega(f) for f in (p.f1, p.f2, p.f3, p.f4))
+    stages = [([1.0, 0.0, 0.0], [1.0, w1 / p.q1, w1**2])]  # Hh: s^2 / (s^2 + w1 s / Q1 + w1^2)
+    if band_limit:
+        stages.append(([0.0, 0.0, w2**2], [1.0, w2 / p.q2, w2**2]))  # Hl
+    stages.append(([0.0, w4**2 / w3, w4**2], [1.0, w4 / p.q4, w4**2]))  # Ht: (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)
+    if p.f5 is not None and p.f6 is not None and p.q5 is not None and p.q6 is not None:
+        w5, w6 = omega(p.f5), omega(p.f6)
+        stages.append(([1.0, w5 / p.q5, w5**2], [1.0, w6 / p.q6, w6**2]))  # Hs, the upward step
+    return stages
+
+
 def weighting_response(freq_hz: np.ndarray | float, kind: Weighting = "wk") -> np.ndarray:
     """Complex response Hh Hl Ht Hs at s = j 2 pi f (dimensionless); phase matters for VDV and MTVV."""
-    p = WEIGHTINGS[kind]
     s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
-    w1, w2, w3, w4 = (2.0 * np.pi * f for f in (p.f1, p.f2, p.f3, p.f4))
-    hh = s**2 / (s**2 + w1 * s / p.q1 + w1**2)
-    hl = w2**2 / (s**2 + w2 * s / p.q2 + w2**2)
-    ht = (1.0 + s / w3) / (1.0 + s / (p.q4 * w4) + s**2 / w4**2)
-    h = hh * hl * ht
-    if p.f5 is not None:
-        w5, w6 = 2.0 * np.pi * p.f5, 2.0 * np.pi * p.f6
-        h = h * (s**2 + w5 * s / p.q5 + w5**2) / (s**2 + w6 * s / p.q6 + w6**2)
+    h = np.ones_like(s)
+    for b, a in weighting_stages(kind):
+        h = h * np.polyval(b, s) / np.polyval(a, s)
     return h
 
 
