@@ -7,9 +7,9 @@ Pure functions: :func:`encode` (values + counter -> 8 bytes with CRC), :func:`de
 invalid-frame statistics), in the spirit of opendbc's packer and parser.
 
 Bit packing is cantools' (on raw integers); scaling, range and rounding are done here
-from the contract so encode, decode and quantize agree exactly. The CRC is cantools'
-``compute_profile2_crc`` / ``check_profile2_crc`` (CRC-8H2F) with the data ID
-``(E2EDataIDBase + counter) & 0xFF`` taken from the DBC.
+from the contract so encode, decode and quantize agree exactly. The CRC is Profile 2's CRC-8H2F
+as cantools' ``compute_profile2_crc`` defines it, computed by :mod:`dbc.e2e_crc` (table-driven,
+the same numbers), with the data ID ``(E2EDataIDBase + counter) & 0xFF`` taken from the DBC.
 
 All values are physical, in the signal's DBC unit (SI: m/s, rad, A ...).
 """
@@ -21,10 +21,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from cantools.autosar.end_to_end import check_profile2_crc, compute_profile2_crc
 from cantools.database.errors import DecodeError
 
 from .contract import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, SignalSpec, default_contract
+from .e2e_crc import check_profile2_crc, compute_profile2_crc
 from .errors import CodecError, SignalRangeError
 
 __all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity", "clamp", "decode", "encode",
@@ -118,17 +118,22 @@ def encode(
     spec = _spec(spec_or_name, contract)
     if not (isinstance(counter, int) and 0 <= counter < spec.counter_modulus):
         raise CodecError(f"{spec.name}: counter {counter!r} outside 0..{spec.counter_modulus - 1}")
-    _check_names(spec, values, complete=True)
+    if len(values) != len(spec.signals) or not all(n in values for n in spec.signal_names):
+        _check_names(spec, values, complete=True)  # raises, naming the unknown or missing signals
     raw: dict[str, int] = {_CRC: 0, _COUNTER: counter}
-    for sig in spec.signals:
-        value = values[sig.name]
-        if strict:
-            _check_range(spec, sig, value)
-        elif math.isnan(float(value)):
-            raise SignalRangeError(f"{spec.name}.{sig.name} is NaN")
-        raw[sig.name] = sig.raw(min(max(float(value), sig.minimum), sig.maximum))
+    for name, lo, hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.raw, inlined
+        v = float(values[name])
+        tol = scale * _RANGE_TOL
+        if not lo - tol <= v <= hi + tol:  # NaN fails too
+            if strict:
+                _check_range(spec, spec.signal(name), v)  # raises, naming the signal, its value and its range
+            elif v != v:
+                raise SignalRangeError(f"{spec.name}.{name} is NaN")
+        x = (lo if v < lo else hi if v > hi else v) - offset
+        r = round(x * steps) if steps is not None else round(x / scale)
+        raw[name] = raw_lo if r < raw_lo else raw_hi if r > raw_hi else r
     payload = bytearray(spec.db_message.encode(raw, scaling=False, strict=False))
-    payload[0] = compute_profile2_crc(bytes(payload), spec.data_id(counter))
+    payload[0] = compute_profile2_crc(payload, spec.data_id(counter))
     return bytes(payload)
 
 
@@ -147,7 +152,8 @@ def clamp(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
         if sig is None:
             _check_names(spec, values, complete=False)
         v = float(value)
-        c = min(max(0.0 if math.isnan(v) else v, sig.minimum), sig.maximum)
+        lo, hi = sig.minimum, sig.maximum
+        c = lo if v < lo else hi if v > hi else (v if v == v else min(max(0.0, lo), hi))
         if c != v:  # NaN != anything, so NaN counts
             n_clamped += 1
         out[name] = c
@@ -201,11 +207,17 @@ def decode(frame_id: int, data: FrameData, *, last_counter: int | None, extended
     except DecodeError:  # cannot happen at the right length; kept so decode never raises
         return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
     counter = int(raw[_COUNTER])
-    values = {s.name: s.physical(raw[s.name]) for s in spec.signals}
+    values = {}
+    in_range = True
+    for name, _lo, _hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.physical, inlined
+        r = raw[name]
+        values[name] = (r / steps if steps is not None else r * scale) + offset
+        if not raw_lo <= r <= raw_hi:
+            in_range = False
     if not check_profile2_crc(payload, spec.data_id(counter)):
         return Decoded(frame_id, spec.name, values, counter, Validity.BAD_CRC)
     validity = _counter_validity(counter, last_counter, spec.counter_modulus)
-    if any(not s.raw_min <= raw[s.name] <= s.raw_max for s in spec.signals):
+    if not in_range:
         validity |= Validity.OUT_OF_RANGE
     return Decoded(frame_id, spec.name, values, counter, validity)
 

@@ -88,10 +88,18 @@ class MessageSpec:
     _by_name: Mapping[str, SignalSpec] = field(init=False, repr=False, compare=False)
 
     _names: tuple[str, ...] = field(init=False, repr=False, compare=False)
+    packing: tuple[tuple[str, float, float, float, float | None, float, int, int], ...] = field(
+        init=False, repr=False, compare=False)
+    """Per signal ``(name, minimum, maximum, offset, steps_per_unit or None, scale, raw_min, raw_max)``: the
+    numbers :meth:`SignalSpec.raw` and :meth:`SignalSpec.physical` use, flat, for the codec's per-frame loops
+    (attribute and method lookups were a third of a frame's encoding time)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
         object.__setattr__(self, "_names", tuple(s.name for s in self.signals))
+        object.__setattr__(self, "packing", tuple(
+            (s.name, s.minimum, s.maximum, s.offset, s._steps_per_unit, s.scale, s.raw_min, s.raw_max)
+            for s in self.signals))
 
     @property
     def signal_names(self) -> tuple[str, ...]:
