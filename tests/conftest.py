@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 TIMING_MODULES = {"test_node_behaviour.py", "test_rig_cli.py", "test_reconnecting_bus.py", "test_can_logger.py",
-                  "test_node_interfaces.py", "test_hub.py", "test_fault_proxy.py"}
+                  "test_node_interfaces.py", "test_hub.py", "test_hub_relay.py", "test_fault_proxy.py"}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

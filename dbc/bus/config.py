@@ -41,6 +41,7 @@ import can
 
 from dbc.bus.closing import close_bus
 from dbc.bus.reconnecting import ReconnectingBus
+from dbc.bus.remote_client import RemoteBusClient
 from dbc.errors import DbcError
 
 __all__ = [
@@ -236,8 +237,11 @@ def open_bus(cfg: BusConfig, *, receive_own_messages: bool | None = None, reconn
     if receive_own_messages is not None:
         kwargs["receive_own_messages"] = receive_own_messages
     try:
-        bus = can.Bus(channel=cfg.channel, interface=cfg.interface, ignore_config=cfg.interface is not None,
-                      **kwargs)
+        if cfg.interface == "remote":  # can_remote's client with a faster wire path (dbc.bus.remote_client)
+            bus = RemoteBusClient(str(cfg.channel), **kwargs)
+        else:
+            bus = can.Bus(channel=cfg.channel, interface=cfg.interface, ignore_config=cfg.interface is not None,
+                          **kwargs)
     except Exception as exc:  # python-can and its plugins raise anything from OSError to AssertionError
         raise BusConfigError(f"cannot open CAN bus {where}: {_explain(cfg, exc)}") from exc
     sock = getattr(bus, "socket", None)

@@ -27,11 +27,12 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TextIO
 
 import can
 
+from dbc.bus.batch import send_all
 from dbc.bus.closing import close_bus
 
 __all__ = ["DEFAULT_RETRY_S", "ReconnectingBus"]
@@ -182,6 +183,21 @@ class ReconnectingBus(can.BusABC):
                 self._lose(inner, exc)
         with self._lock:
             self.frames_dropped_while_down += 1
+
+    def send_many(self, msgs: Sequence[can.Message]) -> None:
+        """:meth:`send` for several frames, in one write where the inner bus can (``dbc.bus.batch``)."""
+        self._check_open()
+        inner = self._inner
+        if inner is None and self._reopen_if_due():
+            inner = self._inner
+        if inner is not None:
+            try:
+                send_all(inner, msgs)
+                return
+            except Exception as exc:
+                self._lose(inner, exc)
+        with self._lock:
+            self.frames_dropped_while_down += len(msgs)
 
     def flush_tx_buffer(self) -> None:
         inner = self._inner

@@ -3,15 +3,15 @@
 Why this and not vcan or multicast: it needs no root and no kernel module, runs on Linux, macOS and
 Windows, and is lossless and ordered (TCP). Nodes join it with ``--interface remote --channel URL``.
 
-How it behaves (verified by tests/test_hub.py, from can_remote 0.3.0's server): every websocket
-client gets its own ``virtual`` bus instance on one channel name private to this hub, inside the hub
-process. A frame a client sends is therefore delivered to every *other* client exactly once, and not
-back to its sender (``receive_own_messages`` stays False unless the client asks for it). Frames from
-one sender arrive at each receiver in the order sent; frames of two concurrent senders may interleave
-differently at different receivers. Timestamps are the hub's wall clock at the moment it relayed the
-frame. Two hubs never share frames, because each uses its own channel name. On loopback a frame
-travels sender -> hub -> receiver in a fraction of a millisecond (round trip A -> B -> A measured at
-0.1-0.6 ms p50 depending on how idle the threads are).
+How it behaves (verified by tests/test_hub.py with can_remote's own client and tests/test_hub_relay.py
+with the nodes' client): it speaks python-can-remote's protocol (its HTTP server and trace page are
+can_remote's), but relays frames itself (:mod:`rig.bench.relay`): a frame a client sends is written to
+every *other* client exactly once, and not back to its sender (unless the client asked for
+``receive_own_messages``). Frames from one sender arrive at each receiver in the order sent; frames of
+two concurrent senders may interleave differently at different receivers. Timestamps are the hub's wall
+clock at the moment it relayed the frame. Two hubs never share frames. On loopback a step's 9 frames
+out and 3 back travel in 0.36 ms p50 (``benchmarks/hub_transport.py``; can_remote's own server took
+2.4 ms, passing every frame through a per-client virtual bus and thread).
 
 When the hub closes, its clients' connections are closed too; a client's ``recv`` then raises
 ``can_remote.websocket.WebsocketClosed`` (not a ``can.CanError``) or an ``OSError``. The nodes open
@@ -28,14 +28,12 @@ of that off stderr unless the application configures logging itself.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import http.client
 import ipaddress
 import itertools
 import logging
 import os
 import signal
-import socket
 import sys
 import threading
 import time
@@ -44,10 +42,10 @@ from types import TracebackType
 from urllib.parse import urlparse
 
 import can_remote
-from can_remote.server import RemoteServer
 
 from common.cli import OneLineArgumentParser
 from dbc.bus.config import BusConfigError
+from rig.bench.relay import RelayServer
 
 DEFAULT_PORT = can_remote.DEFAULT_PORT  # 54701
 READY_PREFIX = "hub listening on "
@@ -98,22 +96,6 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-class _QuietServer(RemoteServer):
-    """can_remote's server, but a connection that dies mid-frame is logged, not printed as a traceback.
-
-    SO_REUSEADDR (``allow_reuse_address``, inherited from ``HTTPServer`` and stated here so it stays): a
-    hub restarted on the same port right after the old one stopped must bind although the old one's
-    connections are still in TIME_WAIT, so its clients can reconnect to the URL they know. It does not
-    let two live hubs share a port (that would be SO_REUSEPORT, left off).
-    """
-
-    allow_reuse_address = True
-    allow_reuse_port = False
-
-    def handle_error(self, request: object, client_address: object) -> None:
-        _log.debug("hub connection from %s ended with an error", client_address, exc_info=True)
-
-
 class Hub:
     """A python-can-remote hub serving one private virtual channel from a background thread.
 
@@ -128,7 +110,7 @@ class Hub:
             print(f"warning: the hub listens on {host} and is reachable from other machines; "
                   "anyone who can connect can send frames on this bus", file=sys.stderr, flush=True)
         try:
-            self._server = _QuietServer(host, port, interface="virtual", channel=self.channel)
+            self._server = RelayServer(host, port, self.channel)
         except OSError as exc:
             raise HubError(f"cannot listen on {host}:{port} ({exc.strerror or exc}); "
                            "choose another --port, or 0 for a free one") from exc
@@ -150,7 +132,7 @@ class Hub:
     @property
     def client_count(self) -> int:
         """Connected clients (each with its own virtual bus inside the hub)."""
-        return len(self._server.clients)
+        return len(self._server.relay_clients)
 
     def close(self) -> None:
         """Stop accepting, close every client connection, release the port. Idempotent."""
@@ -159,13 +141,7 @@ class Hub:
         self._closed = True
         self._server.shutdown()
         self._server.server_close()
-        for protocol in list(self._server.clients):
-            protocol.running = False
-            ws = protocol._ws
-            with contextlib.suppress(Exception):
-                ws.close(1001, "hub closed")
-            with contextlib.suppress(OSError):
-                ws.socket.shutdown(socket.SHUT_RDWR)  # wakes the handler thread blocked in select()
+        self._server.close_clients()  # a CLOSE frame each, then their sockets shut (their threads end)
         self._thread.join(timeout=2.0)
 
     def __enter__(self) -> Hub:

@@ -1,0 +1,173 @@
+"""The relay behind the hub and the nodes' faster client, against python-can-remote's own peers.
+
+tests/test_hub.py drives the hub with can_remote's own client; here the other directions: the
+nodes' client (dbc.bus.remote_client) on can_remote's own server, a JSON-protocol client, a
+client that asks for its own frames, python-can's periodic sends through the hub, a receiver
+whose connection dies mid-run, and every CAN flag through the binary wire format.
+"""
+
+from __future__ import annotations
+
+import socket
+import struct
+import threading
+import time
+from collections.abc import Iterator
+
+import can
+import pytest
+from can_remote.client import RemoteClientProtocol
+from can_remote.server import RemoteServer
+from can_remote.websocket import WebSocket
+
+from dbc.bus.config import BusConfig, close_bus, open_bus
+from dbc.bus.remote_client import RemoteBusClient
+from dbc.bus.ws_frames import BINARY, FrameReader, can_payload, frame_bytes, message_from_payload
+from rig.bench.hub import Hub
+
+
+def _frame(can_id: int, data: bytes, **kw: object) -> can.Message:
+    return can.Message(arbitration_id=can_id, data=data, is_extended_id=kw.pop("is_extended_id", False), **kw)
+
+
+def _drain(bus: can.BusABC, quiet_s: float = 0.3) -> list[can.Message]:
+    out = []
+    while (m := bus.recv(quiet_s)) is not None:
+        out.append(m)
+    return out
+
+
+@pytest.fixture
+def hub() -> Iterator[Hub]:
+    with Hub() as h:
+        yield h
+
+
+def test_open_bus_gives_the_fast_client_and_it_talks_to_can_remotes_own_server() -> None:
+    server = RemoteServer("127.0.0.1", 0, interface="virtual", channel="relay-test-plain")
+    t = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    t.start()
+    url = f"ws://127.0.0.1:{server.server_port}/"
+    a = open_bus(BusConfig("remote", url))
+    b = can.Bus(interface="remote", channel=url, ignore_config=True)  # can_remote's own client
+    try:
+        assert isinstance(a, RemoteBusClient)
+        for i in range(50):
+            a.send(_frame(0x120, i.to_bytes(2, "big")))
+        got = _drain(b)
+        assert [int.from_bytes(m.data, "big") for m in got] == list(range(50))
+        b.send(_frame(0x121, b"\x01\x02"))
+        m = a.recv(2.0)
+        assert m is not None and m.arbitration_id == 0x121 and bytes(m.data) == b"\x01\x02"
+    finally:
+        close_bus(a)
+        close_bus(b)
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.mark.parametrize("kw", [dict(is_extended_id=True), dict(is_remote_frame=True, dlc=4, data=b""),
+                                dict(is_error_frame=True), dict(is_fd=True, bitrate_switch=True,
+                                                                error_state_indicator=True, data=bytes(range(12)))])
+def test_every_flag_survives_the_binary_wire_format(kw: dict) -> None:
+    data = kw.pop("data", b"\x01\x02\x03")
+    msg = can.Message(arbitration_id=0x1ABCDE if kw.get("is_extended_id") else 0x123, data=data, timestamp=12.5,
+                      check=False, **kw)
+    back = message_from_payload(can_payload(msg))
+    assert back.equals(msg, timestamp_delta=0.0), (back, msg)
+
+
+def test_frame_reader_splits_a_stream_cut_anywhere() -> None:
+    msgs = [_frame(0x100 + i, bytes([i] * (i % 9))) for i in range(40)]
+    stream = b"".join(frame_bytes(BINARY, can_payload(m), masked=i % 2 == 0) for i, m in enumerate(msgs))
+    left, right = socket.socketpair()
+    try:
+        reader = FrameReader(right)
+        got = []
+        for cut in range(0, len(stream), 7):  # arrives in 7-byte pieces
+            left.sendall(stream[cut:cut + 7])
+            reader.fill()
+            while (f := reader.next()) is not None:
+                got.append(message_from_payload(f[1]))
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(m.arbitration_id, bytes(m.data)) for m in msgs]
+    finally:
+        left.close()
+        right.close()
+
+
+def test_a_json_protocol_client_receives_and_sends_through_the_relay(hub: Hub) -> None:
+    ws = WebSocket(hub.url, ["can.json.v1"])
+    proto = RemoteClientProtocol({}, ws)
+    a = open_bus(BusConfig("remote", hub.url))
+    try:
+        a.send(_frame(0x200, b"\xaa\xbb"))
+        event = proto.recv(2.0)
+        assert isinstance(event, can.Message) and event.arbitration_id == 0x200 and bytes(event.data) == b"\xaa\xbb"
+        proto.send_msg(_frame(0x201, b"\x05"))
+        m = a.recv(2.0)
+        assert m is not None and m.arbitration_id == 0x201 and bytes(m.data) == b"\x05"
+    finally:
+        close_bus(a)
+        ws.close()
+
+
+def test_receive_own_messages_is_honoured(hub: Hub) -> None:
+    own = open_bus(BusConfig("remote", hub.url), receive_own_messages=True)
+    plain = open_bus(BusConfig("remote", hub.url))
+    try:
+        own.send(_frame(0x300, b"\x01"))
+        plain.send(_frame(0x301, b"\x02"))
+        assert sorted(m.arbitration_id for m in _drain(own)) == [0x300, 0x301]
+        assert [m.arbitration_id for m in _drain(plain)] == [0x300]
+    finally:
+        close_bus(own)
+        close_bus(plain)
+
+
+def test_periodic_send_runs_in_the_hub(hub: Hub) -> None:
+    a = can.Bus(interface="remote", channel=hub.url, ignore_config=True)  # can_remote's client asks the hub
+    b = open_bus(BusConfig("remote", hub.url))
+    try:
+        task = a.send_periodic(_frame(0x400, b"\x04"), 0.02)
+        time.sleep(0.5)
+        task.stop()
+        time.sleep(0.1)
+        n = sum(m.arbitration_id == 0x400 for m in _drain(b))
+        assert 15 <= n <= 30, n  # 25 expected in 0.5 s at 20 ms
+    finally:
+        close_bus(a)
+        close_bus(b)
+
+
+def test_a_receiver_that_dies_is_dropped_and_the_others_lose_nothing(hub: Hub) -> None:
+    a, b = open_bus(BusConfig("remote", hub.url)), open_bus(BusConfig("remote", hub.url))
+    dead = open_bus(BusConfig("remote", hub.url))
+    try:
+        assert hub.client_count == 3
+        dead.socket.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        dead.socket.close()  # a reset, as a killed process leaves behind
+        for i in range(500):
+            a.send(_frame(0x500, i.to_bytes(2, "big")))
+        got = _drain(b)
+        assert [int.from_bytes(m.data, "big") for m in got] == list(range(500))
+        deadline = time.monotonic() + 2.0
+        while hub.client_count != 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert hub.client_count == 2
+    finally:
+        close_bus(a)
+        close_bus(b)
+        close_bus(dead)
+
+
+def test_can_filters_apply_on_the_fast_client(hub: Hub) -> None:
+    a = open_bus(BusConfig("remote", hub.url))
+    b = RemoteBusClient(hub.url)
+    b.set_filters([{"can_id": 0x600, "can_mask": 0x7FF}])
+    try:
+        for can_id in (0x600, 0x601, 0x600):
+            a.send(_frame(can_id, b"\x00"))
+        assert [m.arbitration_id for m in _drain(b)] == [0x600, 0x600]
+    finally:
+        close_bus(a)
+        close_bus(b)
