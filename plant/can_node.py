@@ -33,11 +33,13 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
+from dbc.bus.batch import send_all
 from dbc.codec import Receiver, Transmitter, usable
 from dbc.contract import Contract
 from plant import layout as L
 from plant.can_frames import COMMAND_MESSAGE, NodeFlags, command_currents, message_values, plant_messages
 from plant.errors import PlantError
+from plant.pacer import DEFAULT_SPIN_S, Pacer, lateness_summary
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
 
@@ -67,6 +69,8 @@ class NodeStats:
     missed_cycles: int = 0
     wall_time_s: float = 0.0
     latencies_s: list[float] = field(default_factory=list)
+    wake_late_s: list[float] = field(default_factory=list)
+    """Real time: per cycle, how late the loop woke for its deadline [s] (:class:`plant.pacer.Pacer`)."""
     az_cog_sq_sum: float = 0.0
     """Running sum of the body's vertical acceleration squared [m^2/s^4]: RMS az without keeping rows."""
 
@@ -74,7 +78,8 @@ class NodeStats:
         """Counters as integers, times and latencies as floats (what ``--summary-json`` writes)."""
         lat = np.array(self.latencies_s) * 1e6
         out: dict[str, int | float] = {k: v for k, v in self.__dict__.items()
-                                       if k not in ("latencies_s", "az_cog_sq_sum")}
+                                       if k not in ("latencies_s", "wake_late_s", "az_cog_sq_sum")}
+        out.update(lateness_summary(self.wake_late_s))
         if self.steps:
             out["az_cog_rms_mps2"] = float(np.sqrt(self.az_cog_sq_sum / self.steps))
         if lat.size:
@@ -86,7 +91,7 @@ class PlantNode:
     """One simulator on one bus."""
 
     def __init__(self, sim: Simulator, bus: can.BusABC, contract: Contract, answer_timeout_s: float = 5.0,
-                 keep_rows: bool = True) -> None:
+                 keep_rows: bool = True, spin_s: float = DEFAULT_SPIN_S) -> None:
         self.sim = sim
         self.bus = bus
         self.contract = contract
@@ -108,6 +113,7 @@ class PlantNode:
         self.rows: list[np.ndarray] = []
         self.failsafe_rows: list[tuple[bool, bool, int, bool]] = []
         self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
+        self.spin_s = spin_s  # real time: busy-poll this long before each deadline (plant.pacer)
         self._last_send_t = 0.0
         self.on_first_step: Callable[[], None] | None = None
         """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
@@ -116,12 +122,14 @@ class PlantNode:
     def _publish(self, row: np.ndarray, step: int) -> None:
         flags = NodeFlags(step=step, sim_time_s=self.sim.time_s, damper_failsafe=self.in_failsafe,
                           failsafe_events=self.stats.failsafe_events)
+        frames = []
         for spec in self.messages:
             values, n_sat = message_values(spec, row, flags)
             self.stats.saturated_values += n_sat
             frame_id, data = self.tx.frame(spec.name, values)
-            self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
-            self.stats.frames_sent += 1
+            frames.append(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        send_all(self.bus, frames)  # one write on the hub; the step sync is last
+        self.stats.frames_sent += len(frames)
         self._last_send_t = time.perf_counter()
         if self.on_first_step is not None:
             hook, self.on_first_step = self.on_first_step, None
@@ -208,43 +216,43 @@ class PlantNode:
         self.stats.wall_time_s = time.perf_counter() - t_start
 
     def run_realtime(self, n_steps: int | None, should_stop=lambda: False) -> None:
-        """Wall-clock pacing; ``n_steps`` None runs until ``should_stop()``."""
-        period = self.sim.config.dt_output_s
+        """Wall-clock pacing (:class:`plant.pacer.Pacer`); ``n_steps`` None runs until ``should_stop()``."""
+        pacer = Pacer(self.sim.config.dt_output_s, self.spin_s, self.stats.wake_late_s)
         gc.collect()
         gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
-        t_start = next_t = time.perf_counter()
+        t_start = time.perf_counter()
+        pacer.start()
         missing = 0
         k = 0
+        got: list[tuple[np.ndarray, bool, int] | None] = [None]
+
+        def poll(timeout_s: float) -> bool:
+            msg = self.bus.recv(timeout=timeout_s)
+            if msg is None:
+                return False
+            cmd = self._command(msg)
+            if cmd is not None:
+                got[0] = cmd
+                if cmd[2] == k % self.echo_span:
+                    self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
+            return True
+
         while (n_steps is None or k < n_steps) and not should_stop():
             row = self._step()
             self._publish(row, k)
-            next_t += period
-            got = None
-            while True:
-                remaining = next_t - time.perf_counter()
-                if remaining <= 0:
-                    break
-                msg = self.bus.recv(timeout=remaining)
-                if msg is None:
-                    break
-                cmd = self._command(msg)
-                if cmd is not None:
-                    got = cmd
-                    if cmd[2] == k % self.echo_span:
-                        self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
-            if got is not None:
+            got[0] = None
+            pacer.wait(poll)
+            cmd = got[0]
+            if cmd is not None:
                 missing = 0
-                self._apply(got[0], got[1])
+                self._apply(cmd[0], cmd[1])
             else:
                 missing += 1
                 if missing >= MISSING_CYCLES_TO_FAILSAFE and not self.in_failsafe:
                     self.in_failsafe = self.failsafe_by_timeout = True
                     self.applied = self.failsafe_current.copy()
                     self.stats.failsafe_events += 1
-            late = time.perf_counter() - next_t
-            if late > period:
-                self.stats.missed_cycles += int(late // period)
-                next_t = time.perf_counter()
+            self.stats.missed_cycles = pacer.missed
             k += 1
             self.stats.wall_time_s = time.perf_counter() - t_start
 
