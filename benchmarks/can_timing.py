@@ -35,16 +35,42 @@ from rig.bench.run import BenchOptions, run_bench
 from tests.onnx_factory import wheel_speed_model
 
 RT_PRIORITY = 0
+OBSERVER_NICE = 10
 
 
 def over_hub(model: Path, mode: str, duration_s: float, rate_hz: float, tmp: Path) -> dict:
+    """One bench run with the logger attached (candump log); the plant's summary plus the steal share."""
     rec = tmp / f"{mode}_{rate_hz:g}.parquet"
+    steal0 = steal_ticks()
     out = run_bench(BenchOptions(road="fatigue", speed_kmh=20.0, duration_s=duration_s, mode=mode,
                                  controller="skyhook-2state", model=str(model), rate_hz=rate_hz, record=str(rec),
-                                 rt_priority=RT_PRIORITY))
+                                 rt_priority=RT_PRIORITY, observer_nice=OBSERVER_NICE, log=str(tmp / f"{mode}.log")))
     if not out.ok:
         raise SystemExit(f"bench failed: {out}")
-    return read_parquet(rec).metadata["node"]
+    node = read_parquet(rec).metadata["node"]
+    node["steal_pct"] = steal_share(steal0, steal_ticks())
+    return node
+
+
+def steal_ticks() -> tuple[int, int]:
+    """(steal, total) CPU ticks from /proc/stat: time the hypervisor gave this VM's CPUs to others."""
+    try:
+        fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields)
+
+
+def steal_share(before: tuple[int, int], after: tuple[int, int]) -> float:
+    total = after[1] - before[1]
+    return 100.0 * (after[0] - before[0]) / total if total > 0 else 0.0
+
+
+def calibration_us() -> float:
+    """The machine's speed now: best of 5 x 2000 runs of sum(range(1000)) [us] (15-16 us when it is quiet)."""
+    import timeit
+
+    return min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
 
 
 def over_virtual(model: Path, duration_s: float) -> dict:
@@ -66,11 +92,19 @@ def over_virtual(model: Path, duration_s: float) -> dict:
 
 
 def line(name: str, s: dict, simulated_s: float | None = None) -> str:
-    text = f"{name:44s} latency p50 {s['latency_p50_us'] / 1000:6.2f} ms  p99 {s['latency_p99_us'] / 1000:6.2f} ms"
+    if "latency_p50_us" in s:
+        text = f"{name:44s} latency p50 {s['latency_p50_us'] / 1000:6.2f} ms  p99 {s['latency_p99_us'] / 1000:6.2f} ms"
+    else:
+        text = f"{name:44s} no command answered within its own cycle"
     if simulated_s:
         text += f"  {simulated_s / s['wall_time_s']:5.1f}x real time"
     if "missed_cycles" in s and not simulated_s:
         text += f"  missed {int(s['missed_cycles'])} of {int(s['steps'])} cycles"
+    if "steal_pct" in s:
+        text += f"  (steal {s['steal_pct']:.1f} %)"
+    if "wake_late_p99_us" in s:
+        text += (f"\n{'':44s} wake-up lateness p50 {s['wake_late_p50_us']:.0f} us, p99 {s['wake_late_p99_us']:.0f} us, "
+                 f"p99.9 {s['wake_late_p999_us']:.0f} us, max {s['wake_late_max_us']:.0f} us")
     return text
 
 
@@ -80,11 +114,13 @@ def main() -> None:
     ap.add_argument("--fast-s", type=float, default=60.0, help="real-time run at 500 Hz [s] (default 60)")
     ap.add_argument("--lockstep-s", type=float, default=30.0, help="lock-step runs [s] (default 30)")
     ap.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the bench processes")
+    ap.add_argument("--observer-nice", type=int, default=10, help="niceness of the logger (rig run --observer-nice)")
     ap.add_argument("--skip-lockstep", action="store_true", help="only the real-time runs")
     args = ap.parse_args()
-    global RT_PRIORITY
-    RT_PRIORITY = args.rt_priority
-    print("scheduling: " + (f"SCHED_FIFO priority {args.rt_priority}" if args.rt_priority else "normal"))
+    global RT_PRIORITY, OBSERVER_NICE
+    RT_PRIORITY, OBSERVER_NICE = args.rt_priority, args.observer_nice
+    print("scheduling: " + (f"SCHED_FIFO priority {args.rt_priority}" if args.rt_priority else "normal")
+          + f"; logger attached, nice {args.observer_nice}; machine: sum(range(1000)) {calibration_us():.1f} us")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         model = wheel_speed_model(tmp / "vs.onnx")

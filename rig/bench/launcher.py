@@ -44,11 +44,20 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-def _child_setup(rt_priority: int):
-    """The pre-exec hook: die with the parent; optionally real-time (SCHED_FIFO) scheduling."""
+OBSERVER_NICE = 10
+"""Niceness of the processes that only watch the bus (logger, dashboard): on a machine with few cores the
+plant, the ECU and the hub win the CPU when all want it, and the watchers catch up in the idle time
+between cycles (their frames wait in their socket buffers meanwhile). Any user may lower a priority."""
+
+
+def _child_setup(rt_priority: int, nice: int = 0):
+    """The pre-exec hook: die with the parent; optionally real-time (SCHED_FIFO) scheduling or a niceness."""
 
     def setup() -> None:
         _die_with_parent()
+        if nice > 0:
+            with contextlib.suppress(OSError):
+                os.nice(nice)
         if rt_priority > 0:
             with contextlib.suppress(OSError, AttributeError):  # no permission: normal scheduling
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
@@ -116,12 +125,13 @@ class Bench:
         self.grace_s = grace_s
         self.workdir = workdir
 
-    def start(self, name: str, args: list[str], realtime: bool = True) -> Child:
-        """Start ``python ARGS``; ``realtime=False`` keeps a viewer (the dashboard) off SCHED_FIFO."""
+    def start(self, name: str, args: list[str], realtime: bool = True, nice: int = 0) -> Child:
+        """Start ``python ARGS``; ``realtime=False`` keeps a watcher (logger, dashboard) off SCHED_FIFO, ``nice``
+        lowers its priority (:data:`OBSERVER_NICE`)."""
         priority = self.rt_priority if realtime else 0
         proc = subprocess.Popen([sys.executable, *args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, bufsize=1, cwd=self.workdir, env=pythonpath_env(),
-                                preexec_fn=_child_setup(priority) if sys.platform.startswith("linux") else None)
+                                preexec_fn=_child_setup(priority, nice) if sys.platform.startswith("linux") else None)
         child = Child(name, proc)
         threading.Thread(target=self._pump, args=(proc.stdout, child.lines.put), daemon=True).start()
         threading.Thread(target=self._pump, args=(proc.stderr, self._keep_tail(child)), daemon=True).start()

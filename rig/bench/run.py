@@ -20,7 +20,7 @@ from typing import Any
 
 from common.summary import SUMMARY_FLAG, read_summary, summary_line
 from dbc.contract import default_contract
-from rig.bench.launcher import READY_TIMEOUT_S, Bench
+from rig.bench.launcher import OBSERVER_NICE, READY_TIMEOUT_S, Bench
 from rig.dashboard import READY_PREFIX as DASHBOARD_READY
 
 
@@ -39,6 +39,8 @@ class BenchOptions:
     seed: int | None = None
     host: str = "127.0.0.1"
     rt_priority: int = 0
+    observer_nice: int = OBSERVER_NICE
+    """Niceness of the logger and the dashboard (0: the same priority as the plant, ECU and hub)."""
     params: str | None = None
     """TOML file with the controller's parameters."""
     vehicle: str | None = None
@@ -102,14 +104,15 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False,
         urls = {"hub": url}
         if opt.dashboard_port is not None and not should_stop():
             dash = bench.start("dashboard", ["-m", "rig", "dashboard", *_bus(url), "--port", str(opt.dashboard_port),
-                                             "--host", opt.host, *dbc], realtime=False)
+                                             "--host", opt.host, *dbc], realtime=False, nice=opt.observer_nice)
             line = dash.wait_ready(DASHBOARD_READY, READY_TIMEOUT_S, should_stop) or ""
             found = re.search(r"(http://\S+)", line)
             if found:
                 urls["dashboard"] = found.group(1)
         if opt.log:
             Path(opt.log).parent.mkdir(parents=True, exist_ok=True)
-            logger = bench.start("logger", ["-m", "rig.bench.logger", *_bus(url), "--out", opt.log, *dbc])
+            logger = bench.start("logger", ["-m", "rig.bench.logger", *_bus(url), "--out", opt.log, *dbc],
+                                 realtime=False, nice=opt.observer_nice)
             logger.wait_ready("logger ready", READY_TIMEOUT_S, should_stop)
         ecu_args = ["-m", "ecu", "run", "--controller", opt.controller, "--rate", str(opt.rate_hz), *_bus(url),
                     SUMMARY_FLAG, summaries["ecu"], *dbc]

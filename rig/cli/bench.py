@@ -19,6 +19,7 @@ from dbc.dbc_option import add_dbc_argument
 from plant.roads.cli_args import add_road_repeat_argument
 from rig.bench.hub import DEFAULT_PORT as DEFAULT_HUB_PORT
 from rig.bench.hub import tcp_port
+from rig.bench.launcher import OBSERVER_NICE
 
 
 def _cmd_scenarios(_args: argparse.Namespace) -> int:
@@ -91,7 +92,8 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
                        oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
-                       rt_priority=args.rt_priority, road_repeat=args.road_repeat, params=args.params,
+                       rt_priority=args.rt_priority, observer_nice=args.observer_nice,
+                       road_repeat=args.road_repeat, params=args.params,
                        vehicle=args.vehicle, port=args.port, dbc=args.dbc,
                        dashboard_port=args.dashboard_port if up and args.dashboard else None)
     if args.rt_priority and not rt_priority_allowed(args.rt_priority):
@@ -191,6 +193,9 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--rt-priority", type=int, default=0, metavar="N",
                    help="run the bench processes under SCHED_FIFO priority N (1-99; needs root or CAP_SYS_NICE); "
                         "0 = normal scheduling (default)")
+    p.add_argument("--observer-nice", type=int, default=OBSERVER_NICE, metavar="N", choices=range(0, 20),
+                   help="niceness of the logger and the dashboard, which only watch the bus (0-19, default "
+                        "%(default)s): the plant, ECU and hub get the CPU first on a busy machine")
     if up:
         p.add_argument("--dashboard", action="store_true",
                        help="also serve the live dashboard (rig dashboard) on 127.0.0.1; its URL is printed")

@@ -1,0 +1,159 @@
+"""Where the ECU's cycle spends its time: p50, p99 and max per stage, in one process, no transport.
+
+    python benchmarks/ecu_cycle.py [--steps 3000] [--model ecu/models/hybrid] [--controller skyhook-linear]
+
+The plant simulates the cleats road at 20 km/h and encodes its frames exactly as the plant node does;
+each frame is handed to the ECU node's ``handle`` (the function its receive loop calls), and the command
+goes back into the plant. Nothing else runs, so the figures are the ECU's own cost per cycle:
+
+- ``decode``: the step's input frames before the sync (E2E check, decode, input monitors), summed;
+- ``sync -> command``: from the step-sync frame's arrival to the encoded damper command (what the
+  plant waits for), with its parts ``checks`` (monitors' tick, plausibility), ``derived`` (the ECU's
+  own inputs: last command, quarter-car filter), ``sensor`` (ONNX), ``guard`` (domain guard),
+  ``control`` (the law) and ``encode`` (the three output frames, command first);
+- ``whole cycle``: ``decode`` + the sync frame's handling + all three output frames.
+
+A stage's time includes the timer's own overhead (about 0.1 us per call, measured and printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import can
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from dbc.contract import load_contract  # noqa: E402
+from ecu.controllers import load_controller_params  # noqa: E402
+from ecu.core import EcuCore  # noqa: E402
+from ecu.node import SYNC_MESSAGE, EcuNode  # noqa: E402
+from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor  # noqa: E402
+from plant.can_node import PlantNode  # noqa: E402
+from plant.roads.registry import make_road  # noqa: E402
+from plant.scenario import Scenario  # noqa: E402
+from plant.simulator import Simulator  # noqa: E402
+from rig.comfort.tuned import load_tuned  # noqa: E402
+
+_now = time.perf_counter_ns
+
+
+class _Collector(can.BusABC):
+    """A bus that only keeps what was sent: the benchmark hands the frames on itself."""
+
+    def __init__(self) -> None:
+        super().__init__(channel="collector")
+        self.sent: list[can.Message] = []
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.sent.append(msg)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[None, bool]:
+        return None, False
+
+
+def _timed(times: dict[str, list[int]], name: str, fn):
+    """``fn`` wrapped so each call's duration in ns is appended to ``times[name]`` (per cycle, summed)."""
+    def wrapper(*args, **kwargs):
+        t0 = _now()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            times[name][-1] += _now() - t0
+    return wrapper
+
+
+def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray], float]:
+    contract = load_contract()
+    sensor = VirtualSensor.load(model)
+    tuned = load_tuned()
+    params = (tuned.params(controller, "comfort") if controller in tuned.laws
+              else load_controller_params(None, controller))
+    core = EcuCore(sensor, controller, params)
+    plant_bus, ecu_bus = _Collector(), _Collector()
+    ecu = EcuNode(core, ecu_bus, contract)
+    sim = Simulator(make_road("cleats"), Scenario(speed_kmh=20.0, duration_s=steps / 100 + 1,
+                                                  damper_mode="semi-active"))
+    plant = PlantNode(sim, plant_bus, contract, keep_rows=False)
+    stages = ("decode", "checks", "derived", "sensor", "guard", "control", "encode", "sync -> command", "whole cycle")
+    times: dict[str, list[int]] = defaultdict(list)
+    for name, owner, attr in (("checks", ecu.monitors, "tick"), ("checks", core.signal_check, "check"),
+                              ("checks", core.estimate_check, "check"), ("sensor", sensor, "estimate"),
+                              ("control", core, "controller"), ("encode", ecu, "_send_outputs")):
+        setattr(owner, attr, _timed(times, name, getattr(owner, attr)))
+    if core.derived:
+        core.derived.update = _timed(times, "derived", core.derived.update)
+    if core.guard is not None:
+        core.guard.check = _timed(times, "guard", core.guard.check)
+    command_at = [0]
+    send = ecu._send
+
+    def send_marking(name, values):
+        send(name, values)
+        if name == "ECU_DAMPER_CMD":
+            command_at[0] = _now()
+    ecu._send = send_marking
+    sync_id = contract.by_name(SYNC_MESSAGE).frame_id
+    gc.collect()
+    gc.freeze()
+    for k in range(steps):
+        for name in stages:
+            times[name].append(0)
+        row = plant._step()
+        plant_bus.sent.clear()
+        plant._publish(row, k)
+        t_first = None
+        for msg in plant_bus.sent:
+            t0 = _now()
+            ecu.handle(msg)
+            t1 = _now()
+            if msg.arbitration_id == sync_id:
+                times["sync -> command"][-1] = command_at[0] - t0
+                times["whole cycle"][-1] = times["decode"][-1] + (t1 - t0)
+            else:
+                times["decode"][-1] += t1 - t0
+            t_first = t_first or t0
+        for msg in ecu_bus.sent:
+            cmd = plant._command(msg)
+            if cmd is not None:
+                plant._apply(cmd[0], cmd[1])
+        ecu_bus.sent.clear()
+    overhead = _timer_overhead_ns()
+    warm = min(100, steps // 10)  # the first cycles warm caches and the model's history
+    return {name: np.asarray(times[name][warm:], dtype=float) / 1000.0 for name in stages}, overhead / 1000.0
+
+
+def _timer_overhead_ns() -> float:
+    noop = _timed(defaultdict(lambda: [0]), "x", lambda: None)
+    t0 = _now()
+    for _ in range(10000):
+        noop()
+    return (_now() - t0) / 10000
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=3000, help="cycles (default 3000, 30 s simulated)")
+    ap.add_argument("--model", default=str(SHIPPED_MODEL), help="virtual sensor (default: the shipped one)")
+    ap.add_argument("--controller", default="skyhook-linear", help="control law (default skyhook-linear, tuned)")
+    args = ap.parse_args()
+    times, overhead_us = run(args.steps, args.model, args.controller)
+    print(f"ECU cycle, {Path(args.model).name} + {args.controller}, {len(times['decode'])} cycles, "
+          f"cleats 20 km/h (timer overhead {overhead_us:.2f} us per wrapped call)")
+    print(f"{'stage':18s} {'p50':>8s} {'p99':>8s} {'max':>8s}  [us]")
+    for name, t in times.items():
+        if not t.any():
+            continue
+        print(f"{name:18s} {np.percentile(t, 50):8.1f} {np.percentile(t, 99):8.1f} {t.max():8.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
