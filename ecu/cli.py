@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from common.cli import OneLineArgumentParser, positive_float, run_cli
+from common.sched_slice import request_short_slice
 from common.stop import StopFlag
 from common.summary import add_summary_argument, write_summary
 from dbc.bus.config import BusConfigError, add_bus_arguments, bus_config_from_args, open_bus
@@ -32,6 +33,7 @@ from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 
 def _cmd_run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
+    request_short_slice()  # wake-ups preempt a busy core sooner (common.sched_slice)
     sensor = None if args.model.lower() == "none" else VirtualSensor.load(args.model)
     cal = replace(EcuCalibration(), cycle_s=1.0 / args.rate)
     core = EcuCore(sensor, args.controller, load_controller_params(args.params, args.controller), cal,

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from common.sched_slice import request_short_slice
 from common.stop import StopFlag
 from common.summary import add_summary_argument, summary_line, write_summary
 from dbc.bus.config import add_bus_arguments, bus_config_from_args, open_bus
@@ -69,6 +70,7 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
 
 def cmd_run(args: argparse.Namespace) -> int:
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
+    request_short_slice()  # wake-ups preempt a busy core sooner (common.sched_slice)
     vehicle = vehicle_from_args(args)
     duration = args.duration if args.duration is not None else (30.0 if args.mode == "lockstep" else None)
     endless = duration is None

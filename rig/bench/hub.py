@@ -44,6 +44,7 @@ from urllib.parse import urlparse
 import can_remote
 
 from common.cli import OneLineArgumentParser
+from common.sched_slice import request_short_slice
 from dbc.bus.config import BusConfigError
 from rig.bench.relay import RelayServer
 
@@ -181,6 +182,7 @@ def wait_for_hub(url: str, timeout_s: float = 5.0) -> None:
 
 def serve(host: str = "127.0.0.1", port: int = DEFAULT_PORT, ready_line: bool = True) -> int:
     """Run a hub until SIGINT or SIGTERM; print ``hub listening on URL`` once clients can connect."""
+    request_short_slice()  # before any thread: the relay threads inherit it (common.sched_slice)
     stop = threading.Event()
 
     def _on_signal(_signum: int, _frame: object) -> None:
