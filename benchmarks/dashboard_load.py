@@ -12,6 +12,7 @@ frame's arrival on the dashboard's bus to the end of the redraw that shows it: `
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import signal
 import subprocess
@@ -25,6 +26,21 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from rig.dashboard.browser import headless_chromium  # noqa: E402
+
+
+def browser_cpu_s() -> float:
+    """CPU seconds (user + system) used so far by every chromium process on the machine."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:
+            continue
+        name, rest = text[text.index("(") + 1:text.rindex(")")], text[text.rindex(")") + 2:].split()
+        if name.startswith("chrom"):
+            total += (int(rest[11]) + int(rest[12])) / tick
+    return total
 
 
 def _run(duration_s: float, dashboard: bool, rt_priority: int) -> dict[str, float]:
@@ -42,11 +58,14 @@ def _run(duration_s: float, dashboard: bool, rt_priority: int) -> dict[str, floa
             url = re.search(r"dashboard (http://\S+);", first).group(1)  # type: ignore[union-attr]
             with headless_chromium() as driver:
                 driver.get(url)
-                time.sleep(duration_s)
+                time.sleep(min(5.0, duration_s / 4))  # the page has loaded and its plots have filled
+                cpu0, t0 = browser_cpu_s(), time.monotonic()
+                time.sleep(duration_s - min(5.0, duration_s / 4))
+                page["browser_cpu_pct"] = 100.0 * (browser_cpu_s() - cpu0) / (time.monotonic() - t0)
                 stats = driver.execute_script("return {lat: dashboard.latencies, rate: dashboard.rateHz, "
                                               "updates: dashboard.updates, draws: dashboard.draws}")
             lat = np.asarray(stats["lat"], dtype=float)
-            page = {"page_hz": stats["rate"], "updates": stats["updates"], "draws": stats["draws"],
+            page = {**page, "page_hz": stats["rate"], "updates": stats["updates"], "draws": stats["draws"],
                     "screen_p50_ms": float(np.percentile(lat, 50)), "screen_p99_ms": float(np.percentile(lat, 99)),
                     "screen_max_ms": float(lat.max())}
         else:
@@ -72,12 +91,14 @@ def main() -> int:
     print(f"rig up, cleats 20 km/h, 100 Hz real time, {args.duration:g} s per run, {args.rounds} round(s), "
           f"rt-priority {args.rt_priority}")
     print(f"{'dashboard':10s} {'steps':>6s} {'missed':>6s} {'cmd p50':>8s} {'cmd p99':>8s} {'page Hz':>8s} "
-          f"{'screen p50':>10s} {'p99':>6s} {'max':>6s}  [ms]")
+          f"{'screen p50':>10s} {'p99':>6s} {'max':>6s}  [ms]  browser CPU [% of a core]")
     for _ in range(args.rounds):
         for dash in (False, True):
             r = _run(args.duration, dash, args.rt_priority)
-            page = (f"{r['page_hz']:8.1f} {r['screen_p50_ms']:10.0f} {r['screen_p99_ms']:6.0f} "
-                    f"{r['screen_max_ms']:6.0f}") if dash else f"{'-':>8s} {'-':>10s} {'-':>6s} {'-':>6s}"
+            page = f"{'-':>8s} {'-':>10s} {'-':>6s} {'-':>6s}"
+            if dash:
+                page = (f"{r['page_hz']:8.1f} {r['screen_p50_ms']:10.0f} {r['screen_p99_ms']:6.0f} "
+                        f"{r['screen_max_ms']:6.0f}        {r['browser_cpu_pct']:.0f}")
             print(f"{'with' if dash else 'without':10s} {r['steps']:6.0f} {r['missed']:6.0f} {r['cmd_p50_ms']:8.2f} "
                   f"{r['cmd_p99_ms']:8.2f} {page}", flush=True)
     return 0

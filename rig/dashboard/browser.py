@@ -28,7 +28,7 @@ def find_browser() -> tuple[str, str]:
 
 
 @contextmanager
-def headless_chromium(width: int = 1400, height: int = 1500) -> Iterator[Any]:
+def headless_chromium(width: int = 1400, height: int = 1500, extra_args: tuple[str, ...] = ()) -> Iterator[Any]:
     """A selenium WebDriver on headless chromium (no throttling of background timers); quits on exit."""
     try:
         from selenium import webdriver
@@ -41,7 +41,7 @@ def headless_chromium(width: int = 1400, height: int = 1500) -> Iterator[Any]:
     opts.binary_location = chromium
     for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                 f"--window-size={width},{height}", "--disable-background-timer-throttling",
-                "--disable-renderer-backgrounding"):
+                "--disable-renderer-backgrounding", *extra_args):
         opts.add_argument(arg)
     driver = webdriver.Chrome(service=Service(chromedriver), options=opts)
     try:

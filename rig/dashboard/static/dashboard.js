@@ -37,8 +37,10 @@ function makePlot(el, defs, height) {
     scales: {x: {time: false, range: () => [Math.max(0, tNow - CFG.window_s), Math.max(tNow, 1)]},
              y: {range: (u, lo, hi) => lo == null ? [-1, 1] : (hi - lo < 1e-9 ? [lo - 1, hi + 1] : uPlot.rangeNum(lo, hi, 0.1, true))}},
     series: [{label: "t [s]", value: (u, v) => v == null ? "-" : v.toFixed(2)},
-             ...defs.map(d => ({label: d.label, stroke: d.color, width: d.width || 1.3, dash: d.dash,
-                                spanGaps: true, value: (u, v) => v == null ? "-" : v.toFixed(3)}))],
+             // One-pixel solid lines only: without a GPU the browser strokes a wider or dashed line of a noisy
+             // signal three to four times slower (measured: 1.6 px lines made the page take a whole core).
+             ...defs.map(d => ({label: d.label, stroke: d.color, width: 1, spanGaps: true,
+                                value: (u, v) => v == null ? "-" : v.toFixed(3)}))],
     axes: [{label: "t [s]", size: 32}, {size: 50}],
     legend: {live: true},
     cursor: {drag: {x: false, y: false}},
@@ -78,15 +80,15 @@ function buildFixedPlots() {
     const el = document.createElement("div");
     el.id = `vs-${c}`;
     quad.appendChild(el);
-    makePlot(el, [{name: `est_zu_dot_${c}`, label: `estimate ${c}`, color: COLORS[c], width: 1.6},
-                  {name: `zu_dot_${c}`, label: `truth ${c}`, color: "#333", dash: [5, 4]}], 170);
+    makePlot(el, [{name: `est_zu_dot_${c}`, label: `estimate ${c}`, color: COLORS[c]},
+                  {name: `zu_dot_${c}`, label: `truth ${c}`, color: "#222"}], 170);
   }
   makePlot(document.getElementById("current-plot"),
            [...CORNERS.map(c => ({name: `current_${c}`, label: `cmd ${c}`, color: COLORS[c]})),
-            ...CORNERS.map(c => ({name: `applied_current_${c}`, label: `applied ${c}`, color: COLORS[c], dash: [4, 3]}))], 230);
+            ...CORNERS.map(c => ({name: `applied_current_${c}`, label: `applied ${c}`, color: `${COLORS[c]}66`}))], 230);
   makePlot(document.getElementById("body-plot"),
-           [{name: "az_cog", label: "az_cog (truth)", color: "#6a3d9a", width: 1.5},
-            {name: "accel_z", label: "accel_z (IMU)", color: "#999", dash: [3, 3]}], 230);
+           [{name: "accel_z", label: "accel_z (IMU)", color: "#b0b0b0"},
+            {name: "az_cog", label: "az_cog (truth)", color: "#6a3d9a"}], 230);
 }
 
 // --------------------------------------------------------------- chooser
@@ -123,7 +125,7 @@ function rebuildChosen() {
     const el = document.createElement("div");
     el.id = `sig-${o.value}`;
     signalPlots.appendChild(el);
-    chosenPlots.push(makePlot(el, [{name: o.value, label: o.textContent, color: "#1f77b4", width: 1.4}], 130));
+    chosenPlots.push(makePlot(el, [{name: o.value, label: o.textContent, color: "#1f77b4"}], 130));
   }
   scheduleDraw();
 }
@@ -135,9 +137,11 @@ function drawTimeline() {
   const rows = ["state", ...Object.keys(last ? last.faults : {})];
   const dpr = window.devicePixelRatio || 1;
   const w = canvas.clientWidth, rowH = 16, labelW = 130, h = rows.length * rowH + 18;
-  canvas.width = w * dpr; canvas.height = h * dpr; canvas.style.height = `${h}px`;
+  if (canvas.width !== w * dpr || canvas.height !== h * dpr) {  // a resize reallocates and relayouts: only when needed
+    canvas.width = w * dpr; canvas.height = h * dpr; canvas.style.height = `${h}px`;
+  }
   const g = canvas.getContext("2d");
-  g.scale(dpr, dpr);
+  g.setTransform(dpr, 0, 0, dpr, 0, 0);
   g.clearRect(0, 0, w, h);
   g.font = "11px system-ui, sans-serif";
   const t0 = Math.max(0, tNow - CFG.window_s), span = Math.max(tNow - t0, 1);
@@ -162,29 +166,59 @@ function drawTimeline() {
 // ---------------------------------------------------------------- header
 function fmt(x, d = 3) { return x == null ? "-" : x.toFixed(d); }
 
+// Writes to the DOM only what changed: every write invalidates the page's layout, and on a machine
+// without a GPU each relayout and repaint costs the browser CPU that the bench's processes need.
+const shown = new Map();
+function setText(id, text) {
+  if (shown.get(id) === text) return;
+  shown.set(id, text);
+  document.getElementById(id).textContent = text;
+}
+function setHtml(id, html) {
+  if (shown.get(id) === html) return;
+  shown.set(id, html);
+  document.getElementById(id).innerHTML = html;
+}
+
 function drawHeader() {
   const c = last.counters;
   const state = last.state.length ? last.state[last.state.length - 1][2] : "-";
+  setText("ecu-state", state);
   const st = document.getElementById("ecu-state");
-  st.textContent = state; st.className = `v state-${state}`;
+  if (st.className !== `v state-${state}`) st.className = `v state-${state}`;
   stats.state = state;
   const src = last.comfort.source === "az_cog" ? "" : (last.comfort.source ? " (IMU)" : "");
-  document.getElementById("rms-az").textContent = last.comfort.rms == null ? "-" : `${fmt(last.comfort.rms)} m/s²${src}`;
-  document.getElementById("a-w").textContent = last.comfort.a_w == null ? "-" : `${fmt(last.comfort.a_w)} m/s²`;
-  document.getElementById("frames").textContent = c.frames.toLocaleString();
-  document.getElementById("bus-load").textContent = `${(100 * c.bus_load).toFixed(1)} %`;
+  setText("rms-az", last.comfort.rms == null ? "-" : `${fmt(last.comfort.rms)} m/s²${src}`);
+  setText("a-w", last.comfort.a_w == null ? "-" : `${fmt(last.comfort.a_w)} m/s²`);
+  setText("frames", c.frames.toLocaleString());
+  setText("bus-load", `${(100 * c.bus_load).toFixed(1)} %`);
   const inv = Object.values(c.invalid).reduce((a, b) => a + b, 0);
-  document.getElementById("invalid").textContent = `${inv} / ${c.error_frames}`;
-  document.getElementById("invalid").title = JSON.stringify(c.invalid);
-  document.getElementById("perf").textContent =
-    `${stats.rateHz.toFixed(1)} Hz, p50 ${fmt(stats.latencyP50Ms, 0)} ms, p99 ${fmt(stats.latencyP99Ms, 0)} ms`;
+  setText("invalid", `${inv} / ${c.error_frames}`);
+  const title = JSON.stringify(c.invalid);
+  if (shown.get("invalid-title") !== title) { shown.set("invalid-title", title); document.getElementById("invalid").title = title; }
+  setText("perf", `${stats.rateHz.toFixed(1)} Hz, p50 ${fmt(stats.latencyP50Ms, 0)} ms, p99 ${fmt(stats.latencyP99Ms, 0)} ms`);
   const seen = Object.entries(last.fault_cycles);
   stats.faultsSeen = seen.map(([k]) => k);
-  document.getElementById("faults").innerHTML = seen.length
+  setHtml("faults", seen.length
     ? "fault flags seen (cycles): " + seen.map(([k, n]) => `<span class="flag">${k} ${n}</span>`).join("")
-    : "no fault flag seen";
+    : "no fault flag seen");
+  drawMessageTable(c.per_message);
+}
+
+const messageCells = new Map();  // message -> its count cell, so an update rewrites numbers, not the table
+function drawMessageTable(perMessage) {
   const tbody = document.querySelector("#messages tbody");
-  tbody.innerHTML = Object.entries(c.per_message).sort().map(([m, n]) => `<tr><td>${m}</td><td>${n}</td></tr>`).join("");
+  for (const [m, n] of Object.entries(perMessage).sort()) {
+    let cell = messageCells.get(m);
+    if (!cell) {
+      const row = tbody.insertRow();
+      row.insertCell().textContent = m;
+      cell = row.insertCell();
+      messageCells.set(m, cell);
+    }
+    const text = String(n);
+    if (cell.textContent !== text) cell.textContent = text;
+  }
 }
 
 // ------------------------------------------------------------------ loop
