@@ -1,12 +1,16 @@
-"""CAN loop timing: end-to-end latency, lock-step speed, real-time cycle misses.
+"""CAN loop timing: end-to-end latency, lock-step speed, real-time cycle misses, wake-up lateness, log jitter.
 
 Latency: from the plant's last frame of a cycle (the step sync) to the plant
 receiving the damper command that answers it, p50 and p99, over the default
-hub (separate processes) and over ``virtual`` (one process, two threads).
-Lock-step speed: simulated time over wall time at 100 Hz. Real time: missed
-cycles of the plant's wall-clock loop at 100 Hz and 500 Hz.
+hub (separate processes, the logger attached) and over ``virtual`` (one process,
+two threads). Lock-step speed: simulated time over wall time at 100 Hz. Real
+time: missed cycles of the plant's wall-clock loop at 100 Hz and 500 Hz, how
+late it woke for its deadlines (p50, p99, p99.9, max), and the spacing of a
+10 ms message's timestamps in the candump log. Each hub run prints the share of
+CPU time the hypervisor gave to other machines (steal), and the first line a
+speed calibration: this shared machine's speed varies by up to 2x within minutes.
 
-    python benchmarks/can_timing.py [--realtime-s 300] [--fast-s 60]
+    python benchmarks/can_timing.py [--realtime-s 300] [--fast-s 60] [--lockstep-s 30]
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import threading
 from pathlib import Path
 
 import can
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
@@ -49,7 +54,21 @@ def over_hub(model: Path, mode: str, duration_s: float, rate_hz: float, tmp: Pat
         raise SystemExit(f"bench failed: {out}")
     node = read_parquet(rec).metadata["node"]
     node["steal_pct"] = steal_share(steal0, steal_ticks())
+    if mode == "realtime":
+        node.update(log_jitter(tmp / f"{mode}.log", 1.0 / rate_hz))
     return node
+
+
+def log_jitter(log: Path, period_s: float, message: str = "PLANT_IMU_ACCEL") -> dict[str, float]:
+    """How far apart consecutive logged frames of one cyclic message are, minus its period [us]: p50, p99 and
+    max of the absolute deviation (python-can software timestamps, taken in the hub when it relays)."""
+    frame_id = load_contract().by_name(message).frame_id
+    stamps = np.array([m.timestamp for m in can.LogReader(str(log)) if m.arbitration_id == frame_id])
+    if stamps.size < 3:
+        return {}
+    dev = np.abs(np.diff(stamps) - period_s) * 1e6
+    return {"log_jitter_p50_us": float(np.percentile(dev, 50)), "log_jitter_p99_us": float(np.percentile(dev, 99)),
+            "log_jitter_max_us": float(dev.max()), "log_frames": int(stamps.size)}
 
 
 def steal_ticks() -> tuple[int, int]:
@@ -102,6 +121,9 @@ def line(name: str, s: dict, simulated_s: float | None = None) -> str:
         text += f"  missed {int(s['missed_cycles'])} of {int(s['steps'])} cycles"
     if "steal_pct" in s:
         text += f"  (steal {s['steal_pct']:.1f} %)"
+    if "log_jitter_p99_us" in s:
+        text += (f"\n{'':44s} candump log, PLANT_IMU_ACCEL spacing - period: p50 {s['log_jitter_p50_us']:.0f} us, "
+                 f"p99 {s['log_jitter_p99_us']:.0f} us, max {s['log_jitter_max_us']:.0f} us")
     if "wake_late_p99_us" in s:
         text += (f"\n{'':44s} wake-up lateness p50 {s['wake_late_p50_us']:.0f} us, p99 {s['wake_late_p99_us']:.0f} us, "
                  f"p99.9 {s['wake_late_p999_us']:.0f} us, max {s['wake_late_max_us']:.0f} us")
