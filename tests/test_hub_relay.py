@@ -171,3 +171,31 @@ def test_can_filters_apply_on_the_fast_client(hub: Hub) -> None:
     finally:
         close_bus(a)
         close_bus(b)
+
+
+def test_send_many_arrives_in_order_as_one_burst_and_is_counted_while_the_hub_is_down() -> None:
+    from dbc.bus.batch import send_all
+
+    hub = Hub()
+    a = open_bus(BusConfig("remote", hub.url), reconnect=True)
+    b = open_bus(BusConfig("remote", hub.url))
+    try:
+        send_all(a, [_frame(0x700 + i, bytes([i])) for i in range(9)])
+        assert [m.arbitration_id for m in _drain(b)] == [0x700 + i for i in range(9)]
+        hub.close()
+        for _ in range(20):  # the reconnecting bus notices the loss on a receive or a send
+            a.recv(0.05)
+        send_all(a, [_frame(0x710, b"\x00")] * 5)
+        assert a.frames_dropped_while_down >= 5
+    finally:
+        close_bus(a)
+        close_bus(b)
+        hub.close()
+
+
+def test_send_all_falls_back_to_single_sends_on_other_buses() -> None:
+    from dbc.bus.batch import send_all
+
+    with can.Bus(interface="virtual", channel="batch") as a, can.Bus(interface="virtual", channel="batch") as b:
+        send_all(a, [_frame(0x10 + i, b"") for i in range(3)])
+        assert [b.recv(1.0).arbitration_id for _ in range(3)] == [0x10, 0x11, 0x12]

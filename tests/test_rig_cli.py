@@ -127,6 +127,7 @@ def test_rig_up_says_running_only_once_the_plant_steps_and_prints_a_hub_url_to_a
     assert p.returncode == 0, err
     steps = re.search(r"^plant: steps (\d+),", out, re.M)
     assert steps and int(steps.group(1)) > 10, out
+    assert re.search(r"^plant: .*, woke late by p99 \d+ us, max \d+ us$", out, re.M), out  # real time: the pacer
     assert re.search(r"^ride: RMS az \d+\.\d+ m/s\^2 over \d+ steps", out, re.M), out
 
 

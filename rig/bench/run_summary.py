@@ -82,7 +82,11 @@ def format_run_summary(plant: Mapping[str, Any] | None, ecu: Mapping[str, Any] |
             text += f", longest cycle {float(ecu['cycle_time_max_us']):.0f} us"
         lines.append("ECU: " + text)
     if plant is not None:
-        lines.append("plant: " + _counters(plant, _PLANT_COUNTERS))
+        text = _counters(plant, _PLANT_COUNTERS)
+        if "wake_late_p99_us" in plant:  # real time (plant.pacer)
+            text += (f", woke late by p99 {float(plant['wake_late_p99_us']):.0f} us, "
+                     f"max {float(plant['wake_late_max_us']):.0f} us")
+        lines.append("plant: " + text)
         bus = [_counters(plant, _RANGE_COUNTERS)]
         if "latency_p50_us" in plant:
             bus.insert(0, f"frame-to-command latency p50 {float(plant['latency_p50_us']) / 1000:.2f} ms, "

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from dbc.contract import load_contract
+from plant.sim_result import read_parquet
 from rig.bench.decode import read_log
 from rig.bench.run import BenchOptions, run_bench
 
@@ -45,6 +46,13 @@ def test_every_frame_valid_and_counters_continuous(realtime_log: Path) -> None:
     for name, counters in by_id.items():
         steps = np.diff(counters) % 16
         assert np.all(steps == 1), name
+
+
+def test_plant_summary_reports_its_wake_up_lateness(realtime_log: Path) -> None:
+    node = read_parquet(realtime_log.parent / "plant.parquet").metadata["node"]
+    late = [node[f"wake_late_{k}_us"] for k in ("p50", "p99", "p999", "max")]
+    assert late == sorted(late) and late[0] >= 0.0, node
+    assert late[0] < 10_000.0  # the median cycle starts well within its period (missed ones are counted apart)
 
 
 def test_cycle_times_within_10_percent(realtime_log: Path) -> None:
