@@ -24,17 +24,15 @@ from dbc.bus.config import BusConfig, close_bus, open_bus
 from dbc.bus.remote_client import RemoteBusClient
 from dbc.bus.ws_frames import BINARY, FrameReader, can_payload, frame_bytes, message_from_payload
 from rig.bench.hub import Hub
+from tests.test_hub import drain, frame
 
 
-def _frame(can_id: int, data: bytes, **kw: object) -> can.Message:
-    return can.Message(arbitration_id=can_id, data=data, is_extended_id=kw.pop("is_extended_id", False), **kw)
+def _frame(can_id: int, data: bytes) -> can.Message:
+    return frame(can_id, data)
 
 
-def _drain(bus: can.BusABC, quiet_s: float = 0.3) -> list[can.Message]:
-    out = []
-    while (m := bus.recv(quiet_s)) is not None:
-        out.append(m)
-    return out
+def _drain(bus: can.BusABC) -> list[can.Message]:
+    return drain(bus, 0.3)
 
 
 @pytest.fixture

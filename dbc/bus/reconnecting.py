@@ -171,33 +171,25 @@ class ReconnectingBus(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         """Send on the inner bus; while down (or if this send fails) the frame is dropped and counted."""
-        self._check_open()
-        inner = self._inner
-        if inner is None and self._reopen_if_due():
-            inner = self._inner
-        if inner is not None:
-            try:
-                inner.send(msg, timeout)
-                return
-            except Exception as exc:
-                self._lose(inner, exc)
-        with self._lock:
-            self.frames_dropped_while_down += 1
+        self._deliver(lambda inner: inner.send(msg, timeout), 1)
 
     def send_many(self, msgs: Sequence[can.Message]) -> None:
         """:meth:`send` for several frames, in one write where the inner bus can (``dbc.bus.batch``)."""
+        self._deliver(lambda inner: send_all(inner, msgs), len(msgs))
+
+    def _deliver(self, write: Callable[[can.BusABC], None], n_frames: int) -> None:
         self._check_open()
         inner = self._inner
         if inner is None and self._reopen_if_due():
             inner = self._inner
         if inner is not None:
             try:
-                send_all(inner, msgs)
+                write(inner)
                 return
             except Exception as exc:
                 self._lose(inner, exc)
         with self._lock:
-            self.frames_dropped_while_down += len(msgs)
+            self.frames_dropped_while_down += n_frames
 
     def flush_tx_buffer(self) -> None:
         inner = self._inner
