@@ -27,6 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from benchmarks.machine import calibration_us, steal_share, steal_ticks
 from dbc.contract import load_contract
 from ecu.core import EcuCore
 from ecu.node import EcuNode
@@ -69,27 +70,6 @@ def log_jitter(log: Path, period_s: float, message: str = "PLANT_IMU_ACCEL") -> 
     dev = np.abs(np.diff(stamps) - period_s) * 1e6
     return {"log_jitter_p50_us": float(np.percentile(dev, 50)), "log_jitter_p99_us": float(np.percentile(dev, 99)),
             "log_jitter_max_us": float(dev.max()), "log_frames": int(stamps.size)}
-
-
-def steal_ticks() -> tuple[int, int]:
-    """(steal, total) CPU ticks from /proc/stat: time the hypervisor gave this VM's CPUs to others."""
-    try:
-        fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    except (OSError, ValueError):
-        return 0, 0
-    return (fields[7] if len(fields) > 7 else 0), sum(fields)
-
-
-def steal_share(before: tuple[int, int], after: tuple[int, int]) -> float:
-    total = after[1] - before[1]
-    return 100.0 * (after[0] - before[0]) / total if total > 0 else 0.0
-
-
-def calibration_us() -> float:
-    """The machine's speed now: best of 5 x 2000 runs of sum(range(1000)) [us] (15-16 us when it is quiet)."""
-    import timeit
-
-    return min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
 
 
 def over_virtual(model: Path, duration_s: float) -> dict:

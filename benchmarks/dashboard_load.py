@@ -25,6 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.machine import calibration_us, steal_share, steal_ticks  # noqa: E402
 from rig.dashboard.browser import headless_chromium  # noqa: E402
 
 
@@ -48,6 +49,7 @@ def _run(duration_s: float, dashboard: bool, rt_priority: int) -> dict[str, floa
             "--rt-priority", str(rt_priority)]
     if dashboard:
         args += ["--dashboard", "--dashboard-port", "0"]
+    steal0 = steal_ticks()
     up = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     page: dict[str, float] = {}
     try:
@@ -78,7 +80,8 @@ def _run(duration_s: float, dashboard: bool, rt_priority: int) -> dict[str, floa
     if plant is None or bus is None:
         raise SystemExit(f"no plant summary in:\n{out}")
     steps, missed, p50, p99 = (float(g) for g in (*plant.groups(), *bus.groups()))
-    return {"steps": steps, "missed": missed, "cmd_p50_ms": p50, "cmd_p99_ms": p99, **page}
+    return {"steps": steps, "missed": missed, "cmd_p50_ms": p50, "cmd_p99_ms": p99,
+            "steal_pct": steal_share(steal0, steal_ticks()), **page}
 
 
 def main() -> int:
@@ -89,16 +92,16 @@ def main() -> int:
                     help="run the bench under SCHED_FIFO priority N (rig up --rt-priority; default 0 = normal)")
     args = ap.parse_args()
     print(f"rig up, cleats 20 km/h, 100 Hz real time, {args.duration:g} s per run, {args.rounds} round(s), "
-          f"rt-priority {args.rt_priority}")
+          f"rt-priority {args.rt_priority}; machine: sum(range(1000)) {calibration_us():.1f} us")
     print(f"{'dashboard':10s} {'steps':>6s} {'missed':>6s} {'cmd p50':>8s} {'cmd p99':>8s} {'page Hz':>8s} "
-          f"{'screen p50':>10s} {'p99':>6s} {'max':>6s}  [ms]  browser CPU [% of a core]")
+          f"{'screen p50':>10s} {'p99':>6s} {'max':>6s}  [ms] steal [%]  browser CPU [% of a core]")
     for _ in range(args.rounds):
         for dash in (False, True):
             r = _run(args.duration, dash, args.rt_priority)
-            page = f"{'-':>8s} {'-':>10s} {'-':>6s} {'-':>6s}"
+            page = f"{'-':>8s} {'-':>10s} {'-':>6s} {'-':>6s}       {r['steal_pct']:4.1f}"
             if dash:
                 page = (f"{r['page_hz']:8.1f} {r['screen_p50_ms']:10.0f} {r['screen_p99_ms']:6.0f} "
-                        f"{r['screen_max_ms']:6.0f}        {r['browser_cpu_pct']:.0f}")
+                        f"{r['screen_max_ms']:6.0f}       {r['steal_pct']:4.1f}        {r['browser_cpu_pct']:.0f}")
             print(f"{'with' if dash else 'without':10s} {r['steps']:6.0f} {r['missed']:6.0f} {r['cmd_p50_ms']:8.2f} "
                   f"{r['cmd_p99_ms']:8.2f} {page}", flush=True)
     return 0

@@ -1,0 +1,31 @@
+"""What the machine was doing while a benchmark ran: its speed now, and CPU time stolen by the hypervisor.
+
+This is a shared virtual machine: its speed varies by up to 2x within minutes, and when the host runs
+other machines' work our virtual CPUs wait (``steal`` in /proc/stat). Benchmarks print both, so a
+figure can be read against the conditions it was measured in.
+"""
+
+from __future__ import annotations
+
+import timeit
+from pathlib import Path
+
+
+def steal_ticks() -> tuple[int, int]:
+    """(steal, total) CPU ticks from /proc/stat: time the hypervisor gave this VM's CPUs to others."""
+    try:
+        fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields)
+
+
+def steal_share(before: tuple[int, int], after: tuple[int, int]) -> float:
+    """Stolen share of all CPU time between two :func:`steal_ticks` readings [%]."""
+    total = after[1] - before[1]
+    return 100.0 * (after[0] - before[0]) / total if total > 0 else 0.0
+
+
+def calibration_us() -> float:
+    """The machine's speed now: best of 5 x 2000 runs of sum(range(1000)) [us] (15-16 us when it is quiet)."""
+    return min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
