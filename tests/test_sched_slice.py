@@ -25,15 +25,18 @@ def _in_thread(fn):
 
 
 def test_a_thread_gets_the_short_slice_and_threads_it_starts_inherit_it() -> None:
+    before = current_slice_us()
+
     def body():
-        default = current_slice_us()
+        other = request_short_slice(2000), current_slice_us()  # a known start (another test may have set it)
         ok = request_short_slice()
         child = _in_thread(current_slice_us)
-        return default, ok, current_slice_us(), child
+        return other, ok, current_slice_us(), child
 
-    default, ok, now, child = _in_thread(body)  # a thread of its own: the test process keeps its slice
+    other, ok, now, child = _in_thread(body)  # a thread of its own: the test's thread keeps its slice
+    assert other == (True, 2000.0)
     assert ok and now == SHORT_SLICE_US and child == SHORT_SLICE_US
-    assert default != SHORT_SLICE_US and current_slice_us() == default
+    assert current_slice_us() == before
 
 
 def test_the_environment_can_keep_the_kernels_default(monkeypatch: pytest.MonkeyPatch) -> None:
