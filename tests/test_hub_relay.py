@@ -197,3 +197,21 @@ def test_send_all_falls_back_to_single_sends_on_other_buses() -> None:
     with can.Bus(interface="virtual", channel="batch") as a, can.Bus(interface="virtual", channel="batch") as b:
         send_all(a, [_frame(0x10 + i, b"") for i in range(3)])
         assert [b.recv(1.0).arbitration_id for _ in range(3)] == [0x10, 0x11, 0x12]
+
+
+def test_frame_reader_parses_a_large_backlog_in_few_reads() -> None:
+    msgs = [_frame(0x100 + i % 0x600, i.to_bytes(4, "big")) for i in range(3000)]
+    stream = b"".join(frame_bytes(BINARY, can_payload(m), masked=True) for m in msgs)
+    left, right = socket.socketpair()
+    try:
+        threading.Thread(target=left.sendall, args=(stream,), daemon=True).start()
+        reader, got, reads = FrameReader(right), [], 0
+        while len(got) < len(msgs):
+            reader.fill()
+            reads += 1
+            while (f := reader.next()) is not None:
+                got.append(int.from_bytes(message_from_payload(f[1]).data, "big"))
+        assert got == list(range(3000)) and reads < 100  # about 100 KB in chunks of up to 64 KB
+    finally:
+        left.close()
+        right.close()

@@ -96,6 +96,7 @@ class FrameReader:
     def __init__(self, sock: socket.socket) -> None:
         self.sock = sock
         self._buf = bytearray()
+        self._pos = 0  # parsed up to here; the buffer is compacted on the next fill, not per frame
 
     def pending(self) -> bool:
         """Whether a whole frame is already buffered (no ``recv`` needed for the next one)."""
@@ -106,6 +107,9 @@ class FrameReader:
         chunk = self.sock.recv(_READ_CHUNK)
         if not chunk:
             raise WireClosed("connection closed")
+        if self._pos:
+            del self._buf[:self._pos]
+            self._pos = 0
         self._buf += chunk
 
     def next(self) -> tuple[int, bytes] | None:
@@ -113,21 +117,21 @@ class FrameReader:
         return self._parse(peek=False)
 
     def _parse(self, *, peek: bool) -> tuple[int, bytes] | None:
-        buf = self._buf
-        if len(buf) < 2:
+        buf, start = self._buf, self._pos
+        if len(buf) - start < 2:
             return None
-        b1, b2 = buf[0], buf[1]
+        b1, b2 = buf[start], buf[start + 1]
         if not b1 & 0x80:
             raise WireClosed("fragmented websocket message (not used by python-can-remote)")
-        n, pos = b2 & 0x7F, 2
+        n, pos = b2 & 0x7F, start + 2
         if n == 126:
-            if len(buf) < 4:
+            if len(buf) < pos + 2:
                 return None
-            n, pos = struct.unpack_from(">H", buf, 2)[0], 4
+            n, pos = struct.unpack_from(">H", buf, pos)[0], pos + 2
         elif n == 127:
-            if len(buf) < 10:
+            if len(buf) < pos + 8:
                 return None
-            n, pos = struct.unpack_from(">Q", buf, 2)[0], 10
+            n, pos = struct.unpack_from(">Q", buf, pos)[0], pos + 8
         masked = b2 & 0x80
         end = pos + (4 if masked else 0) + n
         if len(buf) < end:
@@ -135,5 +139,5 @@ class FrameReader:
         if peek:
             return b1 & 0x0F, b""
         payload = _xor(bytes(buf[pos + 4:end]), bytes(buf[pos:pos + 4])) if masked else bytes(buf[pos:end])
-        del buf[:end]
+        self._pos = end
         return b1 & 0x0F, payload
