@@ -45,7 +45,7 @@ from common.stop import StopFlag
 from common.summary import SUMMARY_FLAG, read_summary
 from dbc.contract import load_contract
 from rig.bench.decode import LogError
-from rig.bench.launcher import Bench, Child, LaunchError
+from rig.bench.launcher import OBSERVER_NICE, Bench, Child, LaunchError
 
 READY_TIMEOUT_S = 120.0  # a long road takes a while to build
 GRACE_S = 60.0  # the plant writes its record after SIGTERM
@@ -127,9 +127,9 @@ def _sigint_blocked():
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
-def _start(bench: Bench, name: str, args: list[str]) -> Child:
+def _start(bench: Bench, name: str, args: list[str], **how: object) -> Child:
     with _sigint_blocked():
-        return bench.start(name, args)
+        return bench.start(name, args, **how)  # type: ignore[arg-type]
 
 
 def start_processes(bench: Bench, opt: SoakOptions, out: Path) -> dict[str, Child]:
@@ -137,7 +137,8 @@ def start_processes(bench: Bench, opt: SoakOptions, out: Path) -> dict[str, Chil
     with _sigint_blocked():
         url = bench.start_hub()
     hub = bench.children[-1]
-    logger = _start(bench, "logger", ["-m", "rig.bench.logger", *_bus(url), "--out", str(out / "bus.log")])
+    logger = _start(bench, "logger", ["-m", "rig.bench.logger", *_bus(url), "--out", str(out / "bus.log")],
+                    realtime=False, nice=OBSERVER_NICE)
     logger.wait_ready("logger ready", READY_TIMEOUT_S)
     ecu_args = ["-m", "ecu", "run", "--controller", opt.controller, "--rate", str(opt.rate_hz), *_bus(url),
                 SUMMARY_FLAG, str(out / "ecu-summary.json")]

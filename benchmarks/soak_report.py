@@ -145,6 +145,9 @@ def report(opt: SoakOptions, raw: dict, log: LogFigures, contract: Contract, out
       f"run {raw['run_s']:.1f} s")
     p(f"  cycles              {steps} stepped of {expected} expected")
     target("missed cycles", str(int(plant["missed_cycles"])), plant["missed_cycles"] == 0)
+    if "wake_late_p99_us" in plant:
+        p(f"  wake-up lateness    p50 {plant['wake_late_p50_us']:.0f} us, p99 {plant['wake_late_p99_us']:.0f} us, "
+          f"p99.9 {plant['wake_late_p999_us']:.0f} us, max {plant['wake_late_max_us']:.0f} us")
     lat = (f", latency p50 {plant['latency_p50_us'] / 1000:.2f} ms p99 {plant['latency_p99_us'] / 1000:.2f} ms"
            if "latency_p50_us" in plant else "")
     p(f"  commands applied    {int(plant['commands_applied'])} of {steps}, failsafe events "
