@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
+from common.duration_histogram import DurationHistogram
 from dbc.bus.batch import send_all
 from dbc.codec import Receiver, Transmitter, usable
 from dbc.contract import Contract
@@ -68,22 +69,22 @@ class NodeStats:
     failsafe_events: int = 0
     missed_cycles: int = 0
     wall_time_s: float = 0.0
-    latencies_s: list[float] = field(default_factory=list)
-    wake_late_s: list[float] = field(default_factory=list)
+    latency: DurationHistogram = field(default_factory=DurationHistogram)
+    """From the step's last frame to the command answering it [s], per answered step."""
+    wake_late: DurationHistogram = field(default_factory=DurationHistogram)
     """Real time: per cycle, how late the loop woke for its deadline [s] (:class:`plant.pacer.Pacer`)."""
     az_cog_sq_sum: float = 0.0
     """Running sum of the body's vertical acceleration squared [m^2/s^4]: RMS az without keeping rows."""
 
     def summary(self) -> dict[str, int | float]:
         """Counters as integers, times and latencies as floats (what ``--summary-json`` writes)."""
-        lat = np.array(self.latencies_s) * 1e6
         out: dict[str, int | float] = {k: v for k, v in self.__dict__.items()
-                                       if k not in ("latencies_s", "wake_late_s", "az_cog_sq_sum")}
-        out.update(lateness_summary(self.wake_late_s))
+                                       if k not in ("latency", "wake_late", "az_cog_sq_sum")}
+        out.update(lateness_summary(self.wake_late))
         if self.steps:
             out["az_cog_rms_mps2"] = float(np.sqrt(self.az_cog_sq_sum / self.steps))
-        if lat.size:
-            out.update(latency_p50_us=float(np.percentile(lat, 50)), latency_p99_us=float(np.percentile(lat, 99)))
+        if self.latency.count:
+            out.update(latency_p50_us=self.latency.percentile_us(50), latency_p99_us=self.latency.percentile_us(99))
         return out
 
 
@@ -204,7 +205,7 @@ class PlantNode:
                 msg = self.bus.recv(timeout=remaining)
                 cmd = self._command(msg) if msg is not None else None
                 if cmd is not None and cmd[2] == k % self.echo_span:
-                    self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
+                    self.stats.latency.add(time.perf_counter() - self._last_send_t)
                     self._apply(cmd[0], cmd[1])
                     break
                 if should_stop():
@@ -217,7 +218,7 @@ class PlantNode:
 
     def run_realtime(self, n_steps: int | None, should_stop=lambda: False) -> None:
         """Wall-clock pacing (:class:`plant.pacer.Pacer`); ``n_steps`` None runs until ``should_stop()``."""
-        pacer = Pacer(self.sim.config.dt_output_s, self.spin_s, self.stats.wake_late_s)
+        pacer = Pacer(self.sim.config.dt_output_s, self.spin_s, self.stats.wake_late)
         gc.collect()
         gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
         t_start = time.perf_counter()
@@ -234,7 +235,7 @@ class PlantNode:
             if cmd is not None:
                 got[0] = cmd
                 if cmd[2] == k % self.echo_span:
-                    self.stats.latencies_s.append(time.perf_counter() - self._last_send_t)
+                    self.stats.latency.add(time.perf_counter() - self._last_send_t)
             return True
 
         while (n_steps is None or k < n_steps) and not should_stop():

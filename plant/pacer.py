@@ -9,8 +9,9 @@ no rights needed on Linux). Deadlines are absolute (``t0 + k * period``): a late
 the later ones, unless it was late by more than a whole period (then that many cycles are counted as
 missed and the schedule restarts from now, as before).
 
-Lateness (when the cycle's work starts, minus its deadline) is kept per cycle, for the node's summary:
-p50, p99, p99.9 and max in microseconds.
+Lateness (when the cycle's work starts, minus its deadline) goes into a fixed-size histogram
+(:class:`common.duration_histogram.DurationHistogram`), for the node's summary: p50, p99, p99.9 and
+max in microseconds.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import sys
 import time
 from collections.abc import Callable
 
-import numpy as np
+from common.duration_histogram import DurationHistogram
 
 __all__ = ["DEFAULT_SPIN_S", "Pacer", "lateness_summary", "set_timer_slack"]
 
@@ -45,12 +46,14 @@ def set_timer_slack(ns: int = 1000) -> bool:
 class Pacer:
     """The deadlines of one real-time loop of ``period_s``, and how late each cycle started."""
 
-    def __init__(self, period_s: float, spin_s: float = DEFAULT_SPIN_S, lateness_s: list[float] | None = None) -> None:
+    def __init__(self, period_s: float, spin_s: float = DEFAULT_SPIN_S,
+                 lateness: DurationHistogram | None = None) -> None:
         self.period_s = float(period_s)
         self.spin_s = min(float(spin_s), self.period_s / 4)
         self.deadline = time.perf_counter()
-        self.lateness_s: list[float] = [] if lateness_s is None else lateness_s
-        """Per cycle, when its wait ended minus its deadline [s] (the caller's list, if it passed one)."""
+        self.lateness = DurationHistogram() if lateness is None else lateness
+        """Per cycle, when its wait ended minus its deadline [s] (the caller's histogram, if it passed one)."""
+        self.last_late_s = 0.0
         self.missed = 0
         set_timer_slack()
 
@@ -76,15 +79,14 @@ class Pacer:
         if late > self.period_s:  # a whole cycle or more lost: count them, restart the schedule from now
             self.missed += int(late // self.period_s)
             self.deadline = time.perf_counter()
-        self.lateness_s.append(late)
+        self.lateness.add(late)
+        self.last_late_s = late
 
 
 
-def lateness_summary(lateness_s: list[float]) -> dict[str, float]:
+def lateness_summary(lateness: DurationHistogram) -> dict[str, float]:
     """Lateness p50, p99, p99.9 and max [us] (empty for no cycles): what the node's summary reports."""
-    if not lateness_s:
+    if not lateness.count:
         return {}
-    late = np.asarray(lateness_s) * 1e6
-    p50, p99, p999 = np.percentile(late, [50, 99, 99.9])
-    return {"wake_late_p50_us": float(p50), "wake_late_p99_us": float(p99), "wake_late_p999_us": float(p999),
-            "wake_late_max_us": float(late.max())}
+    return {"wake_late_p50_us": lateness.percentile_us(50), "wake_late_p99_us": lateness.percentile_us(99),
+            "wake_late_p999_us": lateness.percentile_us(99.9), "wake_late_max_us": lateness.max_s * 1e6}

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import math
+from fractions import Fraction
+
+import numpy as np
 import pytest
 
+from common.duration_histogram import DurationHistogram
 from plant import pacer as pacer_module
 from plant.pacer import Pacer, lateness_summary, set_timer_slack
 
@@ -35,7 +40,7 @@ def test_sleeps_until_the_spin_tail_then_polls_without_timeout_up_to_the_deadlin
 
     p.wait(poll)
     assert timeouts == [0.009, 0.0, 0.0, 0.0]  # sleep to 9 ms, then polls at 9.0, 9.4, 9.8 ms
-    assert p.lateness_s == [pytest.approx(0.0002)]  # the last poll ended at 10.2 ms
+    assert p.last_late_s == pytest.approx(0.0002) and p.lateness.count == 1  # the last poll ended at 10.2 ms
 
 
 def test_deadlines_are_absolute_a_late_cycle_does_not_shift_the_next(clock: _Clock) -> None:
@@ -55,9 +60,11 @@ def test_deadlines_are_absolute_a_late_cycle_does_not_shift_the_next(clock: _Clo
         clock.t += timeout
         return False
 
+    late_first = p.last_late_s
     p.wait(exact)
     assert clock.t == pytest.approx(t0 + 0.020)  # the second deadline is still t0 + 2 periods
-    assert p.missed == 0 and p.lateness_s == [pytest.approx(0.004), pytest.approx(0.0)]
+    assert p.missed == 0 and late_first == pytest.approx(0.004) and p.last_late_s == pytest.approx(0.0)
+    assert p.lateness.percentile_us(100) == 4000.0 and p.lateness.percentile_us(50) == 0.0
 
 
 def test_a_cycle_late_by_more_than_a_period_counts_missed_cycles_and_restarts_the_schedule(clock: _Clock) -> None:
@@ -85,12 +92,32 @@ def test_early_returns_of_poll_keep_waiting_until_the_deadline(clock: _Clock) ->
         return True
 
     p.wait(busy)
-    assert len(calls) == 4 and p.lateness_s == [pytest.approx(0.0)]
+    assert len(calls) == 4 and p.last_late_s == pytest.approx(0.0)
 
 
 def test_lateness_summary_and_timer_slack() -> None:
-    s = lateness_summary([i * 1e-6 for i in range(1001)])
-    assert s["wake_late_p50_us"] == pytest.approx(500.0) and s["wake_late_max_us"] == pytest.approx(1000.0)
-    assert s["wake_late_p99_us"] == pytest.approx(990.0) and s["wake_late_p999_us"] == pytest.approx(999.0)
-    assert lateness_summary([]) == {}
+    h = DurationHistogram()
+    for i in range(1, 1001):
+        h.add(i * 1e-6 + 1e-9)  # 1 .. 1000 us
+    s = lateness_summary(h)
+    assert s["wake_late_p50_us"] == 500.0 and s["wake_late_max_us"] == pytest.approx(1000.0)
+    assert s["wake_late_p99_us"] == 990.0 and s["wake_late_p999_us"] == 999.0
+    assert lateness_summary(DurationHistogram()) == {}
     assert set_timer_slack(1000) is True  # Linux, no rights needed
+
+
+def test_histogram_matches_numpy_to_the_microsecond_and_keeps_the_overflow_exact() -> None:
+    rng = np.random.default_rng(3)
+    x = rng.exponential(200e-6, size=20000)
+    h = DurationHistogram()
+    for v in x:
+        h.add(float(v))
+    xs = np.sort(x) * 1e6
+    for q in ("50", "90", "99", "99.9"):  # the sample at rank ceil(q % of n), in exact arithmetic
+        ref = xs[math.ceil(Fraction(q) * len(xs) / 100) - 1]
+        assert ref - 1.0 <= h.percentile_us(float(q)) <= ref, q
+    h.add(0.25)  # beyond the 100 ms of bins: the maximum is exact
+    assert h.percentile_us(100) == pytest.approx(250000.0) and h.max_s == 0.25 and len(h) == 20001
+    h.add(-1e-6)
+    assert h.percentile_us(0) == 0.0
+    assert DurationHistogram().percentile_us(50) != DurationHistogram().percentile_us(50)  # NaN when empty
