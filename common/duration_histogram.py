@@ -26,7 +26,7 @@ class DurationHistogram:
 
     def add(self, seconds: float) -> None:
         """One duration (negative ones count as 0)."""
-        us = int(seconds * 1e6) if seconds > 0 else 0
+        us = int(seconds * 1e6) if 0 < seconds < _BINS * 1e-6 else (0 if not seconds > 0 else _BINS)  # inf: overflow
         self._counts[us if us < _BINS else _BINS] += 1
         self.count += 1
         if seconds > self.max_s:

@@ -126,7 +126,7 @@ def encode(
         tol = scale * _RANGE_TOL
         if not lo - tol <= v <= hi + tol:  # NaN fails too
             if strict:
-                _check_range(spec, spec.signal(name), v)  # raises, naming the signal, its value and its range
+                _check_range(spec, spec.signal(name), values[name])  # raises, naming the signal, value and range
             elif v != v:
                 raise SignalRangeError(f"{spec.name}.{name} is NaN")
         x = (lo if v < lo else hi if v > hi else v) - offset

@@ -152,6 +152,7 @@ def test_a_receiver_that_dies_is_dropped_and_the_others_lose_nothing(hub: Hub) -
         while hub.client_count != 2 and time.monotonic() < deadline:
             time.sleep(0.02)
         assert hub.client_count == 2
+        assert hub._server.dropped_clients == 0  # a reset is a client that left, not one that stopped reading
     finally:
         close_bus(a)
         close_bus(b)
@@ -212,6 +213,58 @@ def test_frame_reader_parses_a_large_backlog_in_few_reads() -> None:
             while (f := reader.next()) is not None:
                 got.append(int.from_bytes(message_from_payload(f[1]).data, "big"))
         assert got == list(range(3000)) and reads < 100  # about 100 KB in chunks of up to 64 KB
+    finally:
+        left.close()
+        right.close()
+
+
+def test_clients_join_cleanly_while_frames_are_flowing(hub: Hub) -> None:
+    """The answer to a join is written before any relayed frame (can_remote's client expects it first)."""
+    sender = open_bus(BusConfig("remote", hub.url))
+    stop = threading.Event()
+
+    def spam() -> None:
+        while not stop.is_set():
+            sender.send_many([_frame(0x123, b"\x01")] * 9)
+
+    t = threading.Thread(target=spam, daemon=True)
+    t.start()
+    try:
+        for _ in range(15):
+            joined = can.Bus(interface="remote", channel=hub.url, ignore_config=True)  # can_remote's own client
+            assert joined.recv(2.0) is not None
+            close_bus(joined)
+    finally:
+        stop.set()
+        t.join(2.0)
+        close_bus(sender)
+
+
+def test_filters_given_at_open_apply_and_a_closing_hub_takes_no_one(hub: Hub) -> None:
+    a = open_bus(BusConfig("remote", hub.url))
+    b = RemoteBusClient(hub.url, can_filters=[{"can_id": 0x610, "can_mask": 0x7FF}])
+    try:
+        for can_id in (0x610, 0x611):
+            a.send(_frame(can_id, b"\x00"))
+        assert [m.arbitration_id for m in _drain(b)] == [0x610]
+    finally:
+        close_bus(a)
+        close_bus(b)
+    hub._server.close_clients()
+    with pytest.raises(Exception):  # noqa: B017 - the join is refused: can_remote raises on the missing answer
+        can.Bus(interface="remote", channel=hub.url, ignore_config=True)
+
+
+def test_a_frame_announcing_gigabytes_is_refused() -> None:
+    from dbc.bus.ws_frames import WireClosed
+
+    left, right = socket.socketpair()
+    try:
+        left.sendall(bytes([0x82, 127]) + (1 << 40).to_bytes(8, "big"))
+        reader = FrameReader(right)
+        reader.fill()
+        with pytest.raises(WireClosed):
+            reader.next()
     finally:
         left.close()
         right.close()

@@ -51,6 +51,8 @@ class RemoteBusClient(RemoteBus):
         self._ws = self.remote_protocol._ws
         self._binary = bool(self.remote_protocol._use_binary)
         self._reader = FrameReader(self.socket)
+        if config.get("can_filters"):  # can_remote only forwarded them to its server's virtual bus
+            self.set_filters(config["can_filters"])  # type: ignore[arg-type]
 
     recv = can.BusABC.recv  # can_remote overrides recv and drops python-can's filtering
 
@@ -116,11 +118,13 @@ class RemoteBusClient(RemoteBus):
         """Send CLOSE, wait up to 1 s for the peer's, close the socket; never hangs on a half-dead peer."""
         if self._is_shutdown:
             return
+        with contextlib.suppress(OSError):
+            self.socket.settimeout(_CLOSE_WAIT_S)  # a hub that stopped reading cannot hold the CLOSE write
         with contextlib.suppress(OSError, WebsocketClosed):
             self._write(frame_bytes(CLOSE, struct.pack(">H", 1000), masked=True))
         self._ws.closed = True
         deadline = time.monotonic() + _CLOSE_WAIT_S
-        with contextlib.suppress(OSError, WireClosed, ValueError):
+        with contextlib.suppress(OSError, WireClosed, ValueError, BufferError):
             while time.monotonic() < deadline:
                 frame = self._reader.next()
                 if frame is None:

@@ -26,6 +26,9 @@ _CAN_HEADER = struct.Struct(">dIBB")  # timestamp, arbitration ID, DLC, flags (c
 _CAN_TYPE = 1
 _EXT, _RTR, _ERR, _FD, _BRS, _ESI = 0x1, 0x2, 0x4, 0x8, 0x10, 0x20
 _READ_CHUNK = 65536
+MAX_FRAME_BYTES = 1 << 20
+"""A longer websocket frame is refused (a CAN message is 15-79 bytes; JSON events a few hundred):
+a peer announcing gigabytes would otherwise grow the buffer without end."""
 
 
 class WireClosed(ConnectionError):
@@ -132,6 +135,8 @@ class FrameReader:
             if len(buf) < pos + 8:
                 return None
             n, pos = struct.unpack_from(">Q", buf, pos)[0], pos + 8
+        if n > MAX_FRAME_BYTES:
+            raise WireClosed(f"websocket frame of {n} bytes (at most {MAX_FRAME_BYTES})")
         masked = b2 & 0x80
         end = pos + (4 if masked else 0) + n
         if len(buf) < end:

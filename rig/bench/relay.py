@@ -69,9 +69,12 @@ class _Client:
             return
         try:
             with self.lock:
-                self.sock.sendall(data)
-        except OSError:  # includes the write timeout: a client that does not read is dropped
+                if self.alive:
+                    self.sock.sendall(data)
+        except TimeoutError:  # a client that does not read: dropped, and counted
             self.server.drop(self, stuck=True)
+        except OSError:  # it went away (reset, broken pipe): its own reader thread ends too
+            self.server.drop(self)
 
     def write_event(self, event_type: str, payload: object) -> None:
         self.write(frame_bytes(TEXT, json.dumps({"type": event_type, "payload": payload}).encode(), masked=False))
@@ -93,10 +96,15 @@ class _Client:
         if not isinstance(event, dict) or event.get("type") != "bus_request":
             self.write_event("error", "the first message must be a bus_request")
             raise WireClosed("no bus_request")
-        config = event.get("payload", {}).get("config", {}) or {}
-        self.receive_own = bool(config.get("receive_own_messages", False))
-        self.server.add(self)  # before the response: a client that has its answer receives every later frame
-        self.write_event("bus_response", {"channel_info": self.channel_info})
+        payload = event.get("payload")
+        config = payload.get("config") if isinstance(payload, dict) else None
+        self.receive_own = bool(config.get("receive_own_messages", False)) if isinstance(config, dict) else False
+        self.sock.settimeout(WRITE_TIMEOUT_S)  # from now on other threads write to it
+        answer = {"type": "bus_response", "payload": {"channel_info": self.channel_info}}
+        response = frame_bytes(TEXT, json.dumps(answer).encode(), masked=False)
+        with self.lock:  # joined and answered at once: no relayed frame can come before the answer,
+            self.server.add(self)  # and every frame after it is relayed to this client
+            self.sock.sendall(response)
 
     def serve(self) -> None:
         """Relay this client's frames until it closes or the hub does.
@@ -141,7 +149,7 @@ class _Client:
         if kind == "message" and isinstance(payload, dict):
             msg = can.Message(**payload)
             self.server.relay([can_payload(msg, time.time())], self)
-        elif kind == "periodic_start" and isinstance(payload, dict):
+        elif kind == "periodic_start" and isinstance(payload, dict) and float(payload.get("period", 0)) > 0:
             msg = can.Message(**payload["msg"])
             old = self._periodic.pop(msg.arbitration_id, None)
             if old is not None:
@@ -187,9 +195,8 @@ class _RelayHandler(ClientRequestHandler):
         client = _Client(self.server, sock, binary)  # type: ignore[arg-type]
         try:
             client.handshake()
-            sock.settimeout(WRITE_TIMEOUT_S)  # reads wait in select-free recv; writes give up after this
             client.serve()
-        except (WireClosed, OSError, ValueError, KeyError, TypeError):
+        except (WireClosed, OSError, ValueError, KeyError, TypeError, AttributeError):
             pass  # a client that went away or spoke nonsense ends only its own connection
         finally:
             self.server.drop(client)  # type: ignore[attr-defined]
@@ -214,7 +221,10 @@ class RelayServer(RemoteServer):
         self.RequestHandlerClass = _RelayHandler
 
     def add(self, client: _Client) -> None:
+        """Join ``client``; :class:`WireClosed` once the hub is closing (it would never be shut)."""
         with self._clients_lock:
+            if self.closing:
+                raise WireClosed("hub closing")
             self.relay_clients = (*self.relay_clients, client)
 
     def drop(self, client: _Client, *, stuck: bool = False) -> None:
@@ -247,9 +257,14 @@ class RelayServer(RemoteServer):
         pass  # a connection that died mid-request ends itself; nothing for stderr
 
     def close_clients(self) -> None:
-        self.closing = True
+        """No client joins any more; each gets a CLOSE frame (the last thing written to it) and is shut."""
+        with self._clients_lock:
+            self.closing = True
+        close = frame_bytes(CLOSE, (1001).to_bytes(2, "big") + b"hub closed", masked=False)
         for c in self.relay_clients:
-            c.write(frame_bytes(CLOSE, (1001).to_bytes(2, "big") + b"hub closed", masked=False))
+            with contextlib.suppress(OSError), c.lock:
+                c.alive = False
+                c.sock.sendall(close)
             self.drop(c)
 
 
