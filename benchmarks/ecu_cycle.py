@@ -109,7 +109,6 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
         row = plant._step()
         plant_bus.sent.clear()
         plant._publish(row, k)
-        t_first = None
         for msg in plant_bus.sent:
             t0 = _now()
             ecu.handle(msg)
@@ -119,7 +118,6 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
                 times["whole cycle"][-1] = times["decode"][-1] + (t1 - t0)
             else:
                 times["decode"][-1] += t1 - t0
-            t_first = t_first or t0
         for msg in ecu_bus.sent:
             cmd = plant._command(msg)
             if cmd is not None:
