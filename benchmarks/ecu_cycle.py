@@ -93,13 +93,14 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
     if core.guard is not None:
         core.guard.check = _timed(times, "guard", core.guard.check)
     command_at = [0]
-    send = ecu._send
+    command_id = ecu._outputs.messages[0].frame_id  # the command's frame goes first
+    send = ecu_bus.send
 
-    def send_marking(name, values):
-        send(name, values)
-        if name == "ECU_DAMPER_CMD":
+    def send_marking(msg, timeout=None):
+        send(msg, timeout)
+        if msg.arbitration_id == command_id:
             command_at[0] = _now()
-    ecu._send = send_marking
+    ecu_bus.send = send_marking
     sync_id = contract.by_name(SYNC_MESSAGE).frame_id
     gc.collect()
     gc.freeze()

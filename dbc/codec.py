@@ -6,8 +6,10 @@ Pure functions: :func:`encode` (values + counter -> 8 bytes with CRC), :func:`de
 (one alive counter per message) and :class:`Receiver` (last counter per frame ID and
 invalid-frame statistics), in the spirit of opendbc's packer and parser.
 
-Bit packing is cantools' (on raw integers); scaling, range and rounding are done here
-from the contract so encode, decode and quantize agree exactly. The CRC is Profile 2's CRC-8H2F
+Bit packing is cantools' (on raw integers), or, for a message whose signals are all little-endian,
+integer shifts of the payload read as one number (the same bits, about 4 us cheaper per frame each
+way: ``MessageSpec.bits``). Scaling, range and rounding are done here from the contract so
+encode, decode and quantize agree exactly. The CRC is Profile 2's CRC-8H2F
 as cantools' ``compute_profile2_crc`` defines it, computed by :mod:`dbc.e2e_crc` (table-driven,
 the same numbers), with the data ID ``(E2EDataIDBase + counter) & 0xFF`` taken from the DBC.
 
@@ -32,6 +34,8 @@ __all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity"
 
 _CRC = CRC_SIGNAL[0]
 _COUNTER = COUNTER_SIGNAL[0]
+_COUNTER_START = COUNTER_SIGNAL[1]
+_COUNTER_MASK = (1 << COUNTER_SIGNAL[2]) - 1
 # Range tolerance as a fraction of one raw step, absorbing decimal-scale float noise.
 _RANGE_TOL = 1e-6
 
@@ -118,10 +122,12 @@ def encode(
     spec = _spec(spec_or_name, contract)
     if not (isinstance(counter, int) and 0 <= counter < spec.counter_modulus):
         raise CodecError(f"{spec.name}: counter {counter!r} outside 0..{spec.counter_modulus - 1}")
-    if len(values) != len(spec.signals) or not all(n in values for n in spec.signal_names):
+    if len(values) != len(spec.signals) or not values.keys() >= spec.name_set:
         _check_names(spec, values, complete=True)  # raises, naming the unknown or missing signals
+    bits = spec.bits
     raw: dict[str, int] = {_CRC: 0, _COUNTER: counter}
-    for name, lo, hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.raw, inlined
+    word = counter << _COUNTER_START
+    for name, lo, hi, offset, steps, scale, raw_lo, raw_hi, *layout in bits or spec.packing:  # SignalSpec.raw
         v = float(values[name])
         tol = scale * _RANGE_TOL
         if not lo - tol <= v <= hi + tol:  # NaN fails too
@@ -131,8 +137,15 @@ def encode(
                 raise SignalRangeError(f"{spec.name}.{name} is NaN")
         x = (lo if v < lo else hi if v > hi else v) - offset
         r = round(x * steps) if steps is not None else round(x / scale)
-        raw[name] = raw_lo if r < raw_lo else raw_hi if r > raw_hi else r
-    payload = bytearray(spec.db_message.encode(raw, scaling=False, strict=False))
+        r = raw_lo if r < raw_lo else raw_hi if r > raw_hi else r
+        if layout:  # every signal little-endian: the payload as one integer (cantools' packing's bits, tested)
+            word |= (r & layout[1]) << layout[0]
+        else:
+            raw[name] = r
+    if bits is None:
+        payload = bytearray(spec.db_message.encode(raw, scaling=False, strict=False))
+    else:
+        payload = bytearray(word.to_bytes(spec.length, "little"))
     payload[0] = compute_profile2_crc(payload, spec.data_id(counter))
     return bytes(payload)
 
@@ -202,18 +215,30 @@ def decode(frame_id: int, data: FrameData, *, last_counter: int | None, extended
     payload = bytes(data)
     if len(payload) != spec.length:
         return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
-    try:
-        raw = spec.db_message.decode(payload, scaling=False, decode_choices=False)
-    except DecodeError:  # cannot happen at the right length; kept so decode never raises
-        return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
-    counter = int(raw[_COUNTER])
     values = {}
     in_range = True
-    for name, _lo, _hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.physical, inlined
-        r = raw[name]
-        values[name] = (r / steps if steps is not None else r * scale) + offset
-        if not raw_lo <= r <= raw_hi:
-            in_range = False
+    bits = spec.bits
+    if bits is None:
+        try:
+            raw = spec.db_message.decode(payload, scaling=False, decode_choices=False)
+        except DecodeError:  # cannot happen at the right length; kept so decode never raises
+            return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
+        counter = int(raw[_COUNTER])
+        for name, _lo, _hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.physical, inlined
+            r = raw[name]
+            values[name] = (r / steps if steps is not None else r * scale) + offset
+            if not raw_lo <= r <= raw_hi:
+                in_range = False
+    else:  # every signal little-endian: shifts of the payload read as one integer (cantools' numbers, tested)
+        word = int.from_bytes(payload, "little")
+        counter = (word >> _COUNTER_START) & _COUNTER_MASK
+        for name, _lo, _hi, offset, steps, scale, raw_lo, raw_hi, start, mask, sign in bits:
+            r = (word >> start) & mask
+            if r & sign:
+                r -= sign << 1
+            values[name] = (r / steps if steps is not None else r * scale) + offset
+            if not raw_lo <= r <= raw_hi:
+                in_range = False
     if not check_profile2_crc(payload, spec.data_id(counter)):
         return Decoded(frame_id, spec.name, values, counter, Validity.BAD_CRC)
     validity = _counter_validity(counter, last_counter, spec.counter_modulus)

@@ -69,6 +69,17 @@ class SignalSpec:
         return min(max(r, self.raw_min), self.raw_max)
 
 
+def _little_endian_bits(db_message: Any, names: tuple[str, ...]) -> tuple[tuple[int, int, int], ...] | None:
+    """:attr:`MessageSpec.bits` from the cantools message; None unless every signal is little-endian."""
+    if db_message is None or any(sig.byte_order != "little_endian" for sig in db_message.signals):
+        return None
+    out = []
+    for name in names:
+        sig = db_message.get_signal_by_name(name)
+        out.append((sig.start, (1 << sig.length) - 1, 1 << (sig.length - 1) if sig.is_signed else 0))
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class MessageSpec:
     """One message of the contract; ``signals`` excludes the E2E ``crc`` and ``counter``."""
@@ -92,18 +103,30 @@ class MessageSpec:
     _by_name: Mapping[str, SignalSpec] = field(init=False, repr=False, compare=False)
 
     _names: tuple[str, ...] = field(init=False, repr=False, compare=False)
+    name_set: frozenset[str] = field(init=False, repr=False, compare=False)
+    """The payload signal names as a set (the codec's completeness check per frame)."""
     packing: tuple[tuple[str, float, float, float, float | None, float, int, int], ...] = field(
         init=False, repr=False, compare=False)
     """Per signal ``(name, minimum, maximum, offset, steps_per_unit or None, scale, raw_min, raw_max)``: the
     numbers :meth:`SignalSpec.raw` and :meth:`SignalSpec.physical` use, flat, for the codec's per-frame loops
     (attribute and method lookups were a third of a frame's encoding time)."""
+    bits: tuple[tuple[str, float, float, float, float | None, float, int, int, int, int, int], ...] | None = field(
+        init=False, repr=False, compare=False)
+    """:attr:`packing`'s rows, each followed by ``(start bit, mask, sign bit or 0)`` in the payload read as one
+    little-endian integer, when every signal of the message (E2E included) is little-endian (Intel): the
+    codec then packs with integer shifts instead of cantools' (about 4 us less per frame each way, and the
+    bench codes 24 frames a step). None otherwise, and cantools packs."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
         object.__setattr__(self, "_names", tuple(s.name for s in self.signals))
+        object.__setattr__(self, "name_set", frozenset(self._names))
         object.__setattr__(self, "packing", tuple(
             (s.name, s.minimum, s.maximum, s.offset, s._steps_per_unit, s.scale, s.raw_min, s.raw_max)
             for s in self.signals))
+        bits = _little_endian_bits(self.db_message, self._names)
+        object.__setattr__(self, "bits", None if bits is None else tuple(
+            row + b for row, b in zip(self.packing, bits, strict=True)))
 
     @property
     def signal_names(self) -> tuple[str, ...]:

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dbc.codec import Decoded, Receiver, Transmitter, Validity, clamp, decode, encode, quantize, usable
-from dbc.contract import MessageSpec, default_contract
+from dbc.contract import DBC_PATH, MessageSpec, default_contract, load_contract
 from dbc.errors import CodecError, SignalRangeError, UnknownMessageError
 
 C = default_contract()
@@ -270,3 +270,50 @@ def test_usable_accepts_one_lost_frame_but_not_a_repeat_or_a_bigger_jump() -> No
         fid, data = frames[index]
         last = rx.last_counter(fid)
         assert usable(rx.receive(fid, data), last) is expected, index
+
+
+FD = load_contract(DBC_PATH.with_name("suspension_fd.dbc"))
+
+
+@pytest.mark.parametrize("spec", MESSAGES + FD.messages, ids=lambda m: f"{m.name}-{m.length}")
+def test_integer_packing_gives_cantools_bits(spec: MessageSpec) -> None:
+    """The little-endian fast path packs and unpacks exactly the bits cantools does, over random raw values."""
+    assert spec.bits is not None  # both contracts are all Intel
+    rng = random.Random(spec.frame_id)
+    for _ in range(200):
+        raw = {s.name: rng.randint(s.raw_min, s.raw_max) for s in spec.signals}
+        counter = rng.randrange(spec.counter_modulus)
+        values = {s.name: s.physical(raw[s.name]) for s in spec.signals}
+        data = encode(spec, values, counter)
+        reference = bytearray(spec.db_message.encode(raw | {"crc": 0, "counter": counter}, scaling=False,
+                                                     strict=False))
+        reference[0] = compute_profile2_crc(reference, spec.data_id(counter))
+        assert data == bytes(reference)
+        decoded = decode(spec.frame_id, data, last_counter=None, contract=C if spec in MESSAGES else FD)
+        expected = spec.db_message.decode(data, scaling=False, decode_choices=False)
+        assert decoded.ok and decoded.counter == counter
+        assert decoded.values == {s.name: s.physical(expected[s.name]) for s in spec.signals}
+    # every bit pattern of the payload, signed extremes included, reads as cantools reads it
+    for _ in range(200):
+        body = bytes(rng.getrandbits(8) for _ in range(spec.length))
+        decoded = decode(spec.frame_id, body, last_counter=None, contract=C if spec in MESSAGES else FD)
+        expected = spec.db_message.decode(body, scaling=False, decode_choices=False)
+        assert decoded.counter == expected["counter"]
+        assert decoded.values == {s.name: s.physical(expected[s.name]) for s in spec.signals}
+
+
+def test_a_big_endian_signal_falls_back_to_cantools_packing(tmp_path) -> None:
+    """A DBC with a Motorola signal still codes through cantools (no integer layout for it)."""
+    text = DBC_PATH.read_text()
+    motorola = text.replace(" SG_ accel_x : 16|16@1- ", " SG_ accel_x : 23|16@0- ")
+    assert motorola != text
+    path = tmp_path / "motorola.dbc"
+    path.write_text(motorola)
+    contract = load_contract(path)
+    spec = contract.by_name("PLANT_IMU_ACCEL")
+    assert spec.bits is None and contract.by_name("PLANT_IMU_RATES").bits is not None
+    values = {"accel_x": -1.234, "accel_y": 0.5, "accel_z": 9.81}
+    data = encode(spec, values, 5)
+    decoded = decode(spec.frame_id, data, last_counter=4, contract=contract)
+    assert decoded.ok and decoded.values == pytest.approx(values, abs=0.0005)
+    assert spec.db_message.decode(data)["accel_x"] == pytest.approx(-1.234, abs=0.0005)
