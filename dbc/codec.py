@@ -18,16 +18,15 @@ All values are physical, in the signal's DBC unit (SI: m/s, rad, A ...).
 
 from __future__ import annotations
 
-import enum
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 
 from cantools.database.errors import DecodeError
 
 from .contract import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, SignalSpec, default_contract
 from .e2e_crc import check_profile2_crc, compute_profile2_crc
 from .errors import CodecError, SignalRangeError
+from .frame_validity import Decoded, Validity
 
 __all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity", "clamp", "decode", "encode",
            "quantize", "usable"]
@@ -40,44 +39,6 @@ _COUNTER_MASK = (1 << COUNTER_SIGNAL[2]) - 1
 _RANGE_TOL = 1e-6
 
 FrameData = bytes | bytearray | memoryview
-
-
-class Validity(enum.Flag):
-    """Why a received frame must not be used; ``OK`` (no flag) means usable."""
-
-    OK = 0
-    UNKNOWN_ID = enum.auto()
-    BAD_LENGTH = enum.auto()
-    BAD_CRC = enum.auto()
-    COUNTER_REPEATED = enum.auto()
-    COUNTER_SKIPPED = enum.auto()
-    OUT_OF_RANGE = enum.auto()
-
-    @property
-    def reasons(self) -> tuple[str, ...]:
-        """Names of the set flags, e.g. ``("BAD_CRC",)``; empty for OK."""
-        return tuple(f.name for f in self if f.name)
-
-
-@dataclass(frozen=True)
-class Decoded:
-    """The result of decoding one frame.
-
-    ``values`` are physical floats of the payload signals (empty when the ID is unknown
-    or the length wrong). They are filled even for an invalid frame, for logging only:
-    gate every use on :attr:`ok`. After BAD_CRC no counter or range check is made,
-    since the content is not trustworthy.
-    """
-
-    frame_id: int
-    name: str | None
-    values: dict[str, float] = field(default_factory=dict)
-    counter: int | None = None
-    validity: Validity = Validity.OK
-
-    @property
-    def ok(self) -> bool:
-        return self.validity == Validity.OK
 
 
 def _spec(spec_or_name: MessageSpec | str, contract: Contract | None) -> MessageSpec:

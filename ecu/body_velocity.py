@@ -8,7 +8,6 @@ kinematics as the plant (roll left-up positive, pitch nose-down positive).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,18 +24,15 @@ class HeaveState:
 
 def update_heave(state: HeaveState, accel_z_mps2: float, cal: EcuCalibration) -> HeaveState:
     """One cycle of the leaky integrator v_k = lambda v_(k-1) + a_k dt, lambda = exp(-dt / tau)."""
-    lam = math.exp(-cal.cycle_s / cal.heave_leak_time_s)
-    return HeaveState(lam * state.velocity_mps + accel_z_mps2 * cal.cycle_s)
+    return HeaveState(cal.heave_leak_factor * state.velocity_mps + accel_z_mps2 * cal.cycle_s)
 
 
 def corner_body_acceleration(accel_z_mps2: float, roll_accel: float, pitch_accel: float,
                              cal: EcuCalibration) -> np.ndarray:
     """Body vertical acceleration above FL, FR, RL, RR [m/s^2] (roll and pitch accelerations in rad/s^2)."""
-    return accel_z_mps2 + np.asarray(cal.corner_y_m) * roll_accel - np.asarray(cal.corner_x_m) * pitch_accel
+    return accel_z_mps2 + cal.corner_y_array * roll_accel - cal.corner_x_array * pitch_accel
 
 
 def corner_body_velocity(heave_mps: float, roll_rate: float, pitch_rate: float, cal: EcuCalibration) -> np.ndarray:
     """Body vertical velocity above FL, FR, RL, RR [m/s]."""
-    x = np.asarray(cal.corner_x_m)
-    y = np.asarray(cal.corner_y_m)
-    return heave_mps + y * roll_rate - x * pitch_rate
+    return heave_mps + cal.corner_y_array * roll_rate - cal.corner_x_array * pitch_rate

@@ -144,7 +144,8 @@ def make_controller(name: str, params: Mapping[str, float] | None = None, cal: E
         coef = np.asarray(fn(inputs, merged), dtype=np.float64)
         use = np.isfinite(coef) & (inputs.zu_valid if needs_zu else True)
         currents = np.where(use, dmap.current_for(np.where(use, coef, 0.0)), calib.failsafe_current_a)
-        return np.clip(currents, calib.current_min_a, calib.current_max_a)
+        # np.clip's numbers (NaN cannot reach here) without its Python-level dispatch: 4 us a cycle
+        return np.minimum(np.maximum(currents, calib.current_min_a), calib.current_max_a)
 
     return controller
 
@@ -173,7 +174,7 @@ def skyhook_linear(inputs: ControlInputs, params: Mapping[str, float]) -> np.nda
     on = inputs.zs_dot * v_rel > 0.0
     safe = np.where(np.abs(v_rel) > 1e-9, v_rel, 1e-9)
     desired = (a * d_max * v_rel + (1.0 - a) * d_max * inputs.zs_dot) / safe
-    return np.where(on, np.clip(desired, d_min, d_max), d_min)
+    return np.where(on, np.minimum(np.maximum(desired, d_min), d_max), d_min)  # np.clip's numbers, cheaper
 
 
 @register("add", _DAMPING, "acceleration-driven damper (thesis eq. 3.6): d_max when zs_ddot (zs_ddot - zu_ddot) "

@@ -104,7 +104,7 @@ class EcuCore:
 
     def _rate_limited(self, wanted: np.ndarray) -> np.ndarray:
         step = self.cal.current_rate_limit_a_per_s * self.cal.cycle_s
-        currents = np.clip(wanted, self._last_currents - step, self._last_currents + step)
+        currents = np.minimum(np.maximum(wanted, self._last_currents - step), self._last_currents + step)  # = np.clip
         self._last_currents = currents
         return currents
 
@@ -142,7 +142,7 @@ class EcuCore:
             if self.guard is not None:
                 self.guard.reset()
             self.estimate_check.reset()
-        if self.sensor is not None and not np.all(valid):
+        if self.sensor is not None and not valid.all():
             faults |= Fault.VS_INVALID
         if out_of_domain:  # a valid-looking estimate the guard does not trust: not used, its own flag
             faults |= Fault.VS_OUT_OF_DOMAIN
@@ -156,7 +156,7 @@ class EcuCore:
         needs_zu = self._needs_zu
         if not body_ok or (needs_zu and self.sensor is None and not self.oracle):
             candidate = EcuState.FAILSAFE
-        elif not needs_zu or np.all(zu_valid):
+        elif not needs_zu or zu_valid.all():
             candidate = EcuState.ACTIVE
         else:
             candidate = EcuState.DEGRADED

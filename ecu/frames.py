@@ -10,29 +10,30 @@ range: a DBC with wider fields changes what goes on the bus without a change in 
 
 from __future__ import annotations
 
-import numpy as np
-
 from dbc.contract import Contract, MessageSpec
 from dbc.vocabulary import CORNERS
 from ecu.core import CycleOutput
+
+_CURRENT_SIGNALS = tuple(f"current_{c}" for c in CORNERS)
+_ESTIMATE_SIGNALS = tuple((f"est_zu_dot_{c}", f"vs_valid_{c}") for c in CORNERS)
 
 
 def command_values(out: CycleOutput, step: int, spec: MessageSpec) -> dict[str, float]:
     """ECU_DAMPER_CMD: mode, four currents, the step it answers (wrapped like the ``step_echo`` field)."""
     echo_span = int(spec.signal("step_echo").maximum) + 1
     cmd = {"mode": float(int(out.mode)), "step_echo": float(step % echo_span)}
-    for c, i in zip(CORNERS, out.currents_a, strict=True):
-        cmd[f"current_{c}"] = float(i)
+    cmd.update(zip(_CURRENT_SIGNALS, out.currents_a.tolist(), strict=True))  # floats, per corner
     return cmd
 
 
 def estimate_values(out: CycleOutput, spec: MessageSpec) -> dict[str, float]:
     """ECU_VS_ESTIMATES: the virtual sensor's four velocities (saturated to the DBC range) and their validity."""
     est = {}
-    for c, v, ok in zip(CORNERS, out.estimates_mps, out.estimates_valid, strict=True):
-        sig = spec.signal(f"est_zu_dot_{c}")
-        est[f"vs_valid_{c}"] = float(bool(ok))
-        est[sig.name] = float(np.clip(v, sig.minimum, sig.maximum)) if ok else 0.0
+    for (name, valid_name), v, ok in zip(_ESTIMATE_SIGNALS, out.estimates_mps.tolist(), out.estimates_valid.tolist(),
+                                         strict=True):
+        sig = spec.signal(name)
+        est[valid_name] = 1.0 if ok else 0.0
+        est[name] = min(max(v, sig.minimum), sig.maximum) if ok else 0.0  # ok: finite (np.clip's numbers)
     return est
 
 

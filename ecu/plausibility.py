@@ -19,6 +19,7 @@ on a road with equal left and right profiles it is legitimately constant.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -112,17 +113,20 @@ class EstimatePlausibility:
 
     def __init__(self, cfg: PlausibilityConfig | None = None) -> None:
         self.cfg = cfg or PlausibilityConfig()
-        self._last: np.ndarray | None = None
+        self._last: list[float] | None = None  # last cycle's estimates, NaN where rejected
 
     def reset(self) -> None:
         self._last = None
 
     def check(self, zu_dot: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Per corner: True where the estimate may be used."""
-        z = np.asarray(zu_dot, dtype=np.float64)
-        ok = np.asarray(valid, dtype=bool) & np.isfinite(z) & (np.abs(np.nan_to_num(z)) <= self.cfg.vs_limit_mps)
-        if self._last is not None:
-            with np.errstate(invalid="ignore"):
-                ok &= ~(np.isfinite(self._last) & (np.abs(z - self._last) > self.cfg.vs_step_mps))
-        self._last = np.where(ok, z, np.nan)  # after a rejected cycle the next estimate is judged on its own
-        return ok
+        # four corners as Python floats: a third of the numpy version's cost (whose array calls dominated)
+        z = np.asarray(zu_dot, dtype=np.float64).tolist()
+        lim, jump = self.cfg.vs_limit_mps, self.cfg.vs_step_mps
+        ok = [bool(v) and abs(x) <= lim for x, v in zip(z, np.asarray(valid, dtype=bool).tolist(), strict=True)]
+        last = self._last  # NaN fails every comparison: a non-finite estimate is never ok
+        if last is not None:
+            ok = [o and not (math.isfinite(w) and abs(x - w) > jump) for o, x, w in zip(ok, z, last, strict=True)]
+        # after a rejected cycle the next estimate is judged on its own
+        self._last = [x if o else math.nan for x, o in zip(z, ok, strict=True)]
+        return np.array(ok, dtype=bool)

@@ -157,14 +157,17 @@ class VirtualSensor:
         self.window = window
         self._in = [s.get_inputs()[0].name for s in sessions]
         self._buf = np.zeros((1, window * len(input_names)), dtype=np.float32)
-        self._hist = np.full((window, len(input_names)), np.nan)
+        """The model's input: the last ``window`` feature vectors, oldest first (NaN until filled)."""
+        self._width = len(input_names)
         self.metadata: dict[str, str] = dict(sessions[0].get_modelmeta().custom_metadata_map)
         """The (first) model file's ONNX metadata: provenance and training domain for the guard."""
         self._state: np.ndarray | None = None  # a recurrent model's state, [1, H] float32
+        self.reset()
 
     def reset(self) -> None:
         """Forget the history of a temporal model (after a gap in the inputs)."""
-        self._hist[:] = np.nan
+        if self.window > 1:
+            self._buf[:] = np.nan
         if self._state is not None:
             self._state[:] = 0.0
 
@@ -179,6 +182,8 @@ class VirtualSensor:
                                                {"features": self._buf, "state_in": self._state})
             self._state[:] = state
             return np.asarray(out, dtype=np.float64).ravel()
+        if len(self._sessions) == 1:
+            return self._sessions[0].run(None, {self._in[0]: self._buf})[0].astype(np.float64).ravel()
         return np.concatenate([np.asarray(s.run(None, {n: self._buf})[0], dtype=np.float64).ravel()
                                for s, n in zip(self._sessions, self._in, strict=True)])
 
@@ -233,6 +238,7 @@ class VirtualSensor:
     def _probe(self, files: list[Path]) -> None:
         """Run once on zeros: catches models whose shapes only fail at run time."""
         try:
+            self._buf[:] = 0.0
             size = int(self._run().size)
             self.reset()
         except Exception as exc:
@@ -243,22 +249,22 @@ class VirtualSensor:
 
     def features(self, signals: Mapping[str, float | None]) -> np.ndarray:
         """The feature vector in model order (NaN where a signal is missing)."""
-        return np.array([np.nan if signals.get(n) is None else float(signals[n]) for n in self.input_names])
+        return np.array([np.nan if (v := signals.get(n)) is None else float(v) for n in self.input_names])
 
     def estimate(self, features: np.ndarray) -> Estimate:
         """Four unsprung velocities; invalid (NaN, valid False) if any input or output is not finite."""
         x = np.asarray(features, dtype=np.float64)
-        if x.shape != (len(self.input_names),) or not np.all(np.isfinite(x)):
+        if x.shape != (self._width,) or not np.isfinite(x).all():
             self.reset()
             return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
-        if self.window > 1:
-            self._hist[:-1] = self._hist[1:]
-            self._hist[-1] = x
-            if np.isnan(self._hist[0, 0]):
+        buf, k = self._buf[0], self._width
+        if self.window > 1:  # the window slides in place: one copy a cycle
+            buf[:-k] = buf[k:]
+            buf[-k:] = x
+            if np.isnan(buf[0]):
                 return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
-            self._buf[0, :] = self._hist.ravel()
         else:
-            self._buf[0, :] = x
+            buf[:] = x
         out = self._run()
         valid = np.isfinite(out)
         return Estimate(np.where(valid, out, np.nan), valid)
