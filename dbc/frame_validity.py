@@ -7,7 +7,9 @@ readable; the codec re-exports both.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import NamedTuple
 
 __all__ = ["Decoded", "Validity"]
 
@@ -29,19 +31,22 @@ class Validity(enum.Flag):
         return tuple(f.name for f in self if f.name)
 
 
-@dataclass(frozen=True)
-class Decoded:
+_NO_VALUES: Mapping[str, float] = MappingProxyType({})
+
+
+class Decoded(NamedTuple):
     """The result of decoding one frame.
 
     ``values`` are physical floats of the payload signals (empty when the ID is unknown
     or the length wrong). They are filled even for an invalid frame, for logging only:
     gate every use on :attr:`ok`. After BAD_CRC no counter or range check is made,
-    since the content is not trustworthy.
+    since the content is not trustworthy. A named tuple: every receiver builds one per frame,
+    and a tuple costs a third of a frozen dataclass's construction.
     """
 
     frame_id: int
     name: str | None
-    values: dict[str, float] = field(default_factory=dict)
+    values: Mapping[str, float] = _NO_VALUES
     counter: int | None = None
     validity: Validity = Validity.OK
 

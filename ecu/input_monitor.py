@@ -25,7 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dbc.codec import MAX_COUNTER_DELTA, Decoded, Validity, usable
-from ecu.status_flags import Fault
+from ecu.status_flags import NO_FAULT, Fault
 
 _FAULT_OF = {Validity.BAD_CRC: Fault.CRC, Validity.COUNTER_REPEATED: Fault.COUNTER,
              Validity.COUNTER_SKIPPED: Fault.COUNTER, Validity.BAD_LENGTH: Fault.LENGTH,
@@ -46,7 +46,7 @@ class MonitorConfig:
 
 def frame_faults(validity: Validity) -> Fault:
     """The ECU fault bits for a codec validity."""
-    out = Fault(0)
+    out = NO_FAULT
     for flag, fault in _FAULT_OF.items():
         if validity & flag:
             out |= fault
@@ -100,7 +100,7 @@ class MessageMonitor:
 
     def faults(self) -> Fault:
         """What makes this message invalid now (empty when valid or never seen)."""
-        out = Fault(0)
+        out = NO_FAULT
         if self.timed_out:
             out |= Fault.INPUT_TIMEOUT
         if self.latched:
@@ -123,10 +123,11 @@ class InputMonitors:
 
     def tick(self) -> Fault:
         """End of a cycle's reception: age every message; the faults of the messages now invalid."""
-        out = Fault(0)
+        out = NO_FAULT
         for mon in self.monitors.values():
             mon.tick()
-            out |= mon.faults()
+            if mon.latched or mon.timed_out:  # Flag arithmetic only when there is a fault
+                out |= mon.faults()
         return out
 
     def usable(self, latest: dict[str, float | None]) -> dict[str, float | None]:

@@ -30,7 +30,7 @@ import can
 from dbc.bus.contract_frame import contract_frame
 from dbc.codec import Receiver, Transmitter, Validity
 from dbc.contract import Contract
-from ecu.core import CycleOutput, EcuCore, Fault
+from ecu.core import NO_FAULT, CycleOutput, EcuCore, Fault
 from ecu.frames import OutputLayout
 from ecu.input_monitor import InputMonitors, MonitorConfig, frame_faults
 
@@ -154,7 +154,7 @@ class EcuNode:
             self.stats.overruns += 1
         self._send_outputs(out, step, elapsed)
         self.fresh.clear()
-        self.faults = Fault.OVERRUN if elapsed > self._cycle_budget_s else Fault(0)  # shown in the next status
+        self.faults = Fault.OVERRUN if elapsed > self._cycle_budget_s else NO_FAULT  # shown in the next status
         self.stats.cycles += 1
         self.last_step = step
         return out
