@@ -28,17 +28,16 @@ from __future__ import annotations
 import gc
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import can
 import numpy as np
 
-from common.duration_histogram import DurationHistogram
 from dbc.bus.batch import send_all
 from dbc.bus.contract_frame import contract_frame
 from dbc.codec import Receiver, Transmitter, usable
 from dbc.contract import Contract
 from plant import layout as L
+from plant.answer_spin import AnswerSpin, receive_polling
 from plant.can_frames import (
     COMMAND_MESSAGE,
     CURRENT_SIGNALS,
@@ -49,7 +48,8 @@ from plant.can_frames import (
     plant_messages,
 )
 from plant.errors import PlantError
-from plant.pacer import DEFAULT_SPIN_S, Pacer, SteppedPacer, lateness_summary
+from plant.node_stats import NodeStats
+from plant.pacer import DEFAULT_SPIN_S, Pacer, SteppedPacer
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
 
@@ -65,45 +65,12 @@ class NodeFailure(PlantError):
     """The run could not continue (no ECU answer in lock-step, bus lost)."""
 
 
-@dataclass
-class NodeStats:
-    """What the node counts while it runs (reported at the end, and in the record)."""
-
-    steps: int = 0
-    frames_sent: int = 0
-    commands_applied: int = 0
-    invalid_frames: int = 0
-    invalid_commands: int = 0
-    commands_outside_limits: int = 0
-    resends: int = 0
-    saturated_values: int = 0
-    failsafe_events: int = 0
-    missed_cycles: int = 0
-    wall_time_s: float = 0.0
-    latency: DurationHistogram = field(default_factory=DurationHistogram)
-    """From the step's last frame to the command answering it [s], per answered step."""
-    wake_late: DurationHistogram = field(default_factory=DurationHistogram)
-    """Real time: per cycle, how late the loop woke for its deadline [s] (:class:`plant.pacer.Pacer`)."""
-    az_cog_sq_sum: float = 0.0
-    """Running sum of the body's vertical acceleration squared [m^2/s^4]: RMS az without keeping rows."""
-
-    def summary(self) -> dict[str, int | float]:
-        """Counters as integers, times and latencies as floats (what ``--summary-json`` writes)."""
-        out: dict[str, int | float] = {k: v for k, v in self.__dict__.items()
-                                       if k not in ("latency", "wake_late", "az_cog_sq_sum")}
-        out.update(lateness_summary(self.wake_late))
-        if self.steps:
-            out["az_cog_rms_mps2"] = float(np.sqrt(self.az_cog_sq_sum / self.steps))
-        if self.latency.count:
-            out.update(latency_p50_us=self.latency.percentile_us(50), latency_p99_us=self.latency.percentile_us(99))
-        return out
-
-
 class PlantNode:
     """One simulator on one bus."""
 
     def __init__(self, sim: Simulator, bus: can.BusABC, contract: Contract, answer_timeout_s: float = 5.0,
-                 keep_rows: bool = True, spin_s: float = DEFAULT_SPIN_S) -> None:
+                 keep_rows: bool = True, spin_s: float = DEFAULT_SPIN_S, answer_spin: AnswerSpin | None = None
+                 ) -> None:
         self.sim = sim
         self.bus = bus
         self.contract = contract
@@ -131,6 +98,7 @@ class PlantNode:
         """The currents each step ran with [A] (FL, FR, RL, RR): what ``plant simulate --currents`` replays."""
         self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
         self.spin_s = spin_s  # real time: busy-poll this long before each deadline (plant.pacer)
+        self.answer_spin = answer_spin  # lock-step: poll for the answer? (None: never; see plant.answer_spin)
         self._last_send_t = 0.0
         self.on_first_step: Callable[[], None] | None = None
         """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
@@ -198,9 +166,13 @@ class PlantNode:
         t_start = time.perf_counter()
         row = self._step()
         k = 0
+        spin = self.answer_spin
         while (n_steps is None or k < n_steps - 1) and not should_stop():
+            if spin is not None:
+                spin.step(time.perf_counter())
             self._publish(row, k)
             deadline = time.perf_counter() + self.answer_timeout_s
+            poll_until = time.perf_counter() + spin.spin_s if spin is not None and spin.spin_s else 0.0
             generation = getattr(self.bus, "generation", 0)
             resend_at = None
             while True:
@@ -219,7 +191,7 @@ class PlantNode:
                 if remaining <= 0:
                     raise NodeFailure(f"no valid damper command for step {k} within {self.answer_timeout_s:g} s: "
                                       "is the ECU running on the same bus?")
-                msg = self.bus.recv(timeout=remaining)
+                msg = receive_polling(self.bus, remaining, poll_until)
                 cmd = self._command(msg) if msg is not None else None
                 if cmd is not None and cmd[2] == k % self.echo_span:
                     self.stats.latency.add(time.perf_counter() - self._last_send_t)
@@ -232,6 +204,8 @@ class PlantNode:
             row = self._step()
             k += 1
         self.stats.wall_time_s = time.perf_counter() - t_start
+        if spin is not None:
+            self.stats.answer_spin = spin.summary()
 
     def run_realtime(self, n_steps: int | None, should_stop=lambda: False, pacer: Pacer | SteppedPacer | None = None
                      ) -> None:

@@ -27,6 +27,7 @@ from common.summary import add_summary_argument, summary_line, write_summary
 from dbc.bus.config import add_bus_arguments, bus_config_from_args, open_bus
 from dbc.contract import default_contract
 from dbc.dbc_option import add_dbc_argument, contract_from_args
+from plant.answer_spin import DEFAULT_ANSWER_SPIN_S, AnswerSpin, AnswerSpinConfig
 from plant.can_frames import check_plant_contract
 from plant.can_node import PlantNode
 from plant.cli_driving import (
@@ -77,6 +78,10 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
                      help="vehicle parameter TOML file (see 'plant params'; --params is the old name)")
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
                      help="lock-step: seconds to wait for the ECU's command before failing (default 5)")
+    run.add_argument("--answer-poll-ms", type=_non_negative_ms, default=DEFAULT_ANSWER_SPIN_S * 1000,
+                     help="lock-step: poll for the ECU's command this long before sleeping [ms] (default "
+                          f"{DEFAULT_ANSWER_SPIN_S * 1000:g}), in the blocks of steps where the plant measures that "
+                          "polling is faster (a quiet machine), else sleep at once; 0 = always sleep")
     run.add_argument("--seed", type=int, default=None, help="seed of random roads")
     add_road_repeat_argument(run)
     add_driving_arguments(run)
@@ -84,6 +89,16 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
     add_dbc_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=cmd_run, parser=run)
+
+
+def _non_negative_ms(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected milliseconds (a number >= 0), got {text!r}") from None
+    if not 0 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"must be within 0..1000 ms, got {text}")
+    return value
 
 
 def _native_plant(args: argparse.Namespace, duration: float | None) -> Simulator:
@@ -156,7 +171,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _run_node(args: argparse.Namespace, sim, contract, duration: float | None, stop: StopFlag) -> int:
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
-    node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout, keep_rows=bool(args.record))
+    spin = AnswerSpin(AnswerSpinConfig(spin_s=args.answer_poll_ms / 1000)) if args.mode == "lockstep" else None
+    node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout, keep_rows=bool(args.record),
+                     answer_spin=spin)
     node.on_first_step = lambda: print("STEPPING", flush=True)  # for launchers: the run has really begun
     try:
         print("READY", flush=True)

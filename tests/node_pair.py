@@ -15,6 +15,7 @@ from ecu.calibration import EcuCalibration
 from ecu.core import EcuCore
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
+from plant.answer_spin import AnswerSpin
 from plant.can_node import PlantNode
 from plant.roads.registry import make_road
 from plant.scenario import Scenario, SimConfig
@@ -35,8 +36,10 @@ def _core(model: Path, controller: str, rate_hz: float) -> EcuCore:
 
 
 def lockstep_difference(plant_bus: can.BusABC, ecu_bus: can.BusABC, model: Path,
-                        controller: str = "skyhook-2state", dbc: Path | None = None) -> float:
-    """Max |az_cog(bus) - az_cog(in-process)| of a lock-step run over the given buses (on ``dbc``'s contract)."""
+                        controller: str = "skyhook-2state", dbc: Path | None = None,
+                        answer_spin: AnswerSpin | None = None) -> float:
+    """Max |az_cog(bus) - az_cog(in-process)| of a lock-step run over the given buses (on ``dbc``'s contract);
+    ``answer_spin``: the plant polls for the ECU's answers as ``plant run`` does."""
     contract = load_contract(dbc) if dbc else load_contract()
     rate = contract.cycle_rate_hz
     ecu = EcuNode(_core(model, controller, rate), ecu_bus, contract)
@@ -44,7 +47,7 @@ def lockstep_difference(plant_bus: can.BusABC, ecu_bus: can.BusABC, model: Path,
     thread = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.02})
     thread.start()
     try:
-        plant = PlantNode(_sim(rate), plant_bus, contract, answer_timeout_s=10.0)
+        plant = PlantNode(_sim(rate), plant_bus, contract, answer_timeout_s=10.0, answer_spin=answer_spin)
         plant.run_lockstep(STEPS)
     finally:
         stop.set()
