@@ -81,12 +81,30 @@ class OutputLayout:
         rank = {spec.name: i for i, spec in enumerate((self.command, self.estimates, self.status)) if spec}
         self.messages: tuple[MessageSpec, ...] = tuple(sorted(
             contract.messages_from("ECU"), key=lambda m: (rank.get(m.name, len(rank)), m.frame_id)))
+        groups = (("command", self.command), ("estimates", self.estimates), ("status", self.status))
+        self._groups = {m.name: tuple(g for g, spec in groups if spec is not None and spec.name == m.name)
+                        for m in self.messages}
+        """The value groups each ECU message carries (one each in the classic contract, all three in the FD one;
+        a message carrying none of the groups' first signals gets every value, as :meth:`values` gives)."""
 
     def values(self, out: CycleOutput, step: int, cycle_time_s: float, rx_invalid: int,
                overruns: int) -> dict[str, float]:
         """Every value the ECU sends this cycle, by signal name."""
         return {**command_values(out, step, self.command), **estimate_values(out, self.estimates),
                 **status_values(out, cycle_time_s, rx_invalid, overruns, self.status)}
+
+    def message_values(self, spec: MessageSpec, out: CycleOutput, step: int, cycle_time_s: float,
+                       rx_invalid: int, overruns: int) -> dict[str, float]:
+        """The values of the groups ``spec`` carries: the command's frame is built without waiting for the rest."""
+        values: dict[str, float] = {}
+        for group in self._groups[spec.name] or ("command", "estimates", "status"):
+            if group == "command":
+                values.update(command_values(out, step, self.command))
+            elif group == "estimates":
+                values.update(estimate_values(out, self.estimates))
+            else:
+                values.update(status_values(out, cycle_time_s, rx_invalid, overruns, self.status))
+        return values
 
 
 def check_ecu_contract(contract: Contract, required_signals: tuple[str, ...]) -> None:

@@ -160,9 +160,10 @@ class EcuNode:
         return out
 
     def _send_outputs(self, out: CycleOutput, step: int, elapsed_s: float) -> None:
-        values = self._outputs.values(out, step, elapsed_s if self.report_compute_time else 0.0,
-                                      self.stats.invalid_frames, self.stats.overruns)
-        for spec in self._outputs.messages:  # the command's frame first
+        cycle_time_s = elapsed_s if self.report_compute_time else 0.0
+        for spec in self._outputs.messages:  # the command's frame first, built and sent before the others' values
+            values = self._outputs.message_values(spec, out, step, cycle_time_s, self.stats.invalid_frames,
+                                                  self.stats.overruns)
             frame_id, data = self.tx.frame(spec.name, {n: values[n] for n in spec.signal_names})
             self._sent[frame_id].append(data)
             self.bus.send(contract_frame(spec, data))
