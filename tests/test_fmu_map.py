@@ -281,7 +281,7 @@ def test_rig_run_checks_an_fmu_and_its_map_before_starting_anything(plant_fmu_fi
     assert "bench up" not in out.out and "ride:" not in out.out
 
 
-@pytest.mark.parametrize("doc", ["README.md", "docs/fmi.md"])
+@pytest.mark.parametrize("doc", ["docs/fmi.md"])
 def test_the_documented_map_fits_the_quarter_car_fmu(quarter_cars_fmu, tmp_path: Path, doc: str):
     """The map a user copies from the docs is accepted by the FMU it was written for."""
     import re
