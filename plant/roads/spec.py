@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import plant.roads.mixed  # noqa: F401  (it imports, and so registers, every road family)
 from plant.errors import RoadError
 from plant.roads import family as families
 
@@ -69,8 +70,6 @@ def _value(spec: str, fam: families.Family, key: str, text: str) -> Any:
 
 def parse_road_spec(spec: str | os.PathLike[str]) -> RoadSpec:
     """The family and parameters ``spec`` names, or the file it points to."""
-    import plant.roads.registry  # noqa: F401  (its imports register the families; here, not at the top: a cycle)
-
     text = os.fspath(spec).strip()
     head, colon, rest = text.partition(":")
     fam = families.find(head)
