@@ -103,11 +103,12 @@ class AnswerSpin:
         self._exploring = self._block >= self._next_explore
         return (not best) if self._exploring else best
 
-    def summary(self) -> dict[str, float]:
-        """Blocks run in each mode and their mean step times [us] (for the plant's summary)."""
+    def summary(self) -> dict[str, int | float]:
+        """Blocks run in each mode (integers) and their mean step times [us] (for the plant's summary)."""
         if self.cfg.spin_s <= 0:
             return {}
-        out = {"answer_poll_blocks": float(self.blocks[True]), "answer_sleep_blocks": float(self.blocks[False])}
+        out: dict[str, int | float] = {"answer_poll_blocks": self.blocks[True],
+                                       "answer_sleep_blocks": self.blocks[False]}
         for mode, key in ((True, "answer_poll_step_us"), (False, "answer_sleep_step_us")):
             if self.mean_step_s[mode] is not None:
                 out[key] = round(self.mean_step_s[mode] * 1e6, 1)  # type: ignore[operator]

@@ -37,7 +37,7 @@ class NodeStats:
     """Real time: per cycle, how late the loop woke for its deadline [s] (:class:`plant.pacer.Pacer`)."""
     az_cog_sq_sum: float = 0.0
     """Running sum of the body's vertical acceleration squared [m^2/s^4]: RMS az without keeping rows."""
-    answer_spin: dict[str, float] = field(default_factory=dict)
+    answer_spin: dict[str, int | float] = field(default_factory=dict)
     """Lock-step: blocks run polling for the answer or sleeping, and their step times (plant.answer_spin)."""
 
     def summary(self) -> dict[str, int | float]:

@@ -32,7 +32,7 @@ def test_polls_in_most_blocks_when_polling_is_faster_and_explores_ever_less_ofte
     assert modes[:2] == "Ps"  # both modes measured first
     # explorations after 4, 8, 16 and 32 blocks of the faster mode: 4 sleeping blocks of 60 in all
     assert modes == "Ps" + "PPPP" + "s" + "P" * 8 + "s" + "P" * 16 + "s" + "P" * 27
-    assert spin.summary() == {"answer_poll_blocks": 55.0, "answer_sleep_blocks": 4.0,
+    assert spin.summary() == {"answer_poll_blocks": 55, "answer_sleep_blocks": 4,
                               "answer_poll_step_us": 1000.0, "answer_sleep_step_us": 1400.0}
 
 
@@ -94,4 +94,5 @@ def test_a_lockstep_run_that_polls_equals_the_in_process_loop(tmp_path: Path) ->
         a.shutdown()
         b.shutdown()
     assert spin.blocks[True] >= 1 and spin.blocks[False] >= 1
+    assert isinstance(spin.summary()["answer_poll_blocks"], int)
     assert sum(spin.blocks.values()) == (STEPS - 1) // 10
