@@ -4,9 +4,9 @@ Why: on this kind of machine (a virtual machine with two cores) a process that s
 for the 0.6-1 ms a lock-step answer takes wakes up slowly, and runs slowly for a while after: its
 CPU went idle and the hypervisor took it (measured: a 12 us call takes about 110 us as the first
 thing after a 2 ms sleep). Polling the socket instead keeps the plant's core awake and warm: on a
-quiet machine lock-step ran 9.7x real time with a 1.5 ms poll against 6.5-7.7x without. On a busy
+quiet machine lock-step ran 9.7x real time with a 1.5 ms poll against 6.4-7.7x without. On a busy
 machine the same poll takes a core from the hub and the ECU, and lock-step got slower (5.5-5.8x
-against 7.5-7.9x with one CPU-bound process beside it).
+against 7.2-8.1x with one CPU-bound process beside it).
 
 So the plant measures which is faster, while it runs: steps are grouped in blocks; each block runs
 with or without the poll, the mode whose recent blocks were faster, now and then one with the other
