@@ -85,13 +85,7 @@ class OutputLayout:
         self._groups = {m.name: tuple(g for g, spec in groups if spec is not None and spec.name == m.name)
                         for m in self.messages}
         """The value groups each ECU message carries (one each in the classic contract, all three in the FD one;
-        a message carrying none of the groups' first signals gets every value, as :meth:`values` gives)."""
-
-    def values(self, out: CycleOutput, step: int, cycle_time_s: float, rx_invalid: int,
-               overruns: int) -> dict[str, float]:
-        """Every value the ECU sends this cycle, by signal name."""
-        return {**command_values(out, step, self.command), **estimate_values(out, self.estimates),
-                **status_values(out, cycle_time_s, rx_invalid, overruns, self.status)}
+        a message carrying none of the groups' first signals gets every value)."""
 
     def message_values(self, spec: MessageSpec, out: CycleOutput, step: int, cycle_time_s: float,
                        rx_invalid: int, overruns: int) -> dict[str, float]:
