@@ -133,6 +133,8 @@ class EcuCore:
             if self.derived:  # what the ECU knows itself: its last command, the quarter-car filter
                 signals = {**signals, **self.derived.update(signals, self._last_currents)}
             est = self.sensor.estimate(self.sensor.features(signals))
+            if self.derived:
+                self.derived.record(est.zu_dot)  # the wheelbase preview's history (ecu/wheelbase_preview.py)
             estimates = est.zu_dot
             valid = self.estimate_check.check(est.zu_dot, est.valid)
             out_of_domain = self.guard is not None and not self.guard.check(signals, est.zu_dot)

@@ -10,11 +10,15 @@ saw in training.
 * ``command_current_fl`` .. ``_rr`` [A]: the currents the ECU commanded last cycle (those the
   dampers ran with while the latest frames were measured);
 * ``kf_zu_dot_fl`` .. ``_rr`` [m/s]: the causal quarter-car Kalman filter (ecu/quarter_car_filter.py);
-* ``vehicle_speed_wheels`` [m/s]: the mean of the four wheel speeds times the calibrated rolling radius.
+* ``vehicle_speed_wheels`` [m/s]: the mean of the four wheel speeds times the calibrated rolling radius;
+* ``preview_zu_dot_rl``, ``_rr`` [m/s]: the sensor's own estimate of the front wheel on the same side
+  one wheelbase ago (ecu/wheelbase_preview.py): fed back from the model's outputs, so it exists only
+  in the loop; offline it is computed row by row (rig/sensor/evaluate.py) or, in training, from the truth.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 
 import numpy as np
@@ -22,6 +26,7 @@ import numpy as np
 from dbc.vocabulary import per_corner
 from ecu.calibration import EcuCalibration
 from ecu.quarter_car_filter import QuarterCarFilter
+from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
 
 COMMAND_INPUTS = per_corner("command_current")
 KF_INPUTS = per_corner("kf_zu_dot")
@@ -31,6 +36,7 @@ DERIVED_INPUTS: dict[str, tuple[str, str]] = {
     **{n: ("A", "current the ECU commanded last cycle") for n in COMMAND_INPUTS},
     **{n: ("m/s", "causal quarter-car Kalman filter estimate") for n in KF_INPUTS},
     SPEED_INPUT: ("m/s", "mean wheel speed x calibrated rolling radius"),
+    **{n: ("m/s", "the sensor's own front-wheel estimate of that side, one wheelbase ago") for n in PREVIEW_INPUTS},
 }
 """Every derived input: name -> (unit, what it is)."""
 
@@ -51,8 +57,12 @@ class DerivedInputs:
     def __init__(self, names: Iterable[str], cal: EcuCalibration | None = None) -> None:
         self.cal = cal or EcuCalibration()
         self.names = tuple(n for n in names if is_derived(n))
-        self._kf = QuarterCarFilter(self.cal) if any(n in KF_INPUTS for n in self.names) else None
+        # the preview falls back to the filter's front estimates where the sensor has none
+        needs_kf = any(n in KF_INPUTS or n in PREVIEW_INPUTS for n in self.names)
+        self._kf = QuarterCarFilter(self.cal) if needs_kf else None
         self._speed = SPEED_INPUT in self.names
+        self._preview = WheelbasePreview(self.cal) if any(n in PREVIEW_INPUTS for n in self.names) else None
+        self._kf_front = (0.0, 0.0)
 
     def __bool__(self) -> bool:
         return bool(self.names)
@@ -60,6 +70,9 @@ class DerivedInputs:
     def reset(self) -> None:
         if self._kf is not None:
             self._kf.reset()
+        if self._preview is not None:
+            self._preview.reset()
+        self._kf_front = (0.0, 0.0)
 
     def update(self, signals: Mapping[str, float | None], last_currents_a: np.ndarray) -> dict[str, float | None]:
         """This cycle's derived values (None where a signal they need is missing)."""
@@ -72,10 +85,22 @@ class DerivedInputs:
                 self._kf.reset()
                 out.update(dict.fromkeys(KF_INPUTS))
             else:
-                out.update(zip(KF_INPUTS, map(float, self._kf.step(float(a), float(p), float(q))), strict=True))
+                kf = self._kf.step(float(a), float(p), float(q)).tolist()
+                out.update(zip(KF_INPUTS, kf, strict=True))
+                self._kf_front = (kf[0], kf[1])
         if self._speed:
             out[SPEED_INPUT] = wheel_speed_mps(signals, self.cal)
+        if self._preview is not None:
+            out.update(zip(PREVIEW_INPUTS, self._preview.value(wheel_speed_mps(signals, self.cal)), strict=True))
         return out
+
+    def record(self, estimate_mps: np.ndarray) -> None:
+        """This cycle's estimate (FL FR RL RR), for the preview; where it has none, the filter's."""
+        if self._preview is not None:
+            fl, fr = float(estimate_mps[0]), float(estimate_mps[1])
+            if not (math.isfinite(fl) and math.isfinite(fr)):
+                fl, fr = self._kf_front
+            self._preview.record(fl, fr)
 
 
 def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:

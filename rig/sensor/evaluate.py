@@ -63,9 +63,42 @@ def with_derived_inputs(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -
 
 def predict(sensor: VirtualSensor, columns: dict[str, np.ndarray], mask: np.ndarray | None = None) -> np.ndarray:
     """Estimates (n, 4) for the rows of ``columns`` (batched through the ECU's own sessions)."""
+    from ecu.wheelbase_preview import PREVIEW_INPUTS
+
     columns = with_derived_inputs(sensor, columns)
+    if any(n in PREVIEW_INPUTS for n in sensor.input_names):
+        est = predict_fed_back(sensor, columns)
+        return est if mask is None else est[mask]
     x = np.column_stack([columns[n] if mask is None else columns[n][mask] for n in sensor.input_names])
     return np.array([sensor.estimate(row).zu_dot for row in x])
+
+
+def predict_fed_back(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> np.ndarray:
+    """Estimates (n, 4) of a model that reads its own past estimates (the wheelbase preview), row by row.
+
+    Why not batched: the preview of a row is the model's own front estimate of an earlier row, so the
+    rows depend on each other exactly as the ECU's cycles do; this loop runs the ECU's
+    :class:`~ecu.wheelbase_preview.WheelbasePreview` and falls back to the filter's estimate as the ECU does.
+    ``columns`` is one time-ordered run with the derived inputs (see :func:`with_derived_inputs`).
+    """
+    from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT
+    from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
+
+    n = len(columns["accel_z"])
+    names = sensor.input_names
+    x = np.column_stack([np.zeros(n) if k in PREVIEW_INPUTS else np.asarray(columns[k], dtype=np.float64)
+                         for k in names])
+    cols = [names.index(k) for k in PREVIEW_INPUTS]
+    speed = columns[SPEED_INPUT]  # with_derived_inputs always adds it: the preview's delay needs it
+    kf = np.column_stack([columns[k] for k in KF_INPUTS[:2]])
+    preview = WheelbasePreview()
+    out = np.empty((n, 4))
+    for k in range(n):
+        x[k, cols] = preview.value(float(speed[k]))
+        out[k] = sensor.estimate(x[k]).zu_dot
+        fl, fr = out[k, 0], out[k, 1]
+        preview.record(*((float(fl), float(fr)) if np.isfinite(fl) and np.isfinite(fr) else map(float, kf[k])))
+    return out
 
 
 def evaluate_on_dataset(sensor: VirtualSensor, data: dict[str, np.ndarray]) -> list[CornerMetrics]:

@@ -1,0 +1,137 @@
+"""The wheelbase preview: the sensor's own front estimates one wheelbase ago, the same in the ECU as offline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ecu.calibration import EcuCalibration
+from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, DerivedInputs
+from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview, preview_columns, wheelbase_m
+from plant.layout import CH
+from plant.roads.registry import make_road, road_length_for
+from plant.scenario import Scenario
+from plant.simulator import Simulator
+
+
+def test_the_preview_reads_the_front_wheels_one_wheelbase_back() -> None:
+    cal = EcuCalibration()
+    assert wheelbase_m(cal) == pytest.approx(2.662)
+    p = WheelbasePreview(cal)
+    for k in range(100):
+        p.record(float(k), -float(k))
+    # 10 m/s: 2.662 m take 0.2662 s = 27 cycles (rounded); the last recorded row is 99
+    assert p.delay_cycles(10.0) == 27
+    assert p.value(10.0) == (100.0 - 27, -(100.0 - 27))
+    assert p.value(100.0) == (97.0, -97.0)  # 2.7 cycles -> 3
+    assert p.value(2.6) == (0.0, 0.0)  # 102 cycles back: before the first record
+
+
+def test_too_slow_unknown_or_forgotten_gives_zero() -> None:
+    p = WheelbasePreview()
+    for k in range(400):
+        p.record(1.0 + k, 2.0)
+    assert p.value(0.5) == (0.0, 0.0) and p.value(None) == (0.0, 0.0) and p.value(float("nan")) == (0.0, 0.0)
+    assert p.value(1.0) == (1.0 + 400 - 266, 2.0)  # the slowest speed it serves still fits the ring buffer
+    p.reset()
+    assert p.value(10.0) == (0.0, 0.0)
+
+
+def test_preview_columns_equal_the_ring_buffer() -> None:
+    rng = np.random.default_rng(0)
+    front = rng.normal(size=(500, 2))
+    speed = np.concatenate([np.full(200, 5.0), np.linspace(5.0, 30.0, 300)])
+    got = preview_columns(front, speed)
+    for k in (100, 250, 499):
+        d = round(wheelbase_m(EcuCalibration()) / speed[k] / 0.01)
+        np.testing.assert_array_equal(got[k], front[k - d])
+    np.testing.assert_array_equal(got[:53], 0.0)  # 2.662 m at 5 m/s: 53 cycles before the first value
+
+
+def test_the_training_preview_is_the_truth_plus_coloured_noise() -> None:
+    from rig.sensor.corpus_data import TEACHER_NOISE_MPS, teacher_preview
+
+    n = 20000
+    t = np.arange(n) * 0.01
+    cols = {"zu_dot_fl": np.sin(t), "zu_dot_fr": np.cos(t), "vehicle_speed_wheels": np.full(n, 10.0)}
+    a, b = teacher_preview(cols, 5, EcuCalibration()), teacher_preview(cols, 5, EcuCalibration())
+    np.testing.assert_array_equal(a[PREVIEW_INPUTS[0]], b[PREVIEW_INPUTS[0]])  # seeded per scenario
+    err = a[PREVIEW_INPUTS[0]][27:] - np.sin(t[:-27])
+    assert abs(np.std(err) - TEACHER_NOISE_MPS) < 0.02
+    assert np.corrcoef(err[1:], err[:-1])[0, 1] > 0.8  # coloured, like a sensor's error, not white
+    other = teacher_preview(cols, 6, EcuCalibration())
+    assert not np.array_equal(other[PREVIEW_INPUTS[0]], a[PREVIEW_INPUTS[0]])
+
+
+def _preview_model(tmp_path: Path) -> Path:
+    """A random 2-sample network that reads the preview (strongly) and corrects the filter."""
+    from rig.sensor.export import mlp_to_onnx, save_onnx
+    from rig.sensor.train import MlpWeights
+
+    inputs = ("accel_z", "roll_rate", "pitch_rate", "wheel_speed_fl", "wheel_speed_fr", "wheel_speed_rl",
+              "wheel_speed_rr", *COMMAND_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS)
+    n = 2 * len(inputs)
+    rng = np.random.default_rng(4)
+    w1 = rng.normal(0, 0.1, (n, 8))
+    w1[[n - 2, n - 1]] *= 10.0
+    w = MlpWeights(np.zeros(n), np.ones(n), ((w1, np.zeros(8)), (rng.normal(0, 0.1, (8, 4)), np.zeros(4))))
+    last = len(inputs)
+    model = mlp_to_onnx(w, inputs, ["zu_dot_fl", "zu_dot_fr", "zu_dot_rl", "zu_dot_rr"],
+                        {"window": "2"}, residual_of=[last + inputs.index(k) for k in KF_INPUTS])
+    return save_onnx(model, tmp_path / "preview.onnx")
+
+
+def test_a_preview_model_sees_in_the_ecu_what_it_sees_offline(tmp_path: Path) -> None:
+    from ecu.core import EcuCore
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.evaluate import predict
+
+    path = _preview_model(tmp_path)
+    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, 4.0)),
+                    Scenario(speed_kmh=20.0, duration_s=4.0, damper_mode="semi-active"))
+    core = EcuCore(VirtualSensor.load(path), "skyhook-linear")
+    assert not set(core.required_signals) & set(PREVIEW_INPUTS)  # derived, not waited for on the bus
+    applied = [np.full(4, core.cal.failsafe_current_a)]
+    rows = [sim.step(applied[0])]
+    est = []
+    for _ in range(300):
+        out = core.cycle({n: float(rows[-1][CH[n]]) for n in CH})
+        est.append(out.estimates_mps)
+        applied.append(out.currents_a.copy())
+        rows.append(sim.step(out.currents_a))
+    rows_a, cmd = np.array(rows[:-1]), np.array(applied[:-1])
+    cols = {n: rows_a[:, i] for n, i in CH.items()} | {c: cmd[:, j] for j, c in enumerate(COMMAND_INPUTS)}
+    offline = predict(VirtualSensor.load(path), cols)
+    ecu = np.array(est)
+    ok = np.isfinite(offline).all(axis=1)
+    assert ok.sum() == 299
+    np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)  # float32 inside the graph
+    # the preview really fed the model: with it held at zero the estimates after one wheelbase differ
+    from rig.sensor.evaluate import with_derived_inputs
+
+    sensor = VirtualSensor.load(path)
+    full = with_derived_inputs(sensor, cols)
+    x = np.column_stack([np.zeros(300) if k in PREVIEW_INPUTS else full[k] for k in sensor.input_names])
+    blind = np.array([sensor.estimate(row).zu_dot for row in x])
+    delay = round(wheelbase_m(core.cal) / (20.0 / 3.6) / 0.01)
+    assert np.abs(blind[delay + 5:] - offline[delay + 5:]).max() > 1e-3
+    np.testing.assert_allclose(blind[2:delay - 1], offline[2:delay - 1], atol=1e-6)
+
+
+def test_the_preview_falls_back_to_the_filter_where_the_sensor_has_no_estimate() -> None:
+    d = DerivedInputs((*KF_INPUTS, *PREVIEW_INPUTS))
+    sig = {"accel_z": 0.5, "roll_rate": 0.01, "pitch_rate": -0.02,
+           **{f"wheel_speed_{c}": 100.0 / 0.36 for c in ("fl", "fr", "rl", "rr")}}
+    first = d.update(sig, np.full(4, 0.8))
+    assert (first["preview_zu_dot_rl"], first["preview_zu_dot_rr"]) == (0.0, 0.0)
+    d.record(np.full(4, np.nan))  # no estimate yet (a temporal model's first cycles)
+    for _ in range(3):
+        got = d.update(sig, np.full(4, 0.8))
+        d.record(np.array([0.25, -0.5, 0.0, 0.0]))
+    # 100 m/s: 3 cycles back is the first cycle, whose value is the filter's front estimates
+    assert got["preview_zu_dot_rl"] == pytest.approx(first["kf_zu_dot_fl"])
+    assert got["preview_zu_dot_rr"] == pytest.approx(first["kf_zu_dot_fr"])
+    d.reset()
+    assert d.update(sig, np.full(4, 0.8))["preview_zu_dot_rl"] == 0.0
