@@ -65,6 +65,21 @@ def test_rig_train_on_a_corpus_writes_a_model_the_ecu_runs(corpus: Path, tmp_pat
     assert "computed by the ECU" in listing.stdout
 
 
+def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(corpus: Path, tmp_path: Path) -> None:
+    from ecu.virtual_sensor import VirtualSensor
+    from ecu.wheelbase_preview import PREVIEW_INPUTS
+    from rig.sensor.corpus_train import train_corpus_model
+    from rig.sensor.train import TrainConfig
+
+    done = train_corpus_model(corpus, "hybrid-preview", tmp_path, TrainConfig(epochs=1, batch_size=256))
+    sensor = VirtualSensor.load(done.path)
+    assert sensor.input_names[-2:] == PREVIEW_INPUTS and "kf_zu_dot_fl" in sensor.input_names
+    assert "preview_zu_dot_rl" not in json.loads(sensor.metadata["training_domain"])["input_quantiles"]
+    listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(done.path)],
+                             capture_output=True, text=True, timeout=120)
+    assert listing.returncode == 0 and "one wheelbase ago" in listing.stdout
+
+
 def test_a_recurrent_sensor_carries_its_state_through_the_graph(corpus: Path, tmp_path: Path) -> None:
     from ecu.derived_inputs import KF_INPUTS
     from ecu.virtual_sensor import VirtualSensor

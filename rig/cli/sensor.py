@@ -231,14 +231,16 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--data", help="dataset folder from 'rig dataset' (the thesis network, one per corner)")
     src.add_argument("--corpus", help="corpus folder from 'rig corpus': train the --model family on it, production "
                      "sensor errors on (rig/sensor/corpus_train.py); the evaluation sets' roads are excluded")
-    tr.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "gru"), default="hybrid",
+    tr.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "gru"),
+                    default="hybrid-preview",
                     help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
                     "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), hybrid "
-                    "(tdnn-c correcting the quarter-car filter), gru (a recurrent network correcting the filter, its "
-                    "state carried by the ECU); default hybrid")
+                    "(tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front estimates "
+                    "one wheelbase ago: the shipped sensor), gru (a recurrent network correcting the filter, its "
+                    "state carried by the ECU); default hybrid-preview")
     tr.add_argument("--limit", type=int, default=None, help="with --corpus: use only the first N scenarios")
     tr.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
-                    "(default: the family's, 10 for tdnn-12, tdnn-c and hybrid, 1 for mlp-c; not for gru)")
+                    "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
     tr.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
     tr.add_argument("--out", required=True, help="model folder to write")
     tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "

@@ -30,7 +30,8 @@ import numpy as np
 
 from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS
-from ecu.derived_inputs import derived_columns
+from ecu.derived_inputs import SPEED_INPUT, derived_columns
+from ecu.wheelbase_preview import PREVIEW_INPUTS, preview_columns
 from plant.sensor_profiles import apply_to_columns, sensor_profile
 from plant.sim_result import read_parquet
 from rig.errors import RigError
@@ -73,8 +74,31 @@ def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
     if noise:
         cols = apply_to_columns(cols, sensor_profile("production", seed=index))
     cols |= derived_columns(cols, cal)
+    if any(n in PREVIEW_INPUTS for n in names):
+        cols |= teacher_preview(cols, index, cal)
     keep = cols["time"] >= DROP_FIRST_S - 1e-9
     return {n: np.asarray(cols[n])[keep] for n in ("time", *names, *VIRTUAL_SENSOR_TARGETS)}
+
+
+TEACHER_NOISE_MPS = 0.08
+TEACHER_NOISE_POLE = 0.9
+"""The training preview is the true front velocity plus coloured noise (AR(1), pole 0.9: a 0.1 s memory)
+of about the size of the sensor's own front error (0.07-0.10 m/s RMS). Why: in the ECU the preview is
+the model's own estimate; trained on the bare truth it trusts the value too much (400 scenarios: R^2
+0.811 / 0.788 on the thesis / held-out set with its own estimates fed back), with this noise it learns
+to weigh it (0.812 / 0.811); retraining on its own fed-back estimates instead gave 0.802 / 0.803."""
+
+
+def teacher_preview(cols: dict[str, np.ndarray], seed: int, cal: EcuCalibration) -> dict[str, np.ndarray]:
+    """The training values of the wheelbase preview: the true front velocities one wheelbase back, plus noise."""
+    from scipy.signal import lfilter
+
+    front = np.column_stack([cols["zu_dot_fl"], cols["zu_dot_fr"]])
+    rng = np.random.default_rng([seed, 7])
+    white = rng.normal(0.0, TEACHER_NOISE_MPS * np.sqrt(1 - TEACHER_NOISE_POLE ** 2), front.shape)
+    noisy = front + lfilter([1.0], [1.0, -TEACHER_NOISE_POLE], white, axis=0)
+    pv = preview_columns(noisy, np.asarray(cols[SPEED_INPUT], dtype=np.float64), cal)
+    return {n: pv[:, i] for i, n in enumerate(PREVIEW_INPUTS)}
 
 
 def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,

@@ -8,7 +8,9 @@ Families (all one ONNX file, four outputs, normalisation and metadata inside):
   longitudinal and lateral accelerations and the ECU's own last commanded currents;
 * ``hybrid``: the same window plus the ECU's quarter-car Kalman filter estimates; the network
   learns the filter's error and the graph adds the filter's latest estimate back, so where the
-  network knows nothing it falls back towards physics instead of towards its training mean.
+  network knows nothing it falls back towards physics instead of towards its training mean;
+* ``hybrid-preview``: ``hybrid`` plus its own front estimates one wheelbase ago
+  (ecu/wheelbase_preview.py), which make the warp mode that no body IMU sees observable.
 
 Validation is by scenario (a tenth of the corpus scenarios, never rows of a training run), so the
 kept epoch is the one that generalises to new roads, not the one that remembers the training roads.
@@ -28,7 +30,8 @@ import numpy as np
 
 from common.stats import rms
 from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
-from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT
+from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT, is_derived
+from ecu.wheelbase_preview import PREVIEW_INPUTS
 from rig.sensor.corpus_data import CorpusData, load_corpus
 from rig.sensor.export import mlp_to_onnx, save_onnx
 from rig.sensor.models import windowed
@@ -52,6 +55,8 @@ CORPUS_MODELS = {
     "mlp-c": CorpusModelSpec("mlp-c", 1, CORPUS_INPUTS),
     "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
+    "hybrid-preview": CorpusModelSpec("hybrid-preview", 10, (*CORPUS_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS),
+                                      residual=True),
 }
 CORPUS_TRAIN = TrainConfig(epochs=16, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""
@@ -80,7 +85,7 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
     """What the model was trained on, for the ECU's out-of-domain guard."""
     cols = data.columns
     q = {n: [float(np.quantile(cols[n], 0.001)), float(np.quantile(cols[n], 0.999))]
-         for n in spec.inputs if n not in COMMAND_INPUTS and n not in KF_INPUTS}
+         for n in spec.inputs if not is_derived(n)}
     speed = cols.get(SPEED_INPUT)  # quantiles, not min/max: a wheel locked or spun up in a few runs reads -100 m/s
     return {"speed_mps": [float(np.quantile(speed, 0.001)), float(np.quantile(speed, 0.999))] if speed is not None
             else None,
