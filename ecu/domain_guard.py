@@ -42,10 +42,15 @@ class GuardConfig:
     """Consecutive out-of-range cycles before the inputs count as out of domain (one noisy sample is not)."""
     window_cycles: int = 50
     """The agreement check's window (0.5 s at 100 Hz)."""
-    abs_limit_mps: float = 0.3
+    abs_limit_mps: float = 0.6
     rel_limit: float = 3.0
-    """Set so that the thesis network on its own roads and speeds (where it is accurate and the filter is
-    the one that errs) never trips it: measured over the thesis set, 0 of 36 000 cycles."""
+    """A gross-error check, not an accuracy one: under a soft law the wheels move far more than the
+    passive-damped filter believes (angled cleats at 25 km/h under the thesis's linear skyhook: true
+    wheel velocity 0.76 m/s RMS, the filter's error 0.71 m/s), so the limit must leave room for a
+    sensor that is right where the filter is not. Measured in the loop over the thesis set (thesis
+    law) and the held-out set (tuned comfort law), the largest RMS difference over a window as a
+    fraction of this limit: 0.80 for `hybrid-preview`, 0.57 for `hybrid` (0.3 m/s, the earlier limit,
+    was crossed by `hybrid-preview` on angled cleats at 25 km/h: 1.20)."""
 
 
 @dataclass(frozen=True)

@@ -85,3 +85,19 @@ def test_no_false_alarm_for_the_shipped_sensor_on_any_held_out_scenario(sc) -> N
     _loop(EcuCore(VirtualSensor.load(SHIPPED_MODEL), law, tuned.params(law, "comfort")), sc.road, sc.speed_kmh,
           seconds=12.0, states=states)
     assert len(states) == 1199 and not any(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)
+
+
+def test_an_estimate_far_from_the_filter_trips_the_agreement_check() -> None:
+    """A car at rest (the filter stays at 0): 0.5 m/s of estimate is within the 0.6 m/s limit, 0.7 is not."""
+    from ecu.domain_guard import GuardConfig
+
+    cfg = GuardConfig()
+    wheels = {f"wheel_speed_{c}": 10.0 for c in ("fl", "fr", "rl", "rr")}
+    still = {"accel_z": 0.0, "roll_rate": 0.0, "pitch_rate": 0.0, **wheels}
+    for level, trips in ((0.5, False), (0.7, True)):
+        g = DomainGuard(TrainingDomain(None, {}), ("accel_z",), cfg)
+        verdicts = [g.check(still, np.array([0.0, level, 0.0, 0.0])) for _ in range(cfg.window_cycles + 5)]
+        assert all(verdicts[:cfg.window_cycles - 1])  # no verdict before the window is full
+        assert (not verdicts[-1]) is trips
+        if trips:
+            assert "disagrees" in g.reason and "corner 1" in g.reason
