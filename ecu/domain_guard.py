@@ -12,7 +12,8 @@ no plausibility check noticed). Each cycle the guard checks
    skips this check), debounced over ``debounce_cycles``;
 3. **agreement**: the RMS over the last ``window_cycles`` of the difference between the network's
    estimate and the ECU's quarter-car Kalman filter stays below
-   ``abs_limit_mps + rel_limit * RMS(filter)``: the filter knows no road, so it cannot be fooled by one.
+   ``abs_limit_mps + rel_limit * RMS(filter)``: the filter knows no road, so it cannot be fooled by one
+   (``abs_limit_mps`` the model's own from its metadata where it has one, rig/sensor/guard_limit.py).
 
 Any of them failing sets Fault.VS_OUT_OF_DOMAIN and the estimate counts as invalid, so the
 supervisor moves to DEGRADED; it comes back with the supervisor's usual hysteresis.
@@ -42,15 +43,13 @@ class GuardConfig:
     """Consecutive out-of-range cycles before the inputs count as out of domain (one noisy sample is not)."""
     window_cycles: int = 50
     """The agreement check's window (0.5 s at 100 Hz)."""
-    abs_limit_mps: float = 0.6
+    abs_limit_mps: float = 0.3
     rel_limit: float = 3.0
-    """A gross-error check, not an accuracy one: under a soft law the wheels move far more than the
-    passive-damped filter believes (angled cleats at 25 km/h under the thesis's linear skyhook: true
-    wheel velocity 0.76 m/s RMS, the filter's error 0.71 m/s), so the limit must leave room for a
-    sensor that is right where the filter is not. Measured in the loop over the thesis set (thesis
-    law) and the held-out set (tuned comfort law), the largest RMS difference over a window as a
-    fraction of this limit: 0.80 for `hybrid-preview`, 0.57 for `hybrid` (0.3 m/s, the earlier limit,
-    was crossed by `hybrid-preview` on angled cleats at 25 km/h: 1.20)."""
+    """The default, for a model that carries no limit of its own (``training_domain.agreement_abs_limit_mps``,
+    measured on its validation scenarios by rig/sensor/guard_limit.py). Set so that the thesis network on
+    its own roads and speeds (where it is accurate and the filter is the one that errs) never trips it:
+    measured over the thesis set, 0 of 36 000 cycles. A sensor better than the filter needs more room:
+    under a soft law the wheels move far more than the passive-damped filter believes."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +58,8 @@ class TrainingDomain:
 
     speed_mps: tuple[float, float] | None
     quantiles: dict[str, tuple[float, float]]
+    agreement_abs_limit_mps: float | None = None
+    """The model's own agreement limit (None: GuardConfig's)."""
 
     @classmethod
     def from_metadata(cls, meta: Mapping[str, str]) -> TrainingDomain:
@@ -68,7 +69,8 @@ class TrainingDomain:
             v = [float(s["speed_kmh"]) / 3.6 for s in json.loads(meta["training_scenarios"])]
             speed = (min(v), max(v)) if v else None
         q = {k: (float(a), float(b)) for k, (a, b) in dom.get("input_quantiles", {}).items()}
-        return cls(speed, q)  # type: ignore[arg-type]
+        limit = dom.get("agreement_abs_limit_mps")
+        return cls(speed, q, float(limit) if limit is not None else None)  # type: ignore[arg-type]
 
 
 class DomainGuard:
@@ -93,6 +95,8 @@ class DomainGuard:
             bounds.append((n, lo - c.quantile_margin * (hi - lo), hi + c.quantile_margin * (hi - lo)))
         self._bounds = tuple(bounds)
         self._kf = QuarterCarFilter(self.cal)
+        self.abs_limit_mps = (domain.agreement_abs_limit_mps if domain.agreement_abs_limit_mps is not None
+                              else c.abs_limit_mps)
         self.reset()
 
     def reset(self) -> None:
@@ -145,7 +149,7 @@ class DomainGuard:
                 self._r2 = [sum(r[c] * r[c] for r in self._ref) for c in range(4)]
             self._filled = min(self._filled + 1, n)
             if self._filled == n and not self.reason:
-                lim = self.cfg.abs_limit_mps
+                lim = self.abs_limit_mps
                 for c in range(4):  # the RMS of each corner over the window against its limit
                     d = math.sqrt(max(self._d2[c], 0.0) / n)
                     if d > lim + self.cfg.rel_limit * math.sqrt(max(self._r2[c], 0.0) / n):

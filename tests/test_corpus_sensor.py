@@ -74,7 +74,9 @@ def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(c
     done = train_corpus_model(corpus, "hybrid-preview", tmp_path, TrainConfig(epochs=1, batch_size=256))
     sensor = VirtualSensor.load(done.path)
     assert sensor.input_names[-2:] == PREVIEW_INPUTS and "kf_zu_dot_fl" in sensor.input_names
-    assert "preview_zu_dot_rl" not in json.loads(sensor.metadata["training_domain"])["input_quantiles"]
+    domain = json.loads(sensor.metadata["training_domain"])
+    assert "preview_zu_dot_rl" not in domain["input_quantiles"]
+    assert domain["agreement_abs_limit_mps"] >= 0.3  # measured on its validation scenarios, never below the default
     listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(done.path)],
                              capture_output=True, text=True, timeout=120)
     assert listing.returncode == 0 and "one wheelbase ago" in listing.stdout

@@ -88,16 +88,32 @@ def test_no_false_alarm_for_the_shipped_sensor_on_any_held_out_scenario(sc) -> N
 
 
 def test_an_estimate_far_from_the_filter_trips_the_agreement_check() -> None:
-    """A car at rest (the filter stays at 0): 0.5 m/s of estimate is within the 0.6 m/s limit, 0.7 is not."""
+    """A car at rest (the filter stays at 0): the default limit 0.3 m/s, or the model's own from its domain."""
     from ecu.domain_guard import GuardConfig
 
     cfg = GuardConfig()
     wheels = {f"wheel_speed_{c}": 10.0 for c in ("fl", "fr", "rl", "rr")}
     still = {"accel_z": 0.0, "roll_rate": 0.0, "pitch_rate": 0.0, **wheels}
-    for level, trips in ((0.5, False), (0.7, True)):
-        g = DomainGuard(TrainingDomain(None, {}), ("accel_z",), cfg)
+    for own, level, trips in ((None, 0.25, False), (None, 0.35, True), (0.6, 0.5, False), (0.6, 0.7, True)):
+        g = DomainGuard(TrainingDomain(None, {}, own), ("accel_z",), cfg)
         verdicts = [g.check(still, np.array([0.0, level, 0.0, 0.0])) for _ in range(cfg.window_cycles + 5)]
         assert all(verdicts[:cfg.window_cycles - 1])  # no verdict before the window is full
         assert (not verdicts[-1]) is trips
         if trips:
             assert "disagrees" in g.reason and "corner 1" in g.reason
+    meta = {"training_domain": '{"speed_mps": [1.0, 30.0], "agreement_abs_limit_mps": 0.55}'}
+    assert TrainingDomain.from_metadata(meta).agreement_abs_limit_mps == 0.55
+    assert TrainingDomain.from_metadata(VirtualSensor.load(THESIS).metadata).agreement_abs_limit_mps is None
+
+
+def test_the_limit_is_the_largest_windowed_excess_times_the_margin() -> None:
+    from rig.sensor.guard_limit import MARGIN, limit_from_excess, window_excess
+
+    n = 400
+    ref = np.zeros((n, 4))
+    est = np.zeros((n, 4))
+    est[100:150, 2] = 0.8  # one 50-cycle window fully 0.8 m/s off
+    assert window_excess(est, ref, 50, 3.0) == pytest.approx(0.8)
+    ref[:, 2] = 0.1  # the filter's own motion earns 3 x its RMS
+    assert window_excess(est + ref, ref, 50, 3.0) == pytest.approx(0.8 - 0.3)
+    assert limit_from_excess(0.1) == 0.3 and limit_from_excess(0.8) == pytest.approx(MARGIN * 0.8)

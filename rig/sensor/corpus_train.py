@@ -15,8 +15,9 @@ Families (all one ONNX file, four outputs, normalisation and metadata inside):
 Validation is by scenario (a tenth of the corpus scenarios, never rows of a training run), so the
 kept epoch is the one that generalises to new roads, not the one that remembers the training roads.
 The metadata carry the training scenarios (provenance: in-sample marking) and the training
-domain (speed range, per-input 0.1 % and 99.9 % quantiles, the damper policies seen) for the
-ECU's out-of-domain guard.
+domain (speed range, per-input 0.1 % and 99.9 % quantiles, the damper policies seen, the
+agreement limit measured on the validation scenarios: rig/sensor/guard_limit.py) for the ECU's
+out-of-domain guard.
 """
 
 from __future__ import annotations
@@ -124,6 +125,13 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     pred = predict_weights(w, x[val], res_idx)
     val_rmse = rms(pred - y[val])
     path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse)
+    from rig.sensor.guard_limit import limit_from_excess, validation_excess, write_limit
+
+    val_ids = np.unique(data.columns["scenario"][ends][val]).tolist()
+    limit = limit_from_excess(validation_excess(path, corpus_dir, val_ids))  # the guard's, in the ECU's loop order
+    write_limit(path, limit)
+    if progress:
+        progress(f"guard agreement limit {limit:.3f} m/s (from the {len(val_ids)} validation scenarios)")
     return TrainedCorpusModel(path, spec, val_rmse, w.best_epoch, int((~val).sum()), len(data.scenarios))
 
 
