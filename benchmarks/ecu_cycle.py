@@ -1,6 +1,6 @@
 """Where the ECU's cycle spends its time: p50, p99 and max per stage, in one process, no transport.
 
-    python benchmarks/ecu_cycle.py [--steps 3000] [--model ecu/models/hybrid] [--controller skyhook-linear]
+    python benchmarks/ecu_cycle.py [--steps 3000] [--model ecu/models/hybrid-preview] [--controller skyhook-linear]
 
 The plant simulates the cleats road at 20 km/h and encodes its frames exactly as the plant node does;
 each frame is handed to the ECU node's ``handle`` (the function its receive loop calls), and the command

@@ -46,7 +46,7 @@ def latency(model: Path = SHIPPED_MODEL, n: int = 20000) -> None:
 
 def with_ecu_side(model: Path, sensor: VirtualSensor, n: int) -> None:
     """The same, plus what the ECU computes for such a model each cycle: the derived inputs (its
-    quarter-car filter) and the out-of-domain guard's check of the inputs and the estimate."""
+    quarter-car filter, the wheelbase preview) and the out-of-domain guard's check of the inputs and the estimate."""
     cal = EcuCalibration()
     derived = DerivedInputs(sensor.input_names, cal)
     guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names, None, cal)
@@ -61,6 +61,7 @@ def with_ecu_side(model: Path, sensor: VirtualSensor, n: int) -> None:
         t0 = time.perf_counter()
         full = {**signals, **derived.update(signals, currents)}
         est = sensor.estimate(np.array([full[name] for name in sensor.input_names]))
+        derived.record(est.zu_dot)  # the wheelbase preview's history, as the ECU keeps it
         guard.check(full, est.zu_dot)
         t[i] = time.perf_counter() - t0
     us = t[500:] * 1e6

@@ -39,9 +39,10 @@ def test_provenance_names_commit_models_command_and_configuration(tmp_path: Path
     assert re.fullmatch(r"[0-9a-f]{40}( \+ local changes)?|not a git checkout", str(p["commit"]))
     assert p["command"] == "rig report --out r" and re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", str(p["date"]))
     hashes = model_hashes([SHIPPED_MODEL])
-    assert list(hashes) == ["ecu/models/hybrid/hybrid.onnx"] and all(len(h) == 16 for h in hashes.values())
+    shipped = "ecu/models/hybrid-preview/hybrid-preview.onnx"
+    assert list(hashes) == [shipped] and all(len(h) == 16 for h in hashes.values())
     html = provenance_html(p)
-    assert "held-out set" in html and hashes["ecu/models/hybrid/hybrid.onnx"] in html
+    assert "held-out set" in html and hashes[shipped] in html
     assert git_commit(tmp_path) == "not a git checkout"
     page = build_report([], tmp_path / "r.html", "T", preface="<div class='summary'>S</div>")
     assert page.read_text().index("class='summary'") < page.read_text().index("</body>")
