@@ -80,6 +80,17 @@ def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
     return {n: np.asarray(cols[n])[keep] for n in ("time", *names, *VIRTUAL_SENSOR_TARGETS)}
 
 
+VAL_FRACTION = 0.1
+
+
+def split_by_scenario(scenario: np.ndarray, seed: int) -> np.ndarray:
+    """True for the rows of the validation scenarios (a tenth, drawn with ``seed``)."""
+    ids = np.unique(scenario)
+    rng = np.random.default_rng(seed)
+    val_ids = rng.choice(ids, size=max(1, round(VAL_FRACTION * ids.size)), replace=False)
+    return np.isin(scenario, val_ids)
+
+
 TEACHER_NOISE_MPS = 0.08
 TEACHER_NOISE_POLE = 0.9
 """The training preview is the true front velocity plus coloured noise (AR(1), pole 0.9: a 0.1 s memory)

@@ -33,7 +33,7 @@ from common.stats import rms
 from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
 from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT, is_derived
 from ecu.wheelbase_preview import PREVIEW_INPUTS
-from rig.sensor.corpus_data import CorpusData, load_corpus
+from rig.sensor.corpus_data import CorpusData, load_corpus, split_by_scenario
 from rig.sensor.export import mlp_to_onnx, save_onnx
 from rig.sensor.models import windowed
 from rig.sensor.provenance import metadata_entries
@@ -61,7 +61,6 @@ CORPUS_MODELS = {
 }
 CORPUS_TRAIN = TrainConfig(epochs=16, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""
-VAL_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -92,14 +91,6 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
             else None,
             "input_quantiles": q, "policies": sorted({s["policy"] for s in data.scenarios}),
             "noise_profile": "production" if data.noise else "none"}
-
-
-def split_by_scenario(scenario: np.ndarray, seed: int) -> np.ndarray:
-    """True for the rows of the validation scenarios (a tenth, drawn with ``seed``)."""
-    ids = np.unique(scenario)
-    rng = np.random.default_rng(seed)
-    val_ids = rng.choice(ids, size=max(1, round(VAL_FRACTION * ids.size)), replace=False)
-    return np.isin(scenario, val_ids)
 
 
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,

@@ -109,7 +109,7 @@ def write_limit(model: str | Path, limit: float) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rig.sensor.corpus_train import split_by_scenario
+    from rig.sensor.corpus_data import split_by_scenario
 
     ap = argparse.ArgumentParser(prog="python -m rig.sensor.guard_limit", description=__doc__.split("\n")[0])
     ap.add_argument("model", help="corpus-trained ONNX model (rewritten with its limit)")
