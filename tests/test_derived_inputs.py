@@ -14,11 +14,11 @@ import pytest
 
 from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, DerivedInputs, derived_columns
 from ecu.quarter_car_filter import QuarterCarCalibration, QuarterCarFilter
-from plant.layout import CH
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams
+from tests.ecu_loop import ecu_against_offline, tiny_residual_model
 
 
 def test_the_filter_calibration_is_the_reference_vehicle() -> None:
@@ -45,45 +45,12 @@ def test_the_ecu_filter_equals_the_offline_kalman_baseline() -> None:
     assert np.corrcoef(ecu[:, 0], truth[:, 0])[0, 1] > 0.5  # a real estimate, not zeros
 
 
-def _tiny_model(tmp_path: Path) -> Path:
-    """A random 2-sample network over bus, command and filter inputs that corrects the filter."""
-    from rig.sensor.export import mlp_to_onnx, save_onnx
-    from rig.sensor.train import MlpWeights
-
-    inputs = ("accel_z", "roll_rate", "pitch_rate", "wheel_speed_fl", *COMMAND_INPUTS, *KF_INPUTS)
-    n = 2 * len(inputs)
-    rng = np.random.default_rng(3)
-    w = MlpWeights(np.zeros(n), np.ones(n), ((rng.normal(0, 0.1, (n, 8)), np.zeros(8)),
-                                            (rng.normal(0, 0.1, (8, 4)), np.zeros(4))))
-    last = len(inputs)
-    model = mlp_to_onnx(w, inputs, ["zu_dot_fl", "zu_dot_fr", "zu_dot_rl", "zu_dot_rr"],
-                        {"window": "2"}, residual_of=[last + inputs.index(k) for k in KF_INPUTS])
-    return save_onnx(model, tmp_path / "tiny.onnx")
-
-
 def test_the_ecu_feeds_a_model_what_it_was_trained_on(tmp_path: Path) -> None:
-    from ecu.core import EcuCore
-    from ecu.virtual_sensor import VirtualSensor
-    from rig.sensor.evaluate import predict
-
-    path = _tiny_model(tmp_path)
-    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, 4.0)),
-                    Scenario(speed_kmh=20.0, duration_s=4.0, damper_mode="semi-active"))
-    core = EcuCore(VirtualSensor.load(path), "skyhook-linear")
+    inputs = ("accel_z", "roll_rate", "pitch_rate", "wheel_speed_fl", *COMMAND_INPUTS, *KF_INPUTS)
+    path = tiny_residual_model(tmp_path / "tiny.onnx", inputs, seed=3)
+    ecu, offline, _, applied, core = ecu_against_offline(path)
     assert not set(core.required_signals) & set(COMMAND_INPUTS + KF_INPUTS)  # derived, not waited for on the bus
-    applied = [np.full(4, core.cal.failsafe_current_a)]
-    rows = [sim.step(applied[0])]
-    est = []
-    for _ in range(300):
-        out = core.cycle({n: float(rows[-1][CH[n]]) for n in CH})
-        est.append(out.estimates_mps)
-        applied.append(out.currents_a.copy())
-        rows.append(sim.step(out.currents_a))
     assert len({tuple(np.round(a, 6)) for a in applied}) > 10  # the law moved the currents
-    rows_a, cmd = np.array(rows[:-1]), np.array(applied[:-1])
-    cols = {n: rows_a[:, i] for n, i in CH.items()} | {c: cmd[:, j] for j, c in enumerate(COMMAND_INPUTS)}
-    offline = predict(VirtualSensor.load(path), cols)
-    ecu = np.array(est)
     ok = np.isfinite(offline).all(axis=1)
     assert ok.sum() == 299 and np.isfinite(ecu[ok]).all()
     np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)  # float32 inside the graph

@@ -10,10 +10,7 @@ import pytest
 from ecu.calibration import EcuCalibration
 from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, DerivedInputs
 from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview, preview_columns, wheelbase_m
-from plant.layout import CH
-from plant.roads.registry import make_road, road_length_for
-from plant.scenario import Scenario
-from plant.simulator import Simulator
+from tests.ecu_loop import ecu_against_offline, tiny_residual_model
 
 
 def test_the_preview_reads_the_front_wheels_one_wheelbase_back() -> None:
@@ -65,52 +62,19 @@ def test_the_training_preview_is_the_truth_plus_coloured_noise() -> None:
     assert not np.array_equal(other[PREVIEW_INPUTS[0]], a[PREVIEW_INPUTS[0]])
 
 
-def _preview_model(tmp_path: Path) -> Path:
-    """A random 2-sample network that reads the preview (strongly) and corrects the filter."""
-    from rig.sensor.export import mlp_to_onnx, save_onnx
-    from rig.sensor.train import MlpWeights
+def test_a_preview_model_sees_in_the_ecu_what_it_sees_offline(tmp_path: Path) -> None:
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.evaluate import with_derived_inputs
 
     inputs = ("accel_z", "roll_rate", "pitch_rate", "wheel_speed_fl", "wheel_speed_fr", "wheel_speed_rl",
               "wheel_speed_rr", *COMMAND_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS)
-    n = 2 * len(inputs)
-    rng = np.random.default_rng(4)
-    w1 = rng.normal(0, 0.1, (n, 8))
-    w1[[n - 2, n - 1]] *= 10.0
-    w = MlpWeights(np.zeros(n), np.ones(n), ((w1, np.zeros(8)), (rng.normal(0, 0.1, (8, 4)), np.zeros(4))))
-    last = len(inputs)
-    model = mlp_to_onnx(w, inputs, ["zu_dot_fl", "zu_dot_fr", "zu_dot_rl", "zu_dot_rr"],
-                        {"window": "2"}, residual_of=[last + inputs.index(k) for k in KF_INPUTS])
-    return save_onnx(model, tmp_path / "preview.onnx")
-
-
-def test_a_preview_model_sees_in_the_ecu_what_it_sees_offline(tmp_path: Path) -> None:
-    from ecu.core import EcuCore
-    from ecu.virtual_sensor import VirtualSensor
-    from rig.sensor.evaluate import predict
-
-    path = _preview_model(tmp_path)
-    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, 4.0)),
-                    Scenario(speed_kmh=20.0, duration_s=4.0, damper_mode="semi-active"))
-    core = EcuCore(VirtualSensor.load(path), "skyhook-linear")
+    path = tiny_residual_model(tmp_path / "preview.onnx", inputs, seed=4, boost=PREVIEW_INPUTS)
+    ecu, offline, cols, _, core = ecu_against_offline(path)
     assert not set(core.required_signals) & set(PREVIEW_INPUTS)  # derived, not waited for on the bus
-    applied = [np.full(4, core.cal.failsafe_current_a)]
-    rows = [sim.step(applied[0])]
-    est = []
-    for _ in range(300):
-        out = core.cycle({n: float(rows[-1][CH[n]]) for n in CH})
-        est.append(out.estimates_mps)
-        applied.append(out.currents_a.copy())
-        rows.append(sim.step(out.currents_a))
-    rows_a, cmd = np.array(rows[:-1]), np.array(applied[:-1])
-    cols = {n: rows_a[:, i] for n, i in CH.items()} | {c: cmd[:, j] for j, c in enumerate(COMMAND_INPUTS)}
-    offline = predict(VirtualSensor.load(path), cols)
-    ecu = np.array(est)
     ok = np.isfinite(offline).all(axis=1)
     assert ok.sum() == 299
     np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)  # float32 inside the graph
     # the preview really fed the model: with it held at zero the estimates after one wheelbase differ
-    from rig.sensor.evaluate import with_derived_inputs
-
     sensor = VirtualSensor.load(path)
     full = with_derived_inputs(sensor, cols)
     x = np.column_stack([np.zeros(300) if k in PREVIEW_INPUTS else full[k] for k in sensor.input_names])
