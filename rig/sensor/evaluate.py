@@ -81,7 +81,7 @@ def predict_fed_back(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> n
     :class:`~ecu.wheelbase_preview.WheelbasePreview` and falls back to the filter's estimate as the ECU does.
     ``columns`` is one time-ordered run with the derived inputs (see :func:`with_derived_inputs`).
     """
-    from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT
+    from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT, derived_columns
     from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
 
     n = len(columns["accel_z"])
@@ -89,7 +89,9 @@ def predict_fed_back(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> n
     x = np.column_stack([np.zeros(n) if k in PREVIEW_INPUTS else np.asarray(columns[k], dtype=np.float64)
                          for k in names])
     cols = [names.index(k) for k in PREVIEW_INPUTS]
-    speed = columns[SPEED_INPUT]  # with_derived_inputs always adds it: the preview's delay needs it
+    if SPEED_INPUT not in columns or KF_INPUTS[0] not in columns:  # the delay needs the speed, the fall-back the filter
+        columns = {**columns, **derived_columns(columns)}
+    speed = columns[SPEED_INPUT]
     kf = np.column_stack([columns[k] for k in KF_INPUTS[:2]])
     preview = WheelbasePreview()
     out = np.empty((n, 4))
