@@ -88,10 +88,12 @@ class DerivedInputs:
                 kf = self._kf.step(float(a), float(p), float(q)).tolist()
                 out.update(zip(KF_INPUTS, kf, strict=True))
                 self._kf_front = (kf[0], kf[1])
-        if self._speed:
-            out[SPEED_INPUT] = wheel_speed_mps(signals, self.cal)
-        if self._preview is not None:
-            out.update(zip(PREVIEW_INPUTS, self._preview.value(wheel_speed_mps(signals, self.cal)), strict=True))
+        if self._speed or self._preview is not None:
+            speed = wheel_speed_mps(signals, self.cal)
+            if self._speed:
+                out[SPEED_INPUT] = speed
+            if self._preview is not None:
+                out.update(zip(PREVIEW_INPUTS, self._preview.value(speed), strict=True))
         return out
 
     def record(self, estimate_mps: np.ndarray) -> None:

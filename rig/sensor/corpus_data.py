@@ -112,10 +112,8 @@ def teacher_preview(cols: dict[str, np.ndarray], seed: int, cal: EcuCalibration)
     return {n: pv[:, i] for i, n in enumerate(PREVIEW_INPUTS)}
 
 
-def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,
-                progress: Callable[[int, int], None] | None = None) -> CorpusData:
-    """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given)."""
-    root = Path(corpus_dir)
+def finished_scenarios(root: Path) -> list[dict]:
+    """The manifest entries of the corpus's finished scenarios (their file written), in order."""
     try:
         manifest = json.loads((root / "manifest.json").read_text())
     except FileNotFoundError:
@@ -123,7 +121,14 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
                               "'rig corpus --out DIR --scenarios N'") from None
     except json.JSONDecodeError:
         raise CorpusDataError(f"{root}/manifest.json: broken JSON; rebuild the corpus") from None
-    done = [s for s in manifest.get("scenarios", []) if s.get("file") and (root / s["file"]).is_file()]
+    return [s for s in manifest.get("scenarios", []) if s.get("file") and (root / s["file"]).is_file()]
+
+
+def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,
+                progress: Callable[[int, int], None] | None = None) -> CorpusData:
+    """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given)."""
+    root = Path(corpus_dir)
+    done = finished_scenarios(root)
     if limit is not None:
         done = done[:limit]
     if not done:

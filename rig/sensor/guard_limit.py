@@ -53,13 +53,12 @@ def window_excess(est: np.ndarray, ref: np.ndarray, window: int, rel: float) -> 
 def validation_excess(model: str | Path, corpus_dir: str | Path, indices: Iterable[int],
                       cfg: GuardConfig | None = None) -> float:
     """The largest :func:`window_excess` of ``model`` over the corpus scenarios ``indices`` (noise on)."""
-    from rig.sensor.corpus_data import scenario_columns
+    from rig.sensor.corpus_data import finished_scenarios, scenario_columns
     from rig.sensor.evaluate import predict
 
     cfg = cfg or GuardConfig()
     root = Path(corpus_dir)
-    manifest = json.loads((root / "manifest.json").read_text())
-    files = {int(s["index"]): s["file"] for s in manifest.get("scenarios", []) if s.get("file")}
+    files = {int(s["index"]): s["file"] for s in finished_scenarios(root)}
     sensor = VirtualSensor.load(model)
     names = [n for n in sensor.input_names if n not in PREVIEW_INPUTS]  # fed back from its own estimates
     worst = 0.0
@@ -74,18 +73,12 @@ def validation_excess(model: str | Path, corpus_dir: str | Path, indices: Iterab
 
 def corpus_ids(corpus_dir: str | Path) -> np.ndarray:
     """The indices of the corpus scenarios training uses (finished, not on an evaluation road), in order."""
-    from rig.sensor.corpus_data import evaluation_roads
+    from rig.sensor.corpus_data import evaluation_roads, finished_scenarios
     from rig.sensor.provenance import road_realisation
 
-    root = Path(corpus_dir)
-    try:
-        manifest = json.loads((root / "manifest.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        raise RigError(f"{root}: not a readable corpus folder (manifest.json)") from None
     banned = evaluation_roads()
-    return np.array([int(s["index"]) for s in manifest.get("scenarios", [])
-                     if s.get("file") and (root / s["file"]).is_file()
-                     and road_realisation(s["spec"]["road"]) not in banned], dtype=np.int64)
+    return np.array([int(s["index"]) for s in finished_scenarios(Path(corpus_dir))
+                     if road_realisation(s["spec"]["road"]) not in banned], dtype=np.int64)
 
 
 def limit_from_excess(excess: float, cfg: GuardConfig | None = None) -> float:
