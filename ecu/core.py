@@ -170,8 +170,15 @@ class EcuCore:
             self._untrusted = True
         elif state != EcuState.DEGRADED:
             self._untrusted = False
-        if state == EcuState.DEGRADED:  # an untrusted sensor gets the reference car's damping, nothing softer
-            wanted = np.full(4, self.cal.failsafe_current_a if self._untrusted else self.cal.degraded_current_a)
+        if state == EcuState.DEGRADED and self._untrusted:
+            # an untrusted sensor gets exactly the reference car's damping, nothing softer: the damper's own
+            # passive-equivalent setting (0.815 A on the bus would be 0.816 A, 0.1 % stiffer)
+            self._prev = None
+            self._last_currents = np.full(4, self.cal.failsafe_current_a)
+            return CycleOutput(self._last_currents.copy(), CommandMode.PASSIVE_EQUIVALENT, estimates, valid, state,
+                               faults)
+        if state == EcuState.DEGRADED:
+            wanted = np.full(4, self.cal.degraded_current_a)
             self._prev = None
         else:
             zs_ddot, zu_ddot = self._accelerations(signals, zu)

@@ -35,8 +35,13 @@ from ecu.quarter_car_filter import QuarterCarFilter
 
 @dataclass(frozen=True)
 class GuardConfig:
-    speed_margin: float = 0.2
-    """Allowed speed: [min (1 - margin) - 1 m/s, max (1 + margin) + 1 m/s] of the training speeds."""
+    speed_margin: float = 0.05
+    speed_margin_mps: float = 0.3
+    """Allowed speed: [min (1 - margin) - margin_mps, max (1 + margin) + margin_mps] of the training speeds.
+    Narrow, because a network is not trusted beyond the speeds it saw: with 20 % and 1 m/s the thesis
+    networks (trained at 10-25 km/h) ran their law at 5 and 30 km/h and made comfort up to 14 % worse
+    than passive-equivalent (benchmarks/guard_sweep.py). The 0.3 m/s covers the wheel speeds' own error
+    (tooth quantisation 0.065 km/h, jitter 0.02 rad/s) and the speed a constant-speed run wanders by."""
     quantile_margin: float = 0.5
     """An input may exceed its training 0.1-99.9 % range by this fraction of the range's width."""
     debounce_cycles: int = 5
@@ -84,7 +89,8 @@ class DomainGuard:
         c = self.cfg
         if domain.speed_mps is not None:
             lo, hi = domain.speed_mps
-            self._speed = (lo * (1 - c.speed_margin) - 1.0, hi * (1 + c.speed_margin) + 1.0)
+            self._speed = (lo * (1 - c.speed_margin) - c.speed_margin_mps,
+                           hi * (1 + c.speed_margin) + c.speed_margin_mps)
         else:
             self._speed = (-np.inf, np.inf)
         names = [n for n in input_names if n in domain.quantiles and not is_derived(n)]

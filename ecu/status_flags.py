@@ -53,6 +53,9 @@ class CommandMode(enum.IntEnum):
 
     CURRENT = 0
     FAILSAFE = 1
+    PASSIVE_EQUIVALENT = 2
+    """The damper's own passive-equivalent setting, asked for by a working ECU (the guard's fall-back):
+    exactly the reference car's damping, which no current the bus can carry (0.002 A steps) is."""
 
 
 NO_FAULT = Fault(0)

@@ -18,6 +18,7 @@ from ecu.virtual_sensor import MODELS_DIR, SHIPPED_MODEL, VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
+from plant.vehicle_params import VehicleParams
 from rig.bench.closed_loop import run_closed_loop
 from rig.comfort.sets import scenarios as _set_scenarios
 
@@ -41,12 +42,18 @@ def _loop(core: EcuCore, road: str, speed: float, seconds: float = 20.0, states:
 
 
 def test_the_thesis_network_at_60_kmh_degrades_instead_of_harming_comfort() -> None:
-    pe = rms(_loop(EcuCore(None, "passive"), WAVES, 60.0)["az_cog"])  # FAILSAFE: the passive-equivalent current
+    seconds = 20.0
+    pe_car = Simulator(make_road(WAVES, length_m=road_length_for(60.0, seconds)),
+                       Scenario(speed_kmh=60.0, duration_s=seconds, damper_mode="semi-active",
+                                initial_current_a=VehicleParams().passive_equivalent_current_a))
+    pe = rms(pe_car.run()["az_cog"])  # the semi-active damper held at its passive-equivalent current, no ECU
     unguarded = rms(_loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear", guard=False), WAVES, 60.0)["az_cog"])
     states: list = []
     guarded = rms(_loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear"), WAVES, 60.0, states=states)["az_cog"])
     assert unguarded > 1.3 * pe  # the harm the guard exists for
-    assert guarded <= 1.02 * pe
+    # the guard's fall-back is the damper's own passive-equivalent setting (mode PASSIVE_EQUIVALENT), so the
+    # guarded car is the passive-equivalent car to the last digit, not a bus current 0.002 A away from it
+    assert guarded == pytest.approx(pe, rel=1e-12)
     assert all(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)  # from the first cycle on
     assert {s for s, _ in states} == {EcuState.INIT, EcuState.DEGRADED}  # never ACTIVE with the untrusted sensor
 
@@ -72,6 +79,20 @@ def test_the_domain_comes_from_the_metadata() -> None:
     g.reset()
     assert not g.check(base | dict.fromkeys(wheels, 200.0), np.zeros(4))
     assert "speed" in g.reason
+
+
+@pytest.mark.parametrize(("kmh", "inside"), [(5.0, False), (8.0, False), (9.0, True), (10.0, True), (25.0, True),
+                                             (27.0, True), (28.0, False), (30.0, False)])
+def test_the_speed_domain_is_the_training_speeds_and_little_more(kmh: float, inside: bool) -> None:
+    """Trained at 10-25 km/h: 5 % and 0.3 m/s around them, 8.4-27.3 km/h (5 and 30 km/h harmed comfort)."""
+    from ecu.calibration import EcuCalibration
+
+    radius_m = EcuCalibration().wheel_rolling_radius_m
+    g = DomainGuard(TrainingDomain((10 / 3.6, 25 / 3.6), {}), ("accel_z",))
+    signals = {"accel_z": 0.0, "roll_rate": 0.0, "pitch_rate": 0.0,
+               **{f"wheel_speed_{c}": kmh / 3.6 / radius_m for c in ("fl", "fr", "rl", "rr")}}
+    assert g.check(signals, np.zeros(4)) is inside
+    assert ("speed" in g.reason) is not inside
 
 
 @pytest.mark.parametrize("sc", _set_scenarios("held-out"), ids=lambda sc: f"{sc.road.split(':')[0]}-{sc.speed_kmh:g}")
