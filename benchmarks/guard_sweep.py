@@ -1,14 +1,16 @@
 """Is any shipped sensor, guard on, worse than the passive-equivalent damper anywhere from 5 to 100 km/h?
 
-    python benchmarks/guard_sweep.py [--speeds 5,30,60,100] [--window 10] [--workers 2]
+    python benchmarks/guard_sweep.py [--speeds 5,10,20,30,45,60,80,100] [--window 10] [--workers 2] [--csv FILE]
 
 Every road of the thesis and held-out sets at every speed of ``--speeds``; per road and speed the
 passive-equivalent car (0.815 A, no ECU) and, for each model in ``ecu/models/``, the comfort mode's
 tuned law with that sensor and the ECU's out-of-domain guard on. Prints each model's worst
 a_w ratio to passive-equivalent, how many cases are above 1.000 and 1.01, and the worst of them with
 the passive-equivalent a_w (a ratio of two imperceptible numbers, below about 0.02 m/s^2, says
-little). A measurement, not a timed test: it takes about 5 minutes on two cores (dask.distributed,
-bound to 127.0.0.1).
+little). The speeds include 10-30 km/h, the edge of the thesis networks' training speeds (10-25 km/h),
+where a domain check is tested hardest. ``--csv`` writes every case (model, road, speed_kmh, ratio,
+pe_a_w). A measurement, not a timed test: about 10 minutes on two cores (dask.distributed, bound to
+127.0.0.1).
 """
 
 from __future__ import annotations
@@ -51,15 +53,29 @@ def one_road(road: str, speed: float, models: list[str],
     return rows
 
 
+def write_cases(path: Path, rows: list[tuple[str, str, float, float, float]]) -> None:
+    """Every case as CSV, written atomically."""
+    import csv
+
+    from common.atomic_io import atomic_path
+
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(("model", "road", "speed_kmh", "ratio", "pe_a_w"))
+        w.writerows((m, r, f"{v:g}", f"{q:.6f}", f"{a:.6f}") for m, r, v, q, a in rows)
+
+
 def main() -> int:
     from rig.comfort.runs import LEAD_S
     from rig.comfort.sets import scenarios
     from rig.dist.cluster import dask_client
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--speeds", default="5,30,60,100", help="km/h, comma-separated (default 5,30,60,100)")
+    ap.add_argument("--speeds", default="5,10,20,30,45,60,80,100",
+                    help="km/h, comma-separated (default 5,10,20,30,45,60,80,100)")
     ap.add_argument("--window", type=float, default=10.0, help="scored seconds after the 10 s lead (default 10)")
     ap.add_argument("--workers", type=int, default=2, help="dask worker processes (default 2)")
+    ap.add_argument("--csv", type=Path, help="also write every case to this CSV file")
     args = ap.parse_args()
     speeds = [float(v) for v in args.speeds.split(",")]
     roads = list(dict.fromkeys(sc.road for s in ("thesis", "held-out") for sc in scenarios(s)))
@@ -67,7 +83,14 @@ def main() -> int:
     print(f"{len(roads)} roads x {len(speeds)} speeds, models: {', '.join(Path(m).name for m in models)}", flush=True)
     with dask_client(workers=args.workers) as client:
         futs = [client.submit(one_road, r, v, models, LEAD_S + args.window, pure=False) for r in roads for v in speeds]
+        from dask.distributed import as_completed
+
+        for done, _ in enumerate(as_completed(futs), start=1):  # progress: one line per tenth of the cases
+            if done % max(1, len(futs) // 10) == 0 or done == len(futs):
+                print(f"  {done}/{len(futs)} road-speed cases", file=sys.stderr, flush=True)
         rows = [row for f in futs for row in f.result()]
+    if args.csv is not None:
+        write_cases(args.csv, rows)
     for name in dict.fromkeys(r[0] for r in rows):
         mine = [r for r in rows if r[0] == name]
         worst = max(mine, key=lambda r: r[3])
