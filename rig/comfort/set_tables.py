@@ -115,8 +115,10 @@ def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path
                         label=f"{law}" if mode == "comfort" else None)
         p = point(proposed[mode], mode)
         if p:
-            ax.annotate(f"proposed ({mode})", p, fontsize=7, xytext=(8, -12 if mode == "comfort" else 8),
-                        textcoords="offset points", arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6})
+            # comfort below right; balanced below left, clear of the constant-current labels near 1, 1
+            ax.annotate(f"proposed ({mode})", p, fontsize=7, xytext=(8, -12) if mode == "comfort" else (-10, -14),
+                        ha="left" if mode == "comfort" else "right", textcoords="offset points",
+                        arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6})
         for name, style in ((f"oracle-{proposed[mode]}", "X"), ("bound", "*")):
             p = point(name, mode)
             if p:
