@@ -39,9 +39,9 @@ class GuardConfig:
     speed_margin_mps: float = 0.3
     """Allowed speed: [min (1 - margin) - margin_mps, max (1 + margin) + margin_mps] of the training speeds.
     Narrow, because a network is not trusted beyond the speeds it saw: with 20 % and 1 m/s the thesis
-    networks (trained at 10-25 km/h) ran their law at 5 and 30 km/h and made comfort up to 14 % worse
-    than passive-equivalent (benchmarks/guard_sweep.py). The 0.3 m/s covers the wheel speeds' own error
-    (tooth quantisation 0.065 km/h, jitter 0.02 rad/s) and the speed a constant-speed run wanders by."""
+    networks (trained at 10-25 km/h) ran their law at 5 and 30 km/h, worse than passive-equivalent in 35-38
+    of 68 cases of benchmarks/guard_sweep.py (cleats at 5 km/h +2.7 %). The 0.3 m/s (1.1 km/h) is far
+    more than the wheel speeds' own error (tooth quantisation 0.065 km/h, jitter 0.02 rad/s)."""
     quantile_margin: float = 0.5
     """An input may exceed its training 0.1-99.9 % range by this fraction of the range's width."""
     debounce_cycles: int = 5
