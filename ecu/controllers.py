@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -89,6 +90,20 @@ def load_controller_params(path: str | None, controller: str | None = None) -> d
         except ControllerError as exc:
             raise ControllerError(f"{path}: {exc}") from None
     return out
+
+
+def write_controller_toml(path: str | Path, params: Mapping[str, float]) -> str:
+    """The inverse of :func:`load_controller_params`: ``params`` as a ``[controller]`` table, written atomically.
+
+    Why: a setting held as values (a tuned one, ``rig run --tuned``) reaches the ECU process as the same
+    file a user would write, so it goes through the same strict checks there.
+    """
+    from common.atomic_io import atomic_path
+
+    lines = ["[controller]"] + [f"{k} = {float(v)!r}" for k, v in params.items()]
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    return str(path)
 
 
 def register(name: str, defaults: Mapping[str, float], doc: str) -> Callable[[ControlLaw], ControlLaw]:

@@ -140,3 +140,15 @@ def test_one_default_controller_for_every_command_marked_in_the_list() -> None:
     listing = subprocess.run([sys.executable, "-m", "ecu", "controllers"], capture_output=True, text=True,
                              timeout=120).stdout.splitlines()
     assert [ln.split()[0] for ln in listing if "(default)" in ln] == [DEFAULT_CONTROLLER]
+
+
+def test_a_written_controller_file_reads_back_as_the_same_setting(tmp_path) -> None:
+    """write_controller_toml is load_controller_params' inverse, and what it writes passes the same checks."""
+    from ecu.controllers import load_controller_params, write_controller_toml
+
+    setting = {"crossover_hz": 4.25, "d_min": 1000.0, "d_max": 3187.5}
+    path = write_controller_toml(tmp_path / "law.toml", setting)
+    assert load_controller_params(path, "mixed-sh-add") == setting
+    write_controller_toml(tmp_path / "bad.toml", {"d_min": 5000.0, "d_max": 1000.0})
+    with pytest.raises(ControllerError, match=r"bad\.toml"):
+        load_controller_params(str(tmp_path / "bad.toml"), "skyhook-2state")

@@ -141,3 +141,44 @@ def test_rig_up_stopped_before_the_plant_steps_exits_1(tmp_path: Path) -> None:
     assert p.returncode == 1, (out, err)
     assert "bench up" not in out
     assert "the plant ran no step (stopped during start-up)" in err and "Traceback" not in err
+
+
+def test_rig_run_tuned_runs_the_headline_setting_over_the_bus(tmp_path: Path) -> None:
+    """--tuned comfort: the ECU process gets the shipped tuned setting; the record equals the in-process loop."""
+    import numpy as np
+
+    from dbc.contract import load_contract
+    from ecu.core import EcuCore
+    from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
+    from plant.roads.registry import make_road, road_length_for
+    from plant.scenario import Scenario
+    from plant.simulator import Simulator
+    from rig.bench.closed_loop import run_closed_loop
+    from rig.comfort.tuned import load_tuned
+
+    proc = rig("run", "--road", "cleats", "--speed", "20", "--duration", "3", "--controller", "mixed-sh-add",
+               "--tuned", "comfort", "--record", "rec.parquet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "controller mixed-sh-add (tuned for comfort)" in proc.stdout
+    bus = pq.read_table(tmp_path / "rec.parquet").column("az_cog").to_numpy()
+    params = load_tuned().params("mixed-sh-add", "comfort")
+    assert params != {}  # a real setting, not the law's defaults
+    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, 3.0)),
+                    Scenario(speed_kmh=20.0, duration_s=3.0, damper_mode="semi-active"))
+    ref = run_closed_loop(sim, EcuCore(VirtualSensor.load(SHIPPED_MODEL), "mixed-sh-add", params), load_contract(), 300)
+    assert len(bus) == 300 and np.max(np.abs(bus - ref["az_cog"])) <= 1e-9
+    untuned = run_closed_loop(Simulator(make_road("cleats", length_m=road_length_for(20.0, 3.0)),
+                                        Scenario(speed_kmh=20.0, duration_s=3.0, damper_mode="semi-active")),
+                              EcuCore(VirtualSensor.load(SHIPPED_MODEL), "mixed-sh-add"), load_contract(), 300)
+    assert np.max(np.abs(bus - untuned["az_cog"])) > 1e-3  # the setting made a difference
+
+
+def test_rig_run_tuned_refuses_a_law_without_a_setting_or_a_second_parameter_source(tmp_path: Path) -> None:
+    (tmp_path / "law.toml").write_text("[controller]\nd_min = 1000.0\n")
+    for extra, says in ((["--controller", "passive"], "no tuned setting; tuned laws: skyhook-linear"),
+                        (["--controller-params", "law.toml"], "not both")):
+        proc = rig("run", "--road", "parallel", "--speed", "20", "--duration", "3", "--tuned", "comfort", *extra,
+                   "--log", "run.log", cwd=tmp_path)
+        assert proc.returncode == 2 and says in proc.stderr, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+        assert not (tmp_path / "run.log").exists()

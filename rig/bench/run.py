@@ -13,7 +13,7 @@ import contextlib
 import re
 import subprocess
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,8 @@ class BenchOptions:
     """Niceness of the logger and the dashboard (0: the same priority as the plant, ECU and hub)."""
     params: str | None = None
     """TOML file with the controller's parameters."""
+    tuned_params: Mapping[str, float] | None = None
+    """The controller's parameters as values (``rig run --tuned``): written to a TOML file for the ECU."""
     vehicle: str | None = None
     """TOML file with the vehicle's parameters (``plant params`` writes the defaults)."""
     dbc: str | None = None
@@ -148,6 +150,10 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False,
             ecu_args.append("--oracle")
         if opt.params:
             ecu_args += ["--controller-params", opt.params]
+        elif opt.tuned_params:
+            from ecu.controllers import write_controller_toml
+
+            ecu_args += ["--controller-params", write_controller_toml(Path(tmp) / "controller.toml", opt.tuned_params)]
         ecu = bench.start("ecu", ecu_args) if not should_stop() else None
         if ecu is not None:
             ecu.wait_ready("READY", READY_TIMEOUT_S, should_stop)

@@ -72,7 +72,7 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
                        oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
                        rt_priority=args.rt_priority, observer_nice=args.observer_nice,
-                       road_repeat=args.road_repeat, params=args.params,
+                       road_repeat=args.road_repeat, params=args.params, tuned_params=args.tuned_params,
                        vehicle=args.vehicle, port=args.port, dbc=args.dbc,
                        dashboard_port=args.dashboard_port if up and args.dashboard else None,
                        fmu=args.fmu, fmu_map=args.fmu_map)
@@ -91,7 +91,8 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
         from rig.bench.run_summary import format_run_summary, ride_figures  # scipy: only once there is a result
 
         ride = ride_figures(outcome.record, args.rate)
-        lines = format_run_summary(outcome.plant, outcome.ecu, ride, args.controller, opt.mode)
+        law = args.controller + (f" (tuned for {args.tuned})" if args.tuned else "")
+        lines = format_run_summary(outcome.plant, outcome.ecu, ride, law, opt.mode)
         print("\n".join(lines) if lines else outcome.error)
         bad = {k: v for k, v in outcome.exit_codes.items() if v != 0}
         if bad and not (stop() and outcome.steps == 0):  # a stop during start-up ends children mid-import
@@ -162,6 +163,10 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
     p.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
                    help="TOML file with the control law's parameters ([controller] table; --params is the old name)")
+    p.add_argument("--tuned", choices=("comfort", "balanced"), metavar="MODE",
+                   help="the control law's setting tuned for MODE (comfort or balanced; rig/comfort/tuned/, the "
+                        "settings of the README's headline); the headline's proposed system is --controller "
+                        "mixed-sh-add --tuned comfort. Not with --controller-params")
     p.add_argument("--vehicle", metavar="FILE", help="vehicle parameter TOML file ('plant params' prints the defaults)")
     p.add_argument("--port", type=tcp_port, default=DEFAULT_HUB_PORT if up else 0,
                    help="the hub's TCP port on 127.0.0.1 (default %(default)s" + (", rig bus's; 0 = any free port)"

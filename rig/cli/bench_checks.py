@@ -58,6 +58,7 @@ def check_before_start(args: argparse.Namespace) -> None:
     if args.params:
         from ecu.controllers import load_controller_params
         load_controller_params(args.params, args.controller)
+    args.tuned_params = _tuned_params(args)
     if args.vehicle:
         from plant.vehicle_params import load_vehicle_params  # numba: only when there is a file to check
         load_vehicle_params(args.vehicle)
@@ -78,3 +79,19 @@ def _check_fmu(args: argparse.Namespace) -> None:
 
     check_map(args.fmu, load_map(args.fmu_map), load_contract(args.dbc) if args.dbc else default_contract(),
               args.rate)
+
+
+def _tuned_params(args: argparse.Namespace) -> dict[str, float] | None:
+    """--tuned MODE: the shipped tuned setting of --controller for MODE (None without --tuned)."""
+    if not getattr(args, "tuned", None):
+        return None
+    if args.params:
+        args.parser.error("give --controller-params FILE or --tuned MODE, not both")
+    from rig.comfort.tuned import load_tuned
+
+    tuned = load_tuned()
+    if args.controller not in tuned.laws:
+        args.parser.error(f"--tuned {args.tuned}: controller '{args.controller}' has no tuned setting; tuned laws: "
+                          f"{', '.join(tuned.laws)} (the proposed one for {args.tuned}: "
+                          f"{tuned.proposed_law(args.tuned)})")
+    return tuned.params(args.controller, args.tuned)
