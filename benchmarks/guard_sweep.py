@@ -9,7 +9,7 @@ a_w ratio to passive-equivalent, how many cases are above 1.000 and 1.01, and th
 the passive-equivalent a_w (a ratio of two imperceptible numbers, below about 0.02 m/s^2, says
 little). The speeds include 10-30 km/h, the edge of the thesis networks' training speeds (10-25 km/h),
 where a domain check is tested hardest. ``--csv`` writes every case (model, road, speed_kmh, ratio,
-pe_a_w). A measurement, not a timed test: about 10 minutes on two cores (dask.distributed, bound to
+pe_a_w). A measurement, not a timed test: about 7 minutes on two cores (dask.distributed, bound to
 127.0.0.1).
 """
 
