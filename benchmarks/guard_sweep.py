@@ -53,6 +53,17 @@ def one_road(road: str, speed: float, models: list[str],
     return rows
 
 
+def _speeds(text: str) -> list[float]:
+    """--speeds: positive km/h, comma-separated (argparse turns the ValueError into a one-line error)."""
+    try:
+        out = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}': give speeds in km/h separated by commas, e.g. 5,30,60") from None
+    if not out or min(out) <= 0:
+        raise argparse.ArgumentTypeError(f"'{text}': every speed must be above 0 km/h")
+    return out
+
+
 def write_cases(path: Path, rows: list[tuple[str, str, float, float, float]]) -> None:
     """Every case as CSV, written atomically."""
     import csv
@@ -71,13 +82,13 @@ def main() -> int:
     from rig.dist.cluster import dask_client
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--speeds", default="5,10,20,30,45,60,80,100",
+    ap.add_argument("--speeds", default="5,10,20,30,45,60,80,100", type=_speeds,
                     help="km/h, comma-separated (default 5,10,20,30,45,60,80,100)")
     ap.add_argument("--window", type=float, default=10.0, help="scored seconds after the 10 s lead (default 10)")
     ap.add_argument("--workers", type=int, default=2, help="dask worker processes (default 2)")
-    ap.add_argument("--csv", type=Path, help="also write every case to this CSV file")
+    ap.add_argument("--csv", type=Path, metavar="FILE", help="also write every case to this CSV file")
     args = ap.parse_args()
-    speeds = [float(v) for v in args.speeds.split(",")]
+    speeds = args.speeds
     roads = list(dict.fromkeys(sc.road for s in ("thesis", "held-out") for sc in scenarios(s)))
     models = [str(m) for m in shipped_models()]
     print(f"{len(roads)} roads x {len(speeds)} speeds, models: {', '.join(Path(m).name for m in models)}", flush=True)
