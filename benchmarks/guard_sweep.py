@@ -77,6 +77,8 @@ def write_cases(path: Path, rows: list[tuple[str, str, float, float, float]]) ->
 
 
 def main() -> int:
+    from dask.distributed import as_completed
+
     from rig.comfort.runs import LEAD_S
     from rig.comfort.sets import scenarios
     from rig.dist.cluster import dask_client
@@ -94,8 +96,6 @@ def main() -> int:
     print(f"{len(roads)} roads x {len(speeds)} speeds, models: {', '.join(Path(m).name for m in models)}", flush=True)
     with dask_client(workers=args.workers) as client:
         futs = [client.submit(one_road, r, v, models, LEAD_S + args.window, pure=False) for r in roads for v in speeds]
-        from dask.distributed import as_completed
-
         for done, _ in enumerate(as_completed(futs), start=1):  # progress: one line per tenth of the cases
             if done % max(1, len(futs) // 10) == 0 or done == len(futs):
                 print(f"  {done}/{len(futs)} road-speed cases", file=sys.stderr, flush=True)

@@ -147,13 +147,7 @@ def test_rig_run_tuned_runs_the_headline_setting_over_the_bus(tmp_path: Path) ->
     """--tuned comfort: the ECU process gets the shipped tuned setting; the record equals the in-process loop."""
     import numpy as np
 
-    from dbc.contract import load_contract
-    from ecu.core import EcuCore
-    from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
-    from plant.roads.registry import make_road, road_length_for
-    from plant.scenario import Scenario
-    from plant.simulator import Simulator
-    from rig.bench.closed_loop import run_closed_loop
+    from rig.comfort.runs import System, simulate
     from rig.comfort.tuned import load_tuned
 
     proc = rig("run", "--road", "cleats", "--speed", "20", "--duration", "3", "--controller", "mixed-sh-add",
@@ -163,13 +157,9 @@ def test_rig_run_tuned_runs_the_headline_setting_over_the_bus(tmp_path: Path) ->
     bus = pq.read_table(tmp_path / "rec.parquet").column("az_cog").to_numpy()
     params = load_tuned().params("mixed-sh-add", "comfort")
     assert params != {}  # a real setting, not the law's defaults
-    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, 3.0)),
-                    Scenario(speed_kmh=20.0, duration_s=3.0, damper_mode="semi-active"))
-    ref = run_closed_loop(sim, EcuCore(VirtualSensor.load(SHIPPED_MODEL), "mixed-sh-add", params), load_contract(), 300)
+    ref = simulate(System("tuned", "mixed-sh-add", params=params), "cleats", 20.0, duration_s=3.0)  # in-process
     assert len(bus) == 300 and np.max(np.abs(bus - ref["az_cog"])) <= 1e-9
-    untuned = run_closed_loop(Simulator(make_road("cleats", length_m=road_length_for(20.0, 3.0)),
-                                        Scenario(speed_kmh=20.0, duration_s=3.0, damper_mode="semi-active")),
-                              EcuCore(VirtualSensor.load(SHIPPED_MODEL), "mixed-sh-add"), load_contract(), 300)
+    untuned = simulate(System("defaults", "mixed-sh-add"), "cleats", 20.0, duration_s=3.0)
     assert np.max(np.abs(bus - untuned["az_cog"])) > 1e-3  # the setting made a difference
 
 

@@ -64,15 +64,16 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     from common.stop import StopFlag
     from rig.bench.launcher import rt_priority_allowed
     from rig.bench.run import BenchOptions, run_bench
-    from rig.cli.bench_checks import check_before_start
+    from rig.cli.bench_checks import check_before_start, tuned_setting
 
     check_before_start(args)
+    tuned = tuned_setting(args)
     stop = StopFlag().install()
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
                        oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
                        rt_priority=args.rt_priority, observer_nice=args.observer_nice,
-                       road_repeat=args.road_repeat, params=args.params, tuned_params=args.tuned_params,
+                       road_repeat=args.road_repeat, params=args.params, tuned_params=tuned,
                        vehicle=args.vehicle, port=args.port, dbc=args.dbc,
                        dashboard_port=args.dashboard_port if up and args.dashboard else None,
                        fmu=args.fmu, fmu_map=args.fmu_map)

@@ -58,7 +58,6 @@ def check_before_start(args: argparse.Namespace) -> None:
     if args.params:
         from ecu.controllers import load_controller_params
         load_controller_params(args.params, args.controller)
-    args.tuned_params = _tuned_params(args)
     if args.vehicle:
         from plant.vehicle_params import load_vehicle_params  # numba: only when there is a file to check
         load_vehicle_params(args.vehicle)
@@ -81,8 +80,9 @@ def _check_fmu(args: argparse.Namespace) -> None:
               args.rate)
 
 
-def _tuned_params(args: argparse.Namespace) -> dict[str, float] | None:
-    """--tuned MODE: the shipped tuned setting of --controller for MODE (None without --tuned)."""
+def tuned_setting(args: argparse.Namespace) -> dict[str, float] | None:
+    """--tuned MODE: the shipped tuned setting of --controller for MODE (None without --tuned); a law without one,
+    or --controller-params as well, is a one-line usage error before any process starts."""
     if not getattr(args, "tuned", None):
         return None
     if args.params:
