@@ -18,7 +18,6 @@ from ecu.virtual_sensor import MODELS_DIR, SHIPPED_MODEL, VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
-from plant.vehicle_params import VehicleParams
 from rig.bench.closed_loop import run_closed_loop
 from rig.comfort.sets import scenarios as _set_scenarios
 
@@ -42,11 +41,9 @@ def _loop(core: EcuCore, road: str, speed: float, seconds: float = 20.0, states:
 
 
 def test_the_thesis_network_at_60_kmh_degrades_instead_of_harming_comfort() -> None:
-    seconds = 20.0
-    pe_car = Simulator(make_road(WAVES, length_m=road_length_for(60.0, seconds)),
-                       Scenario(speed_kmh=60.0, duration_s=seconds, damper_mode="semi-active",
-                                initial_current_a=VehicleParams().passive_equivalent_current_a))
-    pe = rms(pe_car.run()["az_cog"])  # the semi-active damper held at its passive-equivalent current, no ECU
+    from rig.comfort.runs import passive_equivalent, simulate
+
+    pe = rms(simulate(passive_equivalent(), WAVES, 60.0, duration_s=20.0)["az_cog"])  # the damper held there, no ECU
     unguarded = rms(_loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear", guard=False), WAVES, 60.0)["az_cog"])
     states: list = []
     guarded = rms(_loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear"), WAVES, 60.0, states=states)["az_cog"])
