@@ -31,6 +31,7 @@ from dbc.bus.contract_frame import contract_frame
 from dbc.codec import Receiver, Transmitter, Validity
 from dbc.contract import Contract
 from ecu.core import NO_FAULT, CycleOutput, EcuCore, Fault
+from ecu.cycle_latency import LatencyHistogram
 from ecu.frames import OutputLayout
 from ecu.input_monitor import InputMonitors, MonitorConfig, frame_faults
 
@@ -53,13 +54,17 @@ class EcuStats:
     state_cycles: dict[str, int] = field(default_factory=dict)
     fault_cycles: dict[str, int] = field(default_factory=dict)
     """Cycles in which each fault flag of ECU_STATUS was set, by flag name."""
+    input_to_command: LatencyHistogram = field(default_factory=LatencyHistogram)
+    """From the arrival of the frame that completed a cycle to its damper command, encoded."""
 
     def summary(self) -> dict[str, object]:
-        """Counters as integers, the longest cycle in microseconds (what ``--summary-json`` writes)."""
-        out = {k: v for k, v in self.__dict__.items() if k != "cycle_time_max_s"}
+        """Counters as integers, the longest cycle and the frame-to-command latency percentiles in
+        microseconds (what ``--summary-json`` writes)."""
+        out = {k: v for k, v in self.__dict__.items() if k not in ("cycle_time_max_s", "input_to_command")}
         out["state_cycles"] = dict(self.state_cycles)
         out["fault_cycles"] = dict(self.fault_cycles)
         out["cycle_time_max_us"] = round(self.cycle_time_max_s * 1e6, 1)
+        out.update(self.input_to_command.summary("input_to_command"))
         return out
 
 
@@ -91,12 +96,14 @@ class EcuNode:
         self.faults = Fault(0)
         self.stats = EcuStats()
         self._cycle_budget_s = core.cal.cycle_s
+        self._frame_at_ns = 0
         self.report_compute_time = True
         """Put the cycle's measured compute time into ECU_STATUS.cycle_time_max (False: 0, for runs that must
         repeat to the bit, as the lock-step campaign's)."""
 
     def handle(self, msg: can.Message) -> CycleOutput | None:
         """Process one received frame; run and send a cycle when it completes one."""
+        self._frame_at_ns = time.perf_counter_ns()
         if msg.is_error_frame or msg.is_remote_frame:
             return None
         data = bytes(msg.data)
@@ -161,10 +168,14 @@ class EcuNode:
 
     def _send_outputs(self, out: CycleOutput, step: int, elapsed_s: float) -> None:
         cycle_time_s = elapsed_s if self.report_compute_time else 0.0
+        first = True
         for spec in self._outputs.messages:  # the command's frame first, built and sent before the others' values
             values = self._outputs.message_values(spec, out, step, cycle_time_s, self.stats.invalid_frames,
                                                   self.stats.overruns)
             frame_id, data = self.tx.frame(spec.name, {n: values[n] for n in spec.signal_names})
+            if first:
+                self.stats.input_to_command.add(time.perf_counter_ns() - self._frame_at_ns)
+                first = False
             self._sent[frame_id].append(data)
             self.bus.send(contract_frame(spec, data))
 

@@ -43,6 +43,8 @@ def test_rig_run_writes_a_decodable_log(tmp_path: Path) -> None:
                      r"controller skyhook-2state", out, re.M)
     assert ride and 0.05 < float(ride.group(2)) < float(ride.group(1)) * 1.5, out  # a_w: Wk-weighted az
     assert re.search(r"^ECU states: ACTIVE \d+ \(\d+ %\)", out, re.M), out
+    assert re.search(r"^ECU: cycles 29\d, .*, longest cycle \d+ us; last input frame to encoded command "
+                     r"p50 \d+ us, p99 \d+ us$", out, re.M), out
     assert re.search(r"^plant: steps 300, commands applied 29\d, invalid frames 0, missed cycles 0", out, re.M), out
     assert re.search(r"^bus: frame-to-command latency p50 \d+\.\d\d ms, p99 \d+\.\d\d ms; commands outside the "
                      r"damper's range 0, sensor values saturated to their DBC range \d+; \d+\.\dx real time$",

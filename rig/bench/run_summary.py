@@ -81,6 +81,9 @@ def format_run_summary(plant: Mapping[str, Any] | None, ecu: Mapping[str, Any] |
         text = _counters(ecu, _ECU_COUNTERS)
         if "cycle_time_max_us" in ecu:
             text += f", longest cycle {float(ecu['cycle_time_max_us']):.0f} us"
+        if "input_to_command_p99_us" in ecu:  # ecu.cycle_latency: the ECU's own share of the plant's wait
+            text += (f"; last input frame to encoded command p50 {float(ecu['input_to_command_p50_us']):.0f} us, "
+                     f"p99 {float(ecu['input_to_command_p99_us']):.0f} us")
         lines.append("ECU: " + text)
     if plant is not None:
         text = _counters(plant, _PLANT_COUNTERS)
