@@ -24,7 +24,7 @@ import numpy as np
 
 from common.toml_files import read_toml_table
 from ecu.calibration import EcuCalibration
-from ecu.damper_calibration import DamperCalibration
+from ecu.damper_calibration import DamperCalibration, interp_scalar
 from ecu.errors import ControllerError
 
 
@@ -133,8 +133,23 @@ def defaults(name: str) -> dict[str, float]:
     return dict(_LAWS[name][1])
 
 
+_AXLE_CACHE: dict[tuple[float, float], np.ndarray] = {}
+
+
 def _axle(p: Mapping[str, float], key: str) -> np.ndarray:
-    return p[key] * np.array([1.0, 1.0, p["rear_scale"], p["rear_scale"]])
+    """``p[key]`` at the front corners, scaled by ``rear_scale`` at the rear: FL, FR, RL, RR (read-only).
+
+    Cached by value: a law asks for the same two rows every cycle, and building them cost more than the law.
+    """
+    k = (p[key], p["rear_scale"])
+    row = _AXLE_CACHE.get(k)
+    if row is None:
+        if len(_AXLE_CACHE) > 256:  # a tuning sweep passes many settings through one process
+            _AXLE_CACHE.clear()
+        row = k[0] * np.array([1.0, 1.0, k[1], k[1]])
+        row.flags.writeable = False
+        _AXLE_CACHE[k] = row
+    return row
 
 
 def make_controller(name: str, params: Mapping[str, float] | None = None, cal: EcuCalibration | None = None,
@@ -155,12 +170,18 @@ def make_controller(name: str, params: Mapping[str, float] | None = None, cal: E
     dmap = damper or DamperCalibration()
     needs_zu = name != "passive"
 
+    lo, hi, failsafe = calib.current_min_a, calib.current_max_a, calib.failsafe_current_a
+    tables = [(dmap.rear_nspm if rear else dmap.front_nspm, dmap.currents_a) for rear in (False, False, True, True)]
+    all_valid = (True, True, True, True)
+
     def controller(inputs: ControlInputs) -> np.ndarray:
-        coef = np.asarray(fn(inputs, merged), dtype=np.float64)
-        use = np.isfinite(coef) & (inputs.zu_valid if needs_zu else True)
-        currents = np.where(use, dmap.current_for(np.where(use, coef, 0.0)), calib.failsafe_current_a)
-        # np.clip's numbers (NaN cannot reach here) without its Python-level dispatch: 4 us a cycle
-        return np.minimum(np.maximum(currents, calib.current_min_a), calib.current_max_a)
+        coef = np.asarray(fn(inputs, merged), dtype=np.float64).tolist()
+        valid = inputs.zu_valid.tolist() if needs_zu else all_valid
+        # four corners on Python floats (the damper map as np.interp computes it, then np.clip's numbers):
+        # a third of the array version's cost, which was mostly call overhead on 4-element arrays
+        out = [min(max(interp_scalar(c, *table), lo), hi) if ok and math.isfinite(c) else min(max(failsafe, lo), hi)
+               for c, ok, table in zip(coef, valid, tables, strict=True)]
+        return np.array(out)
 
     return controller
 

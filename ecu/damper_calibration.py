@@ -11,6 +11,7 @@ range it saturates at 0.3 / 1.6 A.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,8 +53,32 @@ class DamperCalibration:
         out[2:] = np.interp(c[2:], self.rear_nspm, self.currents_a)
         return out
 
+    def corner_current(self, coefficient_nspm: float, rear: bool) -> float:
+        """One corner's :meth:`current_for`, on Python floats: the same number as ``np.interp`` gives.
+
+        Why: the ECU maps four coefficients a cycle; two ``np.interp`` calls on tuples cost more than the
+        whole map done here (the tables are converted to arrays on every call).
+        """
+        return interp_scalar(coefficient_nspm, self.rear_nspm if rear else self.front_nspm, self.currents_a)
+
     def coefficient_at(self, current_a: np.ndarray) -> np.ndarray:
         """The calibration's coefficients at given currents (its forward map)."""
         i = np.asarray(current_a, dtype=np.float64)
         return np.concatenate([np.interp(i[:2], self.currents_a, self.front_nspm),
                                np.interp(i[2:], self.currents_a, self.rear_nspm)])
+
+
+def interp_scalar(x: float, xp: tuple[float, ...], fp: tuple[float, ...]) -> float:
+    """``np.interp(x, xp, fp)`` for one finite or NaN ``x`` and increasing ``xp``, step for step as numpy
+    computes it (saturating at both ends, the table's value at a breakpoint), so the result is the same double."""
+    if x != x:
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x > xp[-1]:
+        return fp[-1]
+    j = bisect_right(xp, x) - 1
+    if j == len(xp) - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    return slope * (x - xp[j]) + fp[j]
