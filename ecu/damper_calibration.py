@@ -53,14 +53,6 @@ class DamperCalibration:
         out[2:] = np.interp(c[2:], self.rear_nspm, self.currents_a)
         return out
 
-    def corner_current(self, coefficient_nspm: float, rear: bool) -> float:
-        """One corner's :meth:`current_for`, on Python floats: the same number as ``np.interp`` gives.
-
-        Why: the ECU maps four coefficients a cycle; two ``np.interp`` calls on tuples cost more than the
-        whole map done here (the tables are converted to arrays on every call).
-        """
-        return interp_scalar(coefficient_nspm, self.rear_nspm if rear else self.front_nspm, self.currents_a)
-
     def coefficient_at(self, current_a: np.ndarray) -> np.ndarray:
         """The calibration's coefficients at given currents (its forward map)."""
         i = np.asarray(current_a, dtype=np.float64)

@@ -152,3 +152,27 @@ def test_a_written_controller_file_reads_back_as_the_same_setting(tmp_path) -> N
     write_controller_toml(tmp_path / "bad.toml", {"d_min": 5000.0, "d_max": 1000.0})
     with pytest.raises(ControllerError, match=r"bad\.toml"):
         load_controller_params(str(tmp_path / "bad.toml"), "skyhook-2state")
+
+
+def test_the_scalar_damper_map_is_np_interp_to_the_bit() -> None:
+    """The ECU maps coefficients to currents on Python floats (ecu.damper_calibration.interp_scalar):
+    the same doubles as np.interp, at random points, at every breakpoint, outside the table and for NaN."""
+    from ecu.damper_calibration import CAL_CURRENTS_A, CAL_FRONT_NSPM, CAL_REAR_NSPM, DamperCalibration, interp_scalar
+
+    rng = np.random.default_rng(0)
+    xs = np.concatenate([rng.uniform(0.0, 8000.0, 20000), CAL_FRONT_NSPM, CAL_REAR_NSPM,
+                         np.nextafter(CAL_FRONT_NSPM, 0.0), [np.nan, -1.0, 1e9, 0.0]])
+    for table in (CAL_FRONT_NSPM, CAL_REAR_NSPM):
+        ref = np.interp(xs, table, CAL_CURRENTS_A)
+        got = np.array([interp_scalar(float(x), table, CAL_CURRENTS_A) for x in xs])
+        np.testing.assert_array_equal(got, ref)
+    cal = DamperCalibration()
+    # a law's currents: the same as the map then the clamp done with arrays
+    zs, zu = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4)
+    out = make_controller("skyhook-linear", {"alpha": 0.5})(ControlInputs(zs, zu, np.array([True, True, False, True])))
+    from ecu.controllers import skyhook_linear
+    coefs = skyhook_linear(ControlInputs(zs, zu, np.ones(4, bool)), {"alpha": 0.5, "d_min": 1000.0, "d_max": 3000.0,
+                                                                      "rear_scale": 1.2})
+    ref = np.clip(np.where([True, True, False, True], cal.current_for(coefs), CAL.failsafe_current_a),
+                  CAL.current_min_a, CAL.current_max_a)
+    np.testing.assert_array_equal(out, ref)
