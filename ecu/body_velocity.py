@@ -27,6 +27,15 @@ def update_heave(state: HeaveState, accel_z_mps2: float, cal: EcuCalibration) ->
     return HeaveState(cal.heave_leak_factor * state.velocity_mps + accel_z_mps2 * cal.cycle_s)
 
 
+def corner_values(heave: float, roll: float, pitch: float, cal: EcuCalibration) -> list[float]:
+    """``heave + y_i roll - x_i pitch`` at FL, FR, RL, RR, on Python floats.
+
+    The same operations in the same order as the array functions below, so the same doubles; the ECU's
+    cycle uses this form because four corners cost less as floats than as 4-element array calls.
+    """
+    return [heave + y * roll - x * pitch for x, y in zip(cal.corner_x_m, cal.corner_y_m, strict=True)]
+
+
 def corner_body_acceleration(accel_z_mps2: float, roll_accel: float, pitch_accel: float,
                              cal: EcuCalibration) -> np.ndarray:
     """Body vertical acceleration above FL, FR, RL, RR [m/s^2] (roll and pitch accelerations in rad/s^2)."""

@@ -15,12 +15,13 @@ fail-safe current (FAILSAFE: the IMU body signals are unusable).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from ecu.body_velocity import HeaveState, corner_body_acceleration, corner_body_velocity, update_heave
+from ecu.body_velocity import HeaveState, corner_values, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
 from ecu.derived_inputs import DerivedInputs, is_derived
@@ -91,20 +92,24 @@ class EcuCore:
 
     def _accelerations(self, signals: Mapping[str, float | None], zu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Body acceleration above each wheel (heave plus differentiated rates) and wheel acceleration."""
+        # four corners on Python floats: the array version's numbers at a fraction of its call overhead
         p, q = float(signals["roll_rate"]), float(signals["pitch_rate"])  # type: ignore[arg-type]
         dt = self.cal.cycle_s
+        z = zu.tolist()
         if self._prev is None:
             p_dot = q_dot = 0.0
-            zu_ddot = np.zeros(4)
+            zu_ddot = [0.0, 0.0, 0.0, 0.0]
         else:
             p_dot, q_dot = (p - self._prev[0]) / dt, (q - self._prev[1]) / dt
-            zu_ddot = np.where(np.isfinite(zu - self._prev[2]), (zu - self._prev[2]) / dt, 0.0)
-        self._prev = (p, q, zu.copy())
-        return corner_body_acceleration(float(signals["accel_z"]), p_dot, q_dot, self.cal), zu_ddot  # type: ignore[arg-type]
+            zu_ddot = [(a - b) / dt if math.isfinite(a - b) else 0.0 for a, b in zip(z, self._prev[2], strict=True)]
+        self._prev = (p, q, z)
+        acc = corner_values(float(signals["accel_z"]), p_dot, q_dot, self.cal)  # type: ignore[arg-type]
+        return np.array(acc), np.array(zu_ddot)
 
     def _rate_limited(self, wanted: np.ndarray) -> np.ndarray:
         step = self.cal.current_rate_limit_a_per_s * self.cal.cycle_s
-        currents = np.minimum(np.maximum(wanted, self._last_currents - step), self._last_currents + step)  # = np.clip
+        currents = np.array([min(max(w, last - step), last + step)  # np.clip's numbers on floats
+                             for w, last in zip(wanted.tolist(), self._last_currents.tolist(), strict=True)])
         self._last_currents = currents
         return currents
 
@@ -123,8 +128,8 @@ class EcuCore:
         zs_dot = np.zeros(4)
         if body_ok:
             self.heave = update_heave(self.heave, float(signals["accel_z"]), self.cal)  # type: ignore[arg-type]
-            zs_dot = corner_body_velocity(self.heave.velocity_mps, float(signals["roll_rate"]),  # type: ignore[arg-type]
-                                          float(signals["pitch_rate"]), self.cal)  # type: ignore[arg-type]
+            zs_dot = np.array(corner_values(self.heave.velocity_mps, float(signals["roll_rate"]),  # type: ignore[arg-type]
+                                            float(signals["pitch_rate"]), self.cal))  # type: ignore[arg-type]
         else:
             self.heave, self._prev = HeaveState(), None  # the integrator restarts when the IMU is back
         if self.sensor is None:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ecu.calibration import EcuCalibration
-from ecu.derived_inputs import KF_INPUTS, is_derived, wheel_speed_mps
+from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT, is_derived, wheel_speed_mps
 from ecu.quarter_car_filter import QuarterCarFilter
 
 
@@ -129,7 +129,7 @@ class DomainGuard:
         ref = tuple(float(v) for v in kf) if None not in kf else tuple(
             self._kf.step(float(a), float(p), float(q)).tolist())
         self.reason = ""
-        v = wheel_speed_mps(signals, self.cal)
+        v = signals.get(SPEED_INPUT) if SPEED_INPUT in signals else wheel_speed_mps(signals, self.cal)  # the ECU's own
         if v is not None and not self._speed[0] <= v <= self._speed[1]:
             self.reason = f"speed {v:.1f} m/s outside {self._speed[0]:.1f}..{self._speed[1]:.1f}"
         if self._bounds:
@@ -139,7 +139,7 @@ class DomainGuard:
             if self._out_run >= self.cfg.debounce_cycles and not self.reason:
                 self.reason = f"input {outside} outside its training range"
         est = estimate.tolist()
-        if all(math.isfinite(e) for e in est):
+        if all(map(math.isfinite, est)):
             n = self.cfg.window_cycles
             i = self._k % n
             diff = tuple(e - r for e, r in zip(est, ref, strict=True))

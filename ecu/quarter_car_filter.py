@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ecu.body_velocity import HeaveState, corner_body_acceleration, corner_body_velocity, update_heave
+from ecu.body_velocity import HeaveState, corner_values, update_heave
 from ecu.calibration import EcuCalibration
 
 Corner4 = tuple[float, float, float, float]
@@ -105,8 +105,9 @@ class QuarterCarFilter:
             p_dot, q_dot = (roll_rate_rps - self._prev[0]) / dt, (pitch_rate_rps - self._prev[1]) / dt
         self._prev = (roll_rate_rps, pitch_rate_rps)
         self._heave = update_heave(self._heave, accel_z_mps2, self.cal)
-        self._z[0::2] = corner_body_acceleration(accel_z_mps2, p_dot, q_dot, self.cal)  # per corner: accel,
-        self._z[1::2] = corner_body_velocity(self._heave.velocity_mps, roll_rate_rps, pitch_rate_rps, self.cal)
+        acc = corner_values(accel_z_mps2, p_dot, q_dot, self.cal)  # per corner: body acceleration, then velocity
+        vel = corner_values(self._heave.velocity_mps, roll_rate_rps, pitch_rate_rps, self.cal)
+        self._z[:] = (acc[0], vel[0], acc[1], vel[1], acc[2], vel[2], acc[3], vel[3])
         self._state = self._M @ self._state + self._Kz @ self._z
         return self._state[3::4].copy()
 

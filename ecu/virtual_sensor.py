@@ -285,10 +285,10 @@ class VirtualSensor:
         if self.window > 1:  # the window slides in place: one copy a cycle
             buf[:-k] = buf[k:]
             buf[-k:] = x
-            if np.isnan(buf[0]):
+            if buf[0] != buf[0]:  # NaN: the window is not full yet
                 return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
         else:
             buf[:] = x
-        out = self._run()
+        out = self._run()  # a fresh array
         valid = np.isfinite(out)
-        return Estimate(np.where(valid, out, np.nan), valid)
+        return Estimate(out if valid.all() else np.where(valid, out, np.nan), valid)
