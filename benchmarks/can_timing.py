@@ -62,6 +62,8 @@ def over_hub(model: Path, mode: str, duration_s: float, rate_hz: float, tmp: Pat
         raise SystemExit(f"bench failed: {out}")
     node = read_parquet(rec).metadata["node"]
     node["steal_pct"] = steal_share(steal0, steal_ticks())
+    # the ECU process's own share of the latency (ecu.cycle_latency): last input frame to encoded command
+    node.update({k: v for k, v in (out.ecu or {}).items() if k.startswith("input_to_command_")})
     if mode == "realtime":
         node.update(log_jitter(tmp / f"{mode}.log", 1.0 / rate_hz, "PLANT_SENSORS" if fd else "PLANT_IMU_ACCEL",
                                load_contract(FD_DBC) if fd else None))
@@ -112,6 +114,10 @@ def line(name: str, s: dict, simulated_s: float | None = None) -> str:
     if "log_jitter_p99_us" in s:
         text += (f"\n{'':44s} candump log, sensor frame spacing - period: p50 {s['log_jitter_p50_us']:.0f} us, "
                  f"p99 {s['log_jitter_p99_us']:.0f} us, max {s['log_jitter_max_us']:.0f} us")
+    if "input_to_command_p99_us" in s:
+        text += (f"\n{'':44s} in the ECU process, last input frame to encoded command: p50 "
+                 f"{s['input_to_command_p50_us']:.0f} us, p99 {s['input_to_command_p99_us']:.0f} us, "
+                 f"max {s['input_to_command_max_us']:.0f} us")
     if "wake_late_p99_us" in s:
         text += (f"\n{'':44s} wake-up lateness p50 {s['wake_late_p50_us']:.0f} us, p99 {s['wake_late_p99_us']:.0f} us, "
                  f"p99.9 {s['wake_late_p999_us']:.0f} us, max {s['wake_late_max_us']:.0f} us")

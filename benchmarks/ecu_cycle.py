@@ -37,7 +37,7 @@ from ecu.core import EcuCore  # noqa: E402
 from ecu.node import SYNC_MESSAGE, EcuNode  # noqa: E402
 from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor  # noqa: E402
 from plant.can_node import PlantNode  # noqa: E402
-from plant.roads.registry import make_road  # noqa: E402
+from plant.roads.registry import make_road, road_length_for  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402
 from plant.simulator import Simulator  # noqa: E402
 from rig.comfort.tuned import load_tuned  # noqa: E402
@@ -79,8 +79,9 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
     core = EcuCore(sensor, controller, params)
     plant_bus, ecu_bus = _Collector(), _Collector()
     ecu = EcuNode(core, ecu_bus, contract)
-    sim = Simulator(make_road("cleats"), Scenario(speed_kmh=20.0, duration_s=steps / 100 + 1,
-                                                  damper_mode="semi-active"))
+    duration_s = steps / 100 + 1
+    sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, duration_s)),
+                    Scenario(speed_kmh=20.0, duration_s=duration_s, damper_mode="semi-active"))
     plant = PlantNode(sim, plant_bus, contract, keep_rows=False)
     stages = ("decode", "checks", "derived", "sensor", "guard", "control", "encode", "sync -> command", "whole cycle")
     times: dict[str, list[int]] = defaultdict(list)
@@ -124,6 +125,8 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
             if cmd is not None:
                 plant._apply(cmd[0], cmd[1])
         ecu_bus.sent.clear()
+    plant_bus.shutdown()
+    ecu_bus.shutdown()
     overhead = _timer_overhead_ns()
     warm = min(100, steps // 10)  # the first cycles warm caches and the model's history
     return {name: np.asarray(times[name][warm:], dtype=float) / 1000.0 for name in stages}, overhead / 1000.0
@@ -143,6 +146,8 @@ def main() -> int:
     ap.add_argument("--model", default=str(SHIPPED_MODEL), help="virtual sensor (default: the shipped one)")
     ap.add_argument("--controller", default="skyhook-linear", help="control law (default skyhook-linear, tuned)")
     args = ap.parse_args()
+    if args.steps < 200:
+        ap.error(f"--steps {args.steps}: need at least 200 (the first 100 cycles warm up and are not counted)")
     times, overhead_us = run(args.steps, args.model, args.controller)
     print(f"ECU cycle, {Path(args.model).name} + {args.controller}, {len(times['decode'])} cycles, "
           f"cleats 20 km/h (timer overhead {overhead_us:.2f} us per wrapped call)")
