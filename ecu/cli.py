@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 
-from common.cli import OneLineArgumentParser, positive_float, run_cli
+from common.cli import OneLineArgumentParser, milliseconds, positive_float, run_cli
 from common.sched_slice import request_short_slice
 from common.stop import StopFlag
 from common.summary import add_summary_argument, write_summary
@@ -25,6 +25,7 @@ from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import DEFAULT_CONTROLLER, controller_names, describe, load_controller_params
 from ecu.core import EcuCore
+from ecu.cycle_warmup import WARM_LEAD_S
 from ecu.errors import EcuError
 from ecu.frames import check_ecu_contract
 from ecu.node import EcuNode
@@ -42,7 +43,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     check_ecu_contract(contract, core.required_signals)
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
-    node = EcuNode(core, bus, contract)
+    node = EcuNode(core, bus, contract, warm_lead_s=args.warm_lead_ms / 1000.0)
     try:
         print("READY", flush=True)
         node.serve(should_stop=stop)
@@ -114,6 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rate", type=positive_float, default=None,
                      help="control rate [Hz] (default: the DBC's cycle rate, "
                           f"{default_contract().cycle_rate_hz:g} for suspension.dbc)")
+    run.add_argument("--warm-lead-ms", type=milliseconds, default=WARM_LEAD_S * 1000, metavar="MS",
+                     help="in real time, wake this long before the next cycle is due and run the cycle's pure parts "
+                     "once on the last inputs, results thrown away, so the cycle finds its code and data in the "
+                     f"caches (ecu/cycle_warmup.py; default {WARM_LEAD_S * 1000:g}; 0 = never; cycles less than half a "
+                     "period apart, as in lock-step, are not warmed)")
     add_summary_argument(run)
     add_dbc_argument(run)
     add_bus_arguments(run)

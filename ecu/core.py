@@ -76,6 +76,15 @@ class EcuCore:
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)
         self._untrusted = False  # DEGRADED because of the domain guard (until ACTIVE again)
+        self._last_inputs: ControlInputs | None = None  # the law's inputs of the last cycle it ran (for warm)
+
+    def warm(self) -> None:
+        """Run the network and the law once on the last cycle's inputs, results thrown away, no state changed
+        (the node calls it just before a periodic cycle is due: :mod:`ecu.cycle_warmup`)."""
+        if self.sensor is not None:
+            self.sensor.warm()
+        if self._last_inputs is not None:
+            self.controller(self._last_inputs)  # a law is a pure function of its inputs
 
     @property
     def state(self) -> EcuState:
@@ -187,6 +196,7 @@ class EcuCore:
             self._prev = None
         else:
             zs_ddot, zu_ddot = self._accelerations(signals, zu)
-            wanted = self.controller(ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
-                                                   zu_ddot=zu_ddot))
+            self._last_inputs = ControlInputs(zs_dot=zs_dot, zu_dot=zu, zu_valid=zu_valid, zs_ddot=zs_ddot,
+                                              zu_ddot=zu_ddot)
+            wanted = self.controller(self._last_inputs)
         return CycleOutput(self._rate_limited(wanted), CommandMode.CURRENT, estimates, valid, state, faults)

@@ -28,10 +28,11 @@ from dataclasses import dataclass, field
 import can
 
 from dbc.bus.contract_frame import contract_frame
-from dbc.codec import Receiver, Transmitter, Validity
-from dbc.contract import Contract
+from dbc.codec import Receiver, Transmitter, Validity, decode, encode
+from dbc.contract import Contract, MessageSpec
 from ecu.core import NO_FAULT, CycleOutput, EcuCore, Fault
 from ecu.cycle_latency import LatencyHistogram
+from ecu.cycle_warmup import WARM_LEAD_S, next_warm_at
 from ecu.frames import OutputLayout
 from ecu.input_monitor import InputMonitors, MonitorConfig, frame_faults
 
@@ -50,6 +51,8 @@ class EcuStats:
     cycle_time_max_s: float = 0.0
     overruns: int = 0
     spoofed_frames: int = 0
+    warmups: int = 0
+    """Times the node warmed its path before a periodic cycle (ecu.cycle_warmup)."""
     unknown_id_frames: int = 0
     state_cycles: dict[str, int] = field(default_factory=dict)
     fault_cycles: dict[str, int] = field(default_factory=dict)
@@ -72,7 +75,7 @@ class EcuNode:
     """An :class:`EcuCore` on a bus."""
 
     def __init__(self, core: EcuCore, bus: can.BusABC, contract: Contract,
-                 monitor: MonitorConfig | None = None) -> None:
+                 monitor: MonitorConfig | None = None, warm_lead_s: float = WARM_LEAD_S) -> None:
         self.core = core
         self.bus = bus
         self.contract = contract
@@ -97,6 +100,12 @@ class EcuNode:
         self.stats = EcuStats()
         self._cycle_budget_s = core.cal.cycle_s
         self._frame_at_ns = 0
+        self.warm_lead_s = warm_lead_s
+        """Warm the hot path this long before a periodic cycle is due (:mod:`ecu.cycle_warmup`; 0: never)."""
+        self._last_rx: dict[int, bytes] = {}  # the last payload of every contract frame ID received
+        self._last_tx: list[tuple[MessageSpec, dict[str, float]]] = []  # the last cycle's outputs
+        self._last_cycle_at: float | None = None
+        self._cycle_interval: float | None = None
         self.report_compute_time = True
         """Put the cycle's measured compute time into ECU_STATUS.cycle_time_max (False: 0, for runs that must
         repeat to the bit, as the lock-step campaign's)."""
@@ -115,6 +124,8 @@ class EcuNode:
         self.stats.frames_received += 1
         last = None if msg.is_extended_id else self.rx.last_counter(msg.arbitration_id)
         decoded = self.rx.receive(msg.arbitration_id, data, extended=msg.is_extended_id)
+        if decoded.name is not None:  # a contract ID: bounded, whatever a sender floods the bus with
+            self._last_rx[msg.arbitration_id] = data
         accepted = self.monitors.frame(decoded, last)
         if not decoded.ok:
             self.stats.invalid_frames += 1
@@ -148,6 +159,9 @@ class EcuNode:
 
     def run_cycle(self, step: int) -> CycleOutput:
         t0 = time.perf_counter()
+        if self._last_cycle_at is not None:
+            self._cycle_interval = t0 - self._last_cycle_at
+        self._last_cycle_at = t0
         faults = self.faults | self.monitors.tick()
         out = self.core.cycle(self.monitors.usable(self.signals), faults)
         key = out.state.name
@@ -169,21 +183,56 @@ class EcuNode:
     def _send_outputs(self, out: CycleOutput, step: int, elapsed_s: float) -> None:
         cycle_time_s = elapsed_s if self.report_compute_time else 0.0
         first = True
+        self._last_tx = []
         for spec in self._outputs.messages:  # the command's frame first, built and sent before the others' values
             values = self._outputs.message_values(spec, out, step, cycle_time_s, self.stats.invalid_frames,
                                                   self.stats.overruns)
-            frame_id, data = self.tx.frame(spec.name, {n: values[n] for n in spec.signal_names})
+            payload = {n: values[n] for n in spec.signal_names}
+            frame_id, data = self.tx.frame(spec.name, payload)
+            self._last_tx.append((spec, payload))
             if first:
                 self.stats.input_to_command.add(time.perf_counter_ns() - self._frame_at_ns)
                 first = False
             self._sent[frame_id].append(data)
             self.bus.send(contract_frame(spec, data))
 
+    def warm(self) -> None:
+        """Run the pure parts of a cycle once on the last inputs and outputs, results thrown away.
+
+        The decoders on the last frames, the network and the law (:meth:`EcuCore.warm`), the encoders on the
+        last outputs: what the next cycle runs, so its code and data are in the caches when it comes.
+        No counter, monitor, filter or statistic changes (:mod:`ecu.cycle_warmup`).
+        """
+        for frame_id, data in self._last_rx.items():
+            decode(frame_id, data, last_counter=None, contract=self.contract)
+        self.core.warm()
+        for spec, values in self._last_tx:
+            encode(spec, values, 0, strict=False)
+        self.stats.warmups += 1
+
     def serve(self, should_stop=lambda: False, poll_s: float = 0.1) -> None:
-        """Receive until ``should_stop()``; every frame goes through :meth:`handle`."""
+        """Receive until ``should_stop()``; every frame goes through :meth:`handle`.
+
+        Between periodic cycles (real time), the node wakes :attr:`warm_lead_s` before the next one is due
+        and warms its path (:meth:`warm`), then waits for the frames again.
+        """
         gc.collect()
         gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
+        period = self._cycle_budget_s
+        warm_at = None
         while not should_stop():
-            msg = self.bus.recv(timeout=poll_s)
-            if msg is not None:
-                self.handle(msg)
+            timeout = poll_s
+            if warm_at is not None:
+                wait = warm_at - time.perf_counter()
+                if wait <= 0.0:
+                    warm_at = None
+                    self.warm()
+                    continue
+                timeout = min(poll_s, wait)
+            msg = self.bus.recv(timeout=timeout)
+            if msg is None:
+                continue
+            cycles = self.stats.cycles
+            self.handle(msg)
+            if self.stats.cycles != cycles and self._last_cycle_at is not None:  # a cycle ran: when is the next?
+                warm_at = next_warm_at(self._last_cycle_at, self._cycle_interval, period, self.warm_lead_s)

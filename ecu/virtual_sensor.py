@@ -199,6 +199,12 @@ class VirtualSensor:
             io.bind_output("state_out", "cpu", 0, np.float32, list(self._state.shape), self._state_out.ctypes.data)
         self._io = (session, io)
 
+    def warm(self) -> None:
+        """Run the network once on the present window and throw the result away (no state changes)."""
+        if self._io is None or self._io[0] is not self._sessions[0] or self._io[1] is None:
+            return
+        self._io[0].run_with_iobinding(self._io[1])  # writes only _out and _state_out, both read after a run
+
     def _run(self) -> np.ndarray:
         if self._io is None or self._io[0] is not self._sessions[0]:  # first run, or the sessions were merged
             self._bind()

@@ -21,6 +21,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from common.cli import milliseconds
 from common.sched_slice import request_short_slice
 from common.stop import StopFlag
 from common.summary import add_summary_argument, summary_line, write_summary
@@ -78,7 +79,7 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
                      help="vehicle parameter TOML file (see 'plant params'; --params is the old name)")
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
                      help="lock-step: seconds to wait for the ECU's command before failing (default 5)")
-    run.add_argument("--answer-poll-ms", type=_non_negative_ms, default=DEFAULT_ANSWER_SPIN_S * 1000,
+    run.add_argument("--answer-poll-ms", type=milliseconds, default=DEFAULT_ANSWER_SPIN_S * 1000,
                      help="lock-step: poll for the ECU's command this long before sleeping [ms] (default "
                           f"{DEFAULT_ANSWER_SPIN_S * 1000:g}), in the blocks of steps where the plant measures that "
                           "polling is faster (a quiet machine), else sleep at once; 0 = always sleep")
@@ -89,16 +90,6 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
     add_dbc_argument(run)
     add_bus_arguments(run)
     run.set_defaults(func=cmd_run, parser=run)
-
-
-def _non_negative_ms(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected milliseconds (a number >= 0), got {text!r}") from None
-    if not 0 <= value <= 1000:
-        raise argparse.ArgumentTypeError(f"must be within 0..1000 ms, got {text}")
-    return value
 
 
 def _native_plant(args: argparse.Namespace, duration: float | None) -> Simulator:
