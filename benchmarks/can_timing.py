@@ -33,7 +33,7 @@ from ecu.core import EcuCore
 from ecu.node import EcuNode
 from ecu.virtual_sensor import VirtualSensor
 from plant.can_node import PlantNode
-from plant.roads.registry import make_road
+from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.sim_result import read_parquet
 from plant.simulator import Simulator
@@ -89,8 +89,8 @@ def over_virtual(model: Path, duration_s: float) -> dict:
     stop = threading.Event()
     t = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.05})
     t.start()
-    sim = Simulator(make_road("fatigue", length_m=250.0), Scenario(speed_kmh=20.0, duration_s=duration_s,
-                                                                    damper_mode="semi-active"))
+    sim = Simulator(make_road("fatigue", length_m=road_length_for(20.0, duration_s)),
+                    Scenario(speed_kmh=20.0, duration_s=duration_s, damper_mode="semi-active"))
     node = PlantNode(sim, a, contract)
     node.run_lockstep(round(duration_s * 100))
     stop.set()
