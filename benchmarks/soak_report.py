@@ -156,6 +156,10 @@ def report(opt: SoakOptions, raw: dict, log: LogFigures, contract: Contract, out
         p(f"  ecu                 {int(ecu['cycles'])} cycles, {int(ecu['frames_received'])} frames received, "
           f"{int(ecu['invalid_frames'])} invalid, {int(ecu['overruns'])} overruns, cycle max "
           f"{ecu['cycle_time_max_us'] / 1000:.2f} ms")
+        if "input_to_command_p99_us" in ecu:  # ecu.cycle_latency
+            p(f"  ecu latency         last input frame to encoded command p50 {ecu['input_to_command_p50_us']:.0f} us, "
+              f"p99 {ecu['input_to_command_p99_us']:.0f} us, p99.9 {ecu['input_to_command_p999_us']:.0f} us, "
+              f"max {ecu['input_to_command_max_us']:.0f} us; {int(ecu.get('warmups', 0))} warm-ups")
     p(f"  frames sent (plant) {int(plant['frames_sent'])} = {steps} steps x {len(plant_specs)} IDs: "
       f"{'yes' if sent_ok else 'NO'}")
     p(f"  frames in log       {log.frames} ({unknown} of unknown ID)")
