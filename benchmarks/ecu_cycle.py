@@ -25,7 +25,6 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-import can
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,22 +40,9 @@ from plant.roads.registry import make_road, road_length_for  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402
 from plant.simulator import Simulator  # noqa: E402
 from rig.comfort.tuned import load_tuned  # noqa: E402
+from tests.collector_bus import CollectorBus  # noqa: E402
 
 _now = time.perf_counter_ns
-
-
-class _Collector(can.BusABC):
-    """A bus that only keeps what was sent: the benchmark hands the frames on itself."""
-
-    def __init__(self) -> None:
-        super().__init__(channel="collector")
-        self.sent: list[can.Message] = []
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.sent.append(msg)
-
-    def _recv_internal(self, timeout: float | None) -> tuple[None, bool]:
-        return None, False
 
 
 def _timed(times: dict[str, list[int]], name: str, fn):
@@ -77,7 +63,7 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
     params = (tuned.params(controller, "comfort") if controller in tuned.laws
               else load_controller_params(None, controller))
     core = EcuCore(sensor, controller, params)
-    plant_bus, ecu_bus = _Collector(), _Collector()
+    plant_bus, ecu_bus = CollectorBus(), CollectorBus()
     ecu = EcuNode(core, ecu_bus, contract)
     duration_s = steps / 100 + 1
     sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, duration_s)),

@@ -20,6 +20,7 @@ from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
 from rig.comfort.tuned import load_tuned
+from tests.collector_bus import CollectorBus
 from tests.onnx_factory import wheel_speed_model
 
 CONTRACT = load_contract()
@@ -34,26 +35,12 @@ def test_warming_is_scheduled_only_between_periodic_cycles() -> None:
     assert next_warm_at(5.0, 0.010, 0.010, 0.010) is None  # no time left before the cycle
 
 
-class _Collector(can.BusABC):
-    """Keeps what was sent; the test hands the frames on itself (no transport, exact order)."""
-
-    def __init__(self) -> None:
-        super().__init__(channel="collector")
-        self.sent: list[can.Message] = []
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self.sent.append(msg)
-
-    def _recv_internal(self, timeout: float | None) -> tuple[None, bool]:
-        return None, False
-
-
 def _closed_loop(warm: bool, steps: int = 400) -> tuple[list[bytes], dict]:
     """Every frame the ECU sent over ``steps`` cycles of cleats at 20 km/h (shipped sensor, tuned law),
     warming before and after every cycle when ``warm``; and its summary without the warm-up count."""
     law = "mixed-sh-add"
     core = EcuCore(VirtualSensor.load(SHIPPED_MODEL), law, load_tuned().params(law, "comfort"))
-    plant_bus, ecu_bus = _Collector(), _Collector()
+    plant_bus, ecu_bus = CollectorBus(), CollectorBus()
     ecu = EcuNode(core, ecu_bus, CONTRACT)
     sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, steps / 100 + 1)),
                     Scenario(speed_kmh=20.0, duration_s=steps / 100 + 1, damper_mode="semi-active"))
