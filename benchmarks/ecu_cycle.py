@@ -1,6 +1,7 @@
 """Where the ECU's cycle spends its time: p50, p99 and max per stage, in one process, no transport.
 
     python benchmarks/ecu_cycle.py [--steps 3000] [--model ecu/models/hybrid-preview] [--controller skyhook-linear]
+                                   [--sleep-ms 9 [--warm-lead-ms 1]]
 
 The plant simulates the cleats road at 20 km/h and encodes its frames exactly as the plant node does;
 each frame is handed to the ECU node's ``handle`` (the function its receive loop calls), and the command
@@ -14,6 +15,10 @@ goes back into the plant. Nothing else runs, so the figures are the ECU's own co
 - ``whole cycle``: ``decode`` + the sync frame's handling + all three output frames.
 
 A stage's time includes the timer's own overhead (about 0.1 us per call, measured and printed).
+
+With ``--sleep-ms`` the benchmark sleeps before each cycle's frames, as the ECU process does between
+cycles in real time, so every cycle starts with cold caches; ``--warm-lead-ms`` then runs the node's
+warm-up (``EcuNode.warm``, ecu/cycle_warmup.py) that long before the frames, as ``ecu run`` does.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from common.cli import milliseconds  # noqa: E402
 from dbc.contract import load_contract  # noqa: E402
 from ecu.controllers import load_controller_params  # noqa: E402
 from ecu.core import EcuCore  # noqa: E402
@@ -56,7 +62,19 @@ def _timed(times: dict[str, list[int]], name: str, fn):
     return wrapper
 
 
-def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray], float]:
+def _untimed(times: dict[str, list[int]], stages: tuple[str, ...], fn) -> None:
+    """Call ``fn`` with every stage's time going to a scratch entry (the warm-up runs the wrapped law too)."""
+    for name in stages:
+        times[name].append(0)
+    try:
+        fn()
+    finally:
+        for name in stages:
+            times[name].pop()
+
+
+def run(steps: int, model: str, controller: str, sleep_s: float = 0.0,
+        warm_lead_s: float = 0.0) -> tuple[dict[str, np.ndarray], float]:
     contract = load_contract()
     sensor = VirtualSensor.load(model)
     tuned = load_tuned()
@@ -97,6 +115,13 @@ def run(steps: int, model: str, controller: str) -> tuple[dict[str, np.ndarray],
         row = plant._step()
         plant_bus.sent.clear()
         plant._publish(row, k)
+        if sleep_s:  # as in real time: the frames arrive after the ECU slept for most of a period
+            if warm_lead_s:
+                time.sleep(sleep_s - warm_lead_s)
+                _untimed(times, stages, ecu.warm)
+                time.sleep(warm_lead_s)
+            else:
+                time.sleep(sleep_s)
         for msg in plant_bus.sent:
             t0 = _now()
             ecu.handle(msg)
@@ -131,12 +156,22 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=3000, help="cycles (default 3000, 30 s simulated)")
     ap.add_argument("--model", default=str(SHIPPED_MODEL), help="virtual sensor (default: the shipped one)")
     ap.add_argument("--controller", default="skyhook-linear", help="control law (default skyhook-linear, tuned)")
+    ap.add_argument("--sleep-ms", type=milliseconds, default=0.0, metavar="MS",
+                    help="sleep this long before each cycle's frames, as the ECU does in real time (about 9 at "
+                    "100 Hz): the cycle then starts with cold caches (default 0: back to back)")
+    ap.add_argument("--warm-lead-ms", type=milliseconds, default=0.0, metavar="MS",
+                    help="with --sleep-ms: warm the ECU's path (EcuNode.warm, as ecu run does in real time) this "
+                    "long before the frames (default 0: no warm-up)")
     args = ap.parse_args()
     if args.steps < 200:
         ap.error(f"--steps {args.steps}: need at least 200 (the first 100 cycles warm up and are not counted)")
-    times, overhead_us = run(args.steps, args.model, args.controller)
+    if args.warm_lead_ms and not args.warm_lead_ms < args.sleep_ms:
+        ap.error(f"--warm-lead-ms {args.warm_lead_ms:g}: needs a longer --sleep-ms (now {args.sleep_ms:g})")
+    times, overhead_us = run(args.steps, args.model, args.controller, args.sleep_ms / 1000, args.warm_lead_ms / 1000)
+    pause = (f", {args.sleep_ms:g} ms sleep before each cycle"
+             + (f", warmed {args.warm_lead_ms:g} ms before" if args.warm_lead_ms else "") if args.sleep_ms else "")
     print(f"ECU cycle, {Path(args.model).name} + {args.controller}, {len(times['decode'])} cycles, "
-          f"cleats 20 km/h (timer overhead {overhead_us:.2f} us per wrapped call)")
+          f"cleats 20 km/h{pause} (timer overhead {overhead_us:.2f} us per wrapped call)")
     print(f"{'stage':18s} {'p50':>8s} {'p99':>8s} {'max':>8s}  [us]")
     for name, t in times.items():
         if not t.any():

@@ -118,8 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--warm-lead-ms", type=milliseconds, default=WARM_LEAD_S * 1000, metavar="MS",
                      help="in real time, wake this long before the next cycle is due and run the cycle's pure parts "
                      "once on the last inputs, results thrown away, so the cycle finds its code and data in the "
-                     f"caches (ecu/cycle_warmup.py; default {WARM_LEAD_S * 1000:g}; 0 = never; cycles less than half a "
-                     "period apart, as in lock-step, are not warmed)")
+                     "caches (ecu/cycle_warmup.py). Default 0 = never: on a 2-core machine a 1 ms lead cut the "
+                     "ECU's latency by a fifth but delayed the plant's own wake-ups. Cycles less than half a period "
+                     "apart, as in lock-step, are never warmed")
     add_summary_argument(run)
     add_dbc_argument(run)
     add_bus_arguments(run)

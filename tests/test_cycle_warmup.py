@@ -12,7 +12,7 @@ import pytest
 
 from dbc.contract import load_contract
 from ecu.core import EcuCore
-from ecu.cycle_warmup import next_warm_at
+from ecu.cycle_warmup import MEASURED_LEAD_S, WARM_LEAD_S, next_warm_at
 from ecu.node import EcuNode
 from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 from plant.can_node import PlantNode
@@ -106,11 +106,11 @@ def test_warming_a_recurrent_sensor_leaves_its_state_alone(tmp_path: Path) -> No
     np.testing.assert_array_equal(np.array(warmed), plain)
 
 
-def _run_with_ecu_thread(tmp_path: Path, mode: str, steps: int) -> EcuNode:
+def _run_with_ecu_thread(tmp_path: Path, mode: str, steps: int, lead_s: float = MEASURED_LEAD_S) -> EcuNode:
     plant_bus, ecu_bus = can.Bus(interface="virtual", channel=f"warm-{mode}"), can.Bus(interface="virtual",
                                                                                        channel=f"warm-{mode}")
     ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"), ecu_bus,
-                  CONTRACT)
+                  CONTRACT, warm_lead_s=lead_s)
     stop = threading.Event()
     t = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.01})
     t.start()
@@ -134,3 +134,6 @@ def test_a_real_time_ecu_warms_before_its_cycles_and_a_lockstep_one_does_not(tmp
     ls = _run_with_ecu_thread(tmp_path, "lockstep", 300)
     assert ls.stats.cycles >= 299
     assert ls.stats.warmups <= 0.1 * ls.stats.cycles  # cycles 1-3 ms apart: nothing is scheduled
+    assert WARM_LEAD_S == 0.0  # off unless asked for (ecu run --warm-lead-ms): it delays the plant on 2 cores
+    off = _run_with_ecu_thread(tmp_path, "realtime", 100, lead_s=WARM_LEAD_S)
+    assert off.stats.cycles >= 90 and off.stats.warmups == 0
