@@ -30,18 +30,12 @@ def update_heave(state: HeaveState, accel_z_mps2: float, cal: EcuCalibration) ->
 def corner_values(heave: float, roll: float, pitch: float, cal: EcuCalibration) -> list[float]:
     """``heave + y_i roll - x_i pitch`` at FL, FR, RL, RR, on Python floats.
 
-    The same operations in the same order as the array functions below, so the same doubles; the ECU's
-    cycle uses this form because four corners cost less as floats than as 4-element array calls.
+    The ECU's cycle uses floats because four corners cost less so than as 4-element array calls; the same
+    formula gives the body acceleration (heave acceleration, roll and pitch accelerations).
     """
     return [heave + y * roll - x * pitch for x, y in zip(cal.corner_x_m, cal.corner_y_m, strict=True)]
 
 
-def corner_body_acceleration(accel_z_mps2: float, roll_accel: float, pitch_accel: float,
-                             cal: EcuCalibration) -> np.ndarray:
-    """Body vertical acceleration above FL, FR, RL, RR [m/s^2] (roll and pitch accelerations in rad/s^2)."""
-    return accel_z_mps2 + cal.corner_y_array * roll_accel - cal.corner_x_array * pitch_accel
-
-
 def corner_body_velocity(heave_mps: float, roll_rate: float, pitch_rate: float, cal: EcuCalibration) -> np.ndarray:
-    """Body vertical velocity above FL, FR, RL, RR [m/s]."""
-    return heave_mps + cal.corner_y_array * roll_rate - cal.corner_x_array * pitch_rate
+    """Body vertical velocity above FL, FR, RL, RR [m/s], as an array."""
+    return np.array(corner_values(heave_mps, roll_rate, pitch_rate, cal))

@@ -13,8 +13,6 @@ import math
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 
-import numpy as np
-
 from dbc.contract import default_contract
 from ecu.errors import ControllerError
 
@@ -60,22 +58,6 @@ class EcuCalibration:
                                   "wheel_rolling_radius_m must be positive")
 
     @cached_property
-    def corner_x_array(self) -> np.ndarray:
-        """``corner_x_m`` as a read-only array [m] (converted once, not in every cycle)."""
-        return _read_only(self.corner_x_m)
-
-    @cached_property
-    def corner_y_array(self) -> np.ndarray:
-        """``corner_y_m`` as a read-only array [m]."""
-        return _read_only(self.corner_y_m)
-
-    @cached_property
     def heave_leak_factor(self) -> float:
         """lambda = exp(-cycle_s / heave_leak_time_s) of the leaky heave integrator."""
         return math.exp(-self.cycle_s / self.heave_leak_time_s)
-
-
-def _read_only(values: tuple[float, ...]) -> np.ndarray:
-    out = np.asarray(values, dtype=np.float64)
-    out.flags.writeable = False
-    return out

@@ -170,7 +170,8 @@ def make_controller(name: str, params: Mapping[str, float] | None = None, cal: E
     dmap = damper or DamperCalibration()
     needs_zu = name != "passive"
 
-    lo, hi, failsafe = calib.current_min_a, calib.current_max_a, calib.failsafe_current_a
+    lo, hi = calib.current_min_a, calib.current_max_a
+    fallback = min(max(calib.failsafe_current_a, lo), hi)
     tables = [(dmap.rear_nspm if rear else dmap.front_nspm, dmap.currents_a) for rear in (False, False, True, True)]
     all_valid = (True, True, True, True)
 
@@ -179,7 +180,7 @@ def make_controller(name: str, params: Mapping[str, float] | None = None, cal: E
         valid = inputs.zu_valid.tolist() if needs_zu else all_valid
         # four corners on Python floats (the damper map as np.interp computes it, then np.clip's numbers):
         # a third of the array version's cost, which was mostly call overhead on 4-element arrays
-        out = [min(max(interp_scalar(c, *table), lo), hi) if ok and math.isfinite(c) else min(max(failsafe, lo), hi)
+        out = [min(max(interp_scalar(c, *table), lo), hi) if ok and math.isfinite(c) else fallback
                for c, ok, table in zip(coef, valid, tables, strict=True)]
         return np.array(out)
 
