@@ -82,7 +82,7 @@ def run(steps: int, model: str, controller: str, sleep_s: float = 0.0,
               else load_controller_params(None, controller))
     core = EcuCore(sensor, controller, params)
     plant_bus, ecu_bus = CollectorBus(), CollectorBus()
-    ecu = EcuNode(core, ecu_bus, contract)
+    ecu = EcuNode(core, ecu_bus, contract, warm_lead_s=warm_lead_s)  # keeps what its warm-up replays
     duration_s = steps / 100 + 1
     sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, duration_s)),
                     Scenario(speed_kmh=20.0, duration_s=duration_s, damper_mode="semi-active"))

@@ -102,6 +102,7 @@ class EcuNode:
         self._frame_at_ns = 0
         self.warm_lead_s = warm_lead_s
         """Warm the hot path this long before a periodic cycle is due (:mod:`ecu.cycle_warmup`; 0: never)."""
+        self._keep_for_warm = warm_lead_s > 0  # the last frames and outputs are kept only for the warm-up
         self._last_rx: dict[int, bytes] = {}  # the last payload of every contract frame ID received
         self._last_tx: list[tuple[MessageSpec, dict[str, float]]] = []  # the last cycle's outputs
         self._last_cycle_at: float | None = None
@@ -124,7 +125,7 @@ class EcuNode:
         self.stats.frames_received += 1
         last = None if msg.is_extended_id else self.rx.last_counter(msg.arbitration_id)
         decoded = self.rx.receive(msg.arbitration_id, data, extended=msg.is_extended_id)
-        if decoded.name is not None:  # a contract ID: bounded, whatever a sender floods the bus with
+        if self._keep_for_warm and decoded.name is not None:  # a contract ID: bounded, whatever the bus carries
             self._last_rx[msg.arbitration_id] = data
         accepted = self.monitors.frame(decoded, last)
         if not decoded.ok:
@@ -183,13 +184,15 @@ class EcuNode:
     def _send_outputs(self, out: CycleOutput, step: int, elapsed_s: float) -> None:
         cycle_time_s = elapsed_s if self.report_compute_time else 0.0
         first = True
-        self._last_tx = []
+        if self._keep_for_warm:
+            self._last_tx = []
         for spec in self._outputs.messages:  # the command's frame first, built and sent before the others' values
             values = self._outputs.message_values(spec, out, step, cycle_time_s, self.stats.invalid_frames,
                                                   self.stats.overruns)
             payload = {n: values[n] for n in spec.signal_names}
             frame_id, data = self.tx.frame(spec.name, payload)
-            self._last_tx.append((spec, payload))
+            if self._keep_for_warm:
+                self._last_tx.append((spec, payload))
             if first:
                 self.stats.input_to_command.add(time.perf_counter_ns() - self._frame_at_ns)
                 first = False
@@ -201,7 +204,9 @@ class EcuNode:
 
         The decoders on the last frames, the network and the law (:meth:`EcuCore.warm`), the encoders on the
         last outputs: what the next cycle runs, so its code and data are in the caches when it comes.
-        No counter, monitor, filter or statistic changes (:mod:`ecu.cycle_warmup`).
+        No counter, monitor, filter or statistic changes (:mod:`ecu.cycle_warmup`). The last frames and
+        outputs are kept only by a node built with a lead (``warm_lead_s`` > 0); without one this warms the
+        network and the law alone.
         """
         for frame_id, data in self._last_rx.items():
             decode(frame_id, data, last_counter=None, contract=self.contract)

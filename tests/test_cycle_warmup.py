@@ -41,7 +41,7 @@ def _closed_loop(warm: bool, steps: int = 400) -> tuple[list[bytes], dict]:
     law = "mixed-sh-add"
     core = EcuCore(VirtualSensor.load(SHIPPED_MODEL), law, load_tuned().params(law, "comfort"))
     plant_bus, ecu_bus = CollectorBus(), CollectorBus()
-    ecu = EcuNode(core, ecu_bus, CONTRACT)
+    ecu = EcuNode(core, ecu_bus, CONTRACT, warm_lead_s=MEASURED_LEAD_S)  # keeps what its warm-up replays
     sim = Simulator(make_road("cleats", length_m=road_length_for(20.0, steps / 100 + 1)),
                     Scenario(speed_kmh=20.0, duration_s=steps / 100 + 1, damper_mode="semi-active"))
     plant = PlantNode(sim, plant_bus, CONTRACT, keep_rows=False)
