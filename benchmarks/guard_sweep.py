@@ -1,6 +1,7 @@
 """Is any shipped sensor, guard on, worse than the passive-equivalent damper anywhere from 5 to 100 km/h?
 
     python benchmarks/guard_sweep.py [--speeds 5,10,20,30,45,60,80,100] [--window 10] [--workers 2] [--csv FILE]
+                                     [--oracle]
 
 Every road of the thesis and held-out sets at every speed of ``--speeds``; per road and speed the
 passive-equivalent car (0.815 A, no ECU) and, for each model in ``ecu/models/``, the comfort mode's
@@ -25,6 +26,8 @@ from ecu.virtual_sensor import MODELS_DIR
 
 LISTED = 8
 """The worst cases listed per model (the rest are counted)."""
+ORACLE = "oracle"
+"""The model column of ``--oracle``'s rows: the same law on the plant's true wheel velocities."""
 
 
 def shipped_models() -> list[Path]:
@@ -36,9 +39,10 @@ def shipped_models() -> list[Path]:
     return out
 
 
-def one_road(road: str, speed: float, models: list[str],
-             duration_s: float) -> list[tuple[str, str, float, float, float]]:
-    """(model, road, speed, a_w / a_w of passive-equivalent, that a_w [m/s^2]) for every model on one road."""
+def one_road(road: str, speed: float, models: list[str], duration_s: float,
+             oracle: bool = False) -> list[tuple[str, str, float, float, float]]:
+    """(model, road, speed, a_w / a_w of passive-equivalent, that a_w [m/s^2]) for every model on one road;
+    ``oracle``: also the law on the true wheel velocities (model ``oracle``), the law's own share of a case."""
     from rig.comfort.evaluate import score
     from rig.comfort.runs import System, passive_equivalent, simulate
     from rig.comfort.tuned import load_tuned
@@ -50,6 +54,10 @@ def one_road(road: str, speed: float, models: list[str],
     for m in models:
         res = simulate(System(law, law, params=tuned.params(law, "comfort")), road, speed, m, duration_s=duration_s)
         rows.append((Path(m).name, road, speed, score(res, road, speed, law, None).a_w / pe, pe))
+    if oracle:
+        res = simulate(System(law, law, oracle=True, params=tuned.params(law, "comfort")), road, speed,
+                       duration_s=duration_s)
+        rows.append((ORACLE, road, speed, score(res, road, speed, law, None).a_w / pe, pe))
     return rows
 
 
@@ -89,13 +97,17 @@ def main() -> int:
     ap.add_argument("--window", type=float, default=10.0, help="scored seconds after the 10 s lead (default 10)")
     ap.add_argument("--workers", type=int, default=2, help="dask worker processes (default 2)")
     ap.add_argument("--csv", type=Path, metavar="FILE", help="also write every case to this CSV file")
+    ap.add_argument("--oracle", action="store_true",
+                    help="also run the law on the true wheel velocities (rows of model 'oracle'): where the oracle "
+                         "is above 1.000 too, the law is worse than the fixed damper there, not the sensor")
     args = ap.parse_args()
     speeds = args.speeds
     roads = list(dict.fromkeys(sc.road for s in ("thesis", "held-out") for sc in scenarios(s)))
     models = [str(m) for m in shipped_models()]
     print(f"{len(roads)} roads x {len(speeds)} speeds, models: {', '.join(Path(m).name for m in models)}", flush=True)
     with dask_client(workers=args.workers) as client:
-        futs = [client.submit(one_road, r, v, models, LEAD_S + args.window, pure=False) for r in roads for v in speeds]
+        futs = [client.submit(one_road, r, v, models, LEAD_S + args.window, args.oracle, pure=False)
+                for r in roads for v in speeds]
         for done, _ in enumerate(as_completed(futs), start=1):  # progress: one line per tenth of the cases
             if done % max(1, len(futs) // 10) == 0 or done == len(futs):
                 print(f"  {done}/{len(futs)} road-speed cases", file=sys.stderr, flush=True)

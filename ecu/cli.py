@@ -106,7 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
                      help="control law (default %(default)s; 'ecu controllers' lists them)")
     run.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
-                     help="TOML file with the controller's parameters ([controller] table; --params is the old name)")
+                     help="TOML file with the controller's parameters ([controller] table; --params is the old name). "
+                     "Every law also takes speed_min_kmh and speed_max_kmh: outside them the ECU commands the damper's "
+                     "own passive-equivalent setting (ecu/law_domain.py; rig run --tuned adds the tuning speeds)")
     run.add_argument("--no-guard", action="store_true",
                      help="do not check the virtual sensor against its training domain and the quarter-car filter "
                      "(ecu/domain_guard.py; on by default: outside the domain the ECU goes DEGRADED)")

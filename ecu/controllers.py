@@ -26,6 +26,7 @@ from common.toml_files import read_toml_table
 from ecu.calibration import EcuCalibration
 from ecu.damper_calibration import DamperCalibration, interp_scalar
 from ecu.errors import ControllerError
+from ecu.law_domain import DOMAIN_KEYS, split_domain
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,8 @@ _PARAM_RANGES: dict[str, tuple[float, float, bool]] = {
     "rear_scale": (0.0, math.inf, False),
     "crossover_hz": (0.0, math.inf, False),
     "alpha": (0.0, 1.0, True),
+    "speed_min_kmh": (0.0, math.inf, True),
+    "speed_max_kmh": (0.0, math.inf, False),
 }
 
 
@@ -69,10 +72,11 @@ def load_controller_params(path: str | None, controller: str | None = None) -> d
     if not path:
         return {}
     table = read_toml_table(path, "controller", ControllerError)
-    known = set(_LAWS[controller][1]) if controller in _LAWS else {k for law in _LAWS.values() for k in law[1]}
+    laws = [_LAWS[controller]] if controller in _LAWS else list(_LAWS.values())
+    known = {*DOMAIN_KEYS, *(k for law in laws for k in law[1])}
     unknown = sorted(set(table) - known)
     if unknown:
-        takes = (f"controller '{controller}' takes {', '.join(_LAWS[controller][1]) or 'none'}"
+        takes = (f"controller '{controller}' takes {', '.join([*_LAWS[controller][1], *DOMAIN_KEYS])}"
                  if controller in _LAWS else f"known: {', '.join(sorted(known))}")
         raise ControllerError(f"{path}: unknown controller parameter(s) {', '.join(unknown)}; {takes}")
     out = {}
@@ -154,15 +158,22 @@ def _axle(p: Mapping[str, float], key: str) -> np.ndarray:
 
 def make_controller(name: str, params: Mapping[str, float] | None = None, cal: EcuCalibration | None = None,
                     damper: DamperCalibration | None = None) -> Callable[[ControlInputs], np.ndarray]:
-    """Bind a law to its parameters and the calibrations: ``controller(inputs) -> currents [A]``."""
+    """Bind a law to its parameters and the calibrations: ``controller(inputs) -> currents [A]``.
+
+    The speed domain's keys (:mod:`ecu.law_domain`) are accepted and checked here, and applied by the ECU core.
+    """
     if name not in _LAWS:
         raise ControllerError(f"unknown controller '{name}'; use one of {', '.join(_LAWS)}")
     fn, law_defaults, _ = _LAWS[name]
     merged = dict(law_defaults)
-    for key, value in (params or {}).items():
+    try:
+        own, _domain = split_domain(params)
+    except ValueError as exc:
+        raise ControllerError(f"controller '{name}': {exc}") from None
+    for key, value in own.items():
         if key not in law_defaults:
             raise ControllerError(f"controller '{name}' has no parameter '{key}'; it takes "
-                                  f"{', '.join(law_defaults) or 'none'}")
+                                  f"{', '.join([*law_defaults, *DOMAIN_KEYS])}")
         merged[key] = float(value)
     if "d_min" in merged and not 0 < merged["d_min"] <= merged["d_max"]:
         raise ControllerError(f"controller '{name}': need 0 < d_min <= d_max")

@@ -10,7 +10,9 @@ and rate-limited.
 Inputs are checked for plausibility (ecu/plausibility.py) and the supervisor
 (ecu/supervisor.py) picks the law: the control law (ACTIVE), a fixed comfort
 current (DEGRADED: the virtual sensor's inputs or output are unusable), or the
-fail-safe current (FAILSAFE: the IMU body signals are unusable).
+fail-safe current (FAILSAFE: the IMU body signals are unusable). Where the law's setting carries a speed
+domain (ecu/law_domain.py) and the car is outside it, an ACTIVE ECU commands the damper's own
+passive-equivalent setting instead of the law.
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ import numpy as np
 from ecu.body_velocity import HeaveState, corner_body_velocity, corner_values, update_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
-from ecu.derived_inputs import DerivedInputs, is_derived
+from ecu.derived_inputs import DerivedInputs, is_derived, wheel_speed_mps
 from ecu.domain_guard import DomainGuard, GuardConfig, TrainingDomain
+from ecu.law_domain import SpeedDomainState, split_domain
 from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
 from ecu.status_flags import NO_FAULT, CommandMode, EcuState, Fault
 from ecu.supervisor import Supervisor, SupervisorConfig
@@ -58,6 +61,9 @@ class EcuCore:
         self.cal = cal or EcuCalibration()
         self.controller_name = controller
         self.controller = make_controller(controller, params, self.cal)
+        domain = split_domain(params)[1]
+        self.law_speed = SpeedDomainState(domain, self.cal.cycle_s) if domain.bounded else None
+        """The law's speed domain (ecu/law_domain.py), None where its setting has none."""
         self.oracle = oracle
         self.heave = HeaveState()
         self.supervisor = Supervisor(supervisor)
@@ -187,6 +193,13 @@ class EcuCore:
         if state == EcuState.DEGRADED and self._untrusted:
             # an untrusted sensor gets exactly the reference car's damping, nothing softer: the damper's own
             # passive-equivalent setting (0.815 A on the bus would be 0.816 A, 0.1 % stiffer)
+            self._prev = None
+            self._last_currents = np.full(4, self.cal.failsafe_current_a)
+            return CycleOutput(self._last_currents.copy(), CommandMode.PASSIVE_EQUIVALENT, estimates, valid, state,
+                               faults)
+        if (state == EcuState.ACTIVE and self.law_speed is not None
+                and not self.law_speed.update(wheel_speed_mps(signals, self.cal))):
+            # a speed the law's setting was not tuned at: the damper's own setting, nothing is faulty
             self._prev = None
             self._last_currents = np.full(4, self.cal.failsafe_current_a)
             return CycleOutput(self._last_currents.copy(), CommandMode.PASSIVE_EQUIVALENT, estimates, valid, state,

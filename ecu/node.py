@@ -54,6 +54,8 @@ class EcuStats:
     warmups: int = 0
     """Times the node warmed its path before a periodic cycle (ecu.cycle_warmup)."""
     unknown_id_frames: int = 0
+    law_speed_held_cycles: int = 0
+    """ACTIVE cycles at the damper's own setting because the speed was outside the law's (ecu/law_domain.py)."""
     state_cycles: dict[str, int] = field(default_factory=dict)
     fault_cycles: dict[str, int] = field(default_factory=dict)
     """Cycles in which each fault flag of ECU_STATUS was set, by flag name."""
@@ -167,6 +169,8 @@ class EcuNode:
         out = self.core.cycle(self.monitors.usable(self.signals), faults)
         key = out.state.name
         self.stats.state_cycles[key] = self.stats.state_cycles.get(key, 0) + 1
+        if self.core.law_speed is not None:
+            self.stats.law_speed_held_cycles = self.core.law_speed.outside_cycles
         if out.faults:
             for flag in out.faults:  # the set bits only
                 self.stats.fault_cycles[flag.name] = self.stats.fault_cycles.get(flag.name, 0) + 1

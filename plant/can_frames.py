@@ -25,7 +25,10 @@ COMMAND_MESSAGE = "ECU_DAMPER_CMD"
 """The classic contract's damper command; any DBC's is the ECU message carrying the currents (:func:`command_spec`)."""
 CURRENT_SIGNALS = per_corner("current")
 SYNC_SIGNAL = "step"
-FAILSAFE_MODES = (1, 2)  # ECU_DAMPER_CMD.mode: failsafe, passive_equivalent
+FAILSAFE_MODES = (1, 2)  # ECU_DAMPER_CMD.mode: failsafe, passive_equivalent (the plant holds its own setting)
+FAILSAFE_MODE = 1
+"""The one mode that is a fail-safe request (counted as a fail-safe event); mode 2, passive_equivalent, is the
+ECU's choice of the damper's own setting (an untrusted sensor, a speed the law was not tuned at)."""
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,8 @@ def message_values(spec: MessageSpec, row: np.ndarray, flags: NodeFlags) -> tupl
 
 
 def command_currents(values: Mapping[str, float]) -> tuple[np.ndarray, bool]:
-    """Currents [A] of a decoded damper command and whether it asks for the fail-safe."""
+    """Currents [A] of a decoded damper command and whether it asks for the damper's own setting (fail-safe or
+    passive-equivalent: the plant applies its passive-equivalent current, not the bus's)."""
     currents = np.array([values[s] for s in CURRENT_SIGNALS], dtype=np.float64)
     return currents, int(values["mode"]) in FAILSAFE_MODES
 

@@ -41,6 +41,8 @@ from plant.answer_spin import AnswerSpin, receive_polling
 from plant.can_frames import (
     COMMAND_MESSAGE,
     CURRENT_SIGNALS,
+    FAILSAFE_MODE,
+    FAILSAFE_MODES,
     NodeFlags,
     command_currents,
     command_spec,
@@ -120,8 +122,8 @@ class PlantNode:
             hook, self.on_first_step = self.on_first_step, None
             hook()
 
-    def _command(self, msg: can.Message) -> tuple[np.ndarray, bool, int] | None:
-        """A valid damper command's (currents, failsafe?, step echo), else None (counted if invalid)."""
+    def _command(self, msg: can.Message) -> tuple[np.ndarray, int, int] | None:
+        """A valid damper command's (currents, mode, step echo), else None (counted if invalid)."""
         if msg.arbitration_id != self.command_id or msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
             return None
         last = self.rx.last_counter(msg.arbitration_id)
@@ -130,16 +132,17 @@ class PlantNode:
             self.stats.invalid_frames += 1
             self.stats.invalid_commands += 1
             return None
-        currents, failsafe = command_currents(decoded.values)
-        return currents, failsafe, int(decoded.values["step_echo"])
+        return command_currents(decoded.values)[0], int(decoded.values["mode"]), int(decoded.values["step_echo"])
 
-    def _apply(self, currents: np.ndarray, failsafe: bool) -> None:
+    def _apply(self, currents: np.ndarray, mode: int) -> None:
+        """Apply a command of ``mode`` (ECU_DAMPER_CMD.mode): the bus's currents, or the damper's own setting."""
         self.failsafe_by_timeout = False
         self.command_fresh = True
-        if failsafe:
-            if not self.in_failsafe:
+        if mode in FAILSAFE_MODES:
+            # a fail-safe request is an event; passive_equivalent (mode 2) is the ECU's choice of the same setting
+            if mode == FAILSAFE_MODE and not self.in_failsafe:
                 self.stats.failsafe_events += 1
-            self.in_failsafe = True
+            self.in_failsafe = mode == FAILSAFE_MODE
             self.applied = self.failsafe_current.copy()
         else:
             self.in_failsafe = False

@@ -165,6 +165,26 @@ def test_rig_run_tuned_runs_the_headline_setting_over_the_bus(tmp_path: Path) ->
     assert np.max(np.abs(bus - untuned["az_cog"])) > 1e-3  # the setting made a difference
 
 
+def test_rig_run_tuned_outside_the_tuning_speeds_is_the_passive_equivalent_car_over_the_bus(tmp_path: Path) -> None:
+    """At 100 km/h (tuned at 10-80) the ECU process holds the damper's own setting: the plant counts no fail-safe
+    event for it, and the record is the passive-equivalent car's (ecu/law_domain.py)."""
+    import numpy as np
+
+    from rig.comfort.runs import passive_equivalent, simulate
+
+    road = "iso8608-B:seed=101"
+    proc = rig("run", "--road", road, "--speed", "100", "--duration", "3", "--controller", "mixed-sh-add",
+               "--tuned", "comfort", "--record", "rec.parquet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    held = re.search(r"(\d+) cycles held at the damper's own setting \(speed outside the law's speed domain\)",
+                     proc.stdout)
+    assert held is not None and int(held.group(1)) > 250, proc.stdout
+    assert "fail-safe events 0" in proc.stdout
+    bus = pq.read_table(tmp_path / "rec.parquet").column("az_cog").to_numpy()
+    ref = simulate(passive_equivalent(), road, 100.0, duration_s=3.0)["az_cog"]
+    assert len(bus) == 300 and np.max(np.abs(bus - ref)) <= 1e-9
+
+
 def test_rig_run_tuned_refuses_a_law_without_a_setting_or_a_second_parameter_source(tmp_path: Path) -> None:
     (tmp_path / "law.toml").write_text("[controller]\nd_min = 1000.0\n")
     for extra, says in ((["--controller", "passive"], "no tuned setting; tuned laws: skyhook-linear"),

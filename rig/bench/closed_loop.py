@@ -15,7 +15,7 @@ from dbc.codec import quantize
 from dbc.contract import Contract
 from ecu.core import EcuCore
 from ecu.frames import command_values
-from plant.can_frames import NodeFlags, command_currents, command_spec, message_values, plant_messages
+from plant.can_frames import FAILSAFE_MODE, NodeFlags, command_currents, command_spec, message_values, plant_messages
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
 
@@ -43,10 +43,12 @@ def run_closed_loop(sim: Simulator, core: EcuCore, contract: Contract, n_steps: 
             values, _ = message_values(spec, rows[-1], flags)
             signals.update(quantize(spec, values))
         out = core.cycle(signals)
-        currents, failsafe = command_currents(quantize(cmd_spec, command_values(out, k, cmd_spec)))
-        if failsafe:
-            failsafe_events += 0 if in_failsafe else 1
-            in_failsafe = True
+        values = quantize(cmd_spec, command_values(out, k, cmd_spec))
+        currents, own_setting = command_currents(values)
+        if own_setting:  # as the plant node: only a fail-safe request is an event (plant/can_node.py)
+            failsafe = int(values["mode"]) == FAILSAFE_MODE
+            failsafe_events += 1 if failsafe and not in_failsafe else 0
+            in_failsafe = failsafe
             applied = failsafe_current
         else:
             in_failsafe = False

@@ -79,6 +79,9 @@ def format_run_summary(plant: Mapping[str, Any] | None, ecu: Mapping[str, Any] |
         lines.append("ECU faults: " + (", ".join(f"{k} {v} cycles" for k, v in sorted(faults.items()))
                                        if faults else "none"))
         text = _counters(ecu, _ECU_COUNTERS)
+        if int(ecu.get("law_speed_held_cycles", 0)):  # ecu.law_domain: a speed the law's setting was not tuned at
+            text += (f", {int(ecu['law_speed_held_cycles'])} cycles held at the damper's own setting (speed outside "
+                     "the law's speed domain)")
         if "cycle_time_max_us" in ecu:
             text += f", longest cycle {float(ecu['cycle_time_max_us']):.0f} us"
         if "input_to_command_p99_us" in ecu:  # ecu.cycle_latency: the ECU's own share of the plant's wait

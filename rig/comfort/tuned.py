@@ -14,6 +14,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from ecu.law_domain import domain_of_speeds
 from rig.comfort.limits import MODES
 from rig.errors import RigError
 from rig.sensor.provenance import road_realisation
@@ -37,8 +38,13 @@ class Tuned:
     """(road realisation, speed) of every scenario the settings were tuned on."""
     set_name: str
 
+    speeds_kmh: tuple[float, ...] = ()
+    """The speeds of the scenarios the settings were tuned at."""
+
     def params(self, law: str, mode: str) -> dict[str, float]:
-        return dict(self.laws[law][mode]["params"])
+        """The law's setting for ``mode`` with its speed domain, the tuning speeds (ecu/law_domain.py): outside
+        them the ECU holds the damper's own passive-equivalent setting."""
+        return {**self.laws[law][mode]["params"], **domain_of_speeds(self.speeds_kmh).as_params()}
 
     def proposed_law(self, mode: str) -> str:
         """The best law of ``mode`` on the tuning set: fewest scenarios breaking the limits (the search's own
@@ -81,6 +87,7 @@ def load_tuned(folder: str | Path = SHIPPED_TUNED) -> Tuned:
         constant = {mode: const_doc["modes"][mode]["current_a"] for mode in MODES}
         tuned_on = frozenset((road_realisation(s["road"]), round(float(s["speed_kmh"]), 3))
                              for s in laws_doc["scenarios"])
-        return Tuned(laws, constant, tuned_on, str(laws_doc["set"]))
+        speeds = tuple(sorted({float(s["speed_kmh"]) for s in laws_doc["scenarios"]}))
+        return Tuned(laws, constant, tuned_on, str(laws_doc["set"]), speeds)
     except (KeyError, TypeError) as exc:
         raise TunedFileError(f"{folder}: tuned settings lack {exc}; write them with rig tune") from None
