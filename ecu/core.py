@@ -77,7 +77,8 @@ class EcuCore:
         self.guard: DomainGuard | None = None
         if sensor is not None and guard is not False and not oracle:  # the oracle's estimate is not used
             self.guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names,
-                                     guard if isinstance(guard, GuardConfig) else None, self.cal)
+                                     guard if isinstance(guard, GuardConfig) else None, self.cal,
+                                     policy="passive" if controller == "passive" else "law")
         self._oracle_inputs = frozenset(ORACLE_SIGNALS)
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)
@@ -197,9 +198,9 @@ class EcuCore:
             self._last_currents = np.full(4, self.cal.failsafe_current_a)
             return CycleOutput(self._last_currents.copy(), CommandMode.PASSIVE_EQUIVALENT, estimates, valid, state,
                                faults)
-        if (state == EcuState.ACTIVE and self.law_speed is not None
-                and not self.law_speed.update(wheel_speed_mps(signals, self.cal))):
-            # a speed the law's setting was not tuned at: the damper's own setting, nothing is faulty
+        if self.law_speed is not None and not self.law_speed.update(wheel_speed_mps(signals, self.cal)):
+            # a speed the law's setting was not tuned at: the damper's own setting, nothing is faulty; DEGRADED
+            # too, as its fixed comfort current was measured at the thesis's speeds only
             self._prev = None
             self._last_currents = np.full(4, self.cal.failsafe_current_a)
             return CycleOutput(self._last_currents.copy(), CommandMode.PASSIVE_EQUIVALENT, estimates, valid, state,

@@ -7,10 +7,14 @@ no plausibility check noticed). Each cycle the guard checks
 1. **speed**: the car's speed from the wheel speeds within the training speeds (widened by
    ``speed_margin``), from the model's metadata ``training_domain.speed_mps``, or else the range of
    its ``training_scenarios`` speeds;
-2. **inputs**: every bus input within its training 0.1-99.9 % quantiles widened by
+2. **damper policy**: the ECU's law (``passive`` for the passive law, ``law`` for any other) among the damper
+   policies of the model's training data (``training_domain.policies`` or ``training_policies``; a model that
+   names none skips this check): a network trained on the passive car never saw the dampers a law makes (the
+   thesis network's in-loop R^2 under skyhook was 0.24 on its own roads), so it does not drive one;
+3. **inputs**: every bus input within its training 0.1-99.9 % quantiles widened by
    ``quantile_margin`` of their width (``training_domain.input_quantiles``; a model without them
    skips this check), debounced over ``debounce_cycles``;
-3. **agreement**: the RMS over the last ``window_cycles`` of the difference between the network's
+4. **agreement**: the RMS over the last ``window_cycles`` of the difference between the network's
    estimate and the ECU's quarter-car Kalman filter stays below
    ``abs_limit_mps + rel_limit * RMS(filter)``: the filter knows no road, so it cannot be fooled by one
    (``abs_limit_mps`` the model's own from its metadata where it has one, rig/sensor/guard_limit.py).
@@ -65,6 +69,8 @@ class TrainingDomain:
     quantiles: dict[str, tuple[float, float]]
     agreement_abs_limit_mps: float | None = None
     """The model's own agreement limit (None: GuardConfig's)."""
+    policies: frozenset[str] | None = None
+    """The damper policies of its training data (passive, constant, random, law); None: the model does not say."""
 
     @classmethod
     def from_metadata(cls, meta: Mapping[str, str]) -> TrainingDomain:
@@ -75,17 +81,24 @@ class TrainingDomain:
             speed = (min(v), max(v)) if v else None
         q = {k: (float(a), float(b)) for k, (a, b) in dom.get("input_quantiles", {}).items()}
         limit = dom.get("agreement_abs_limit_mps")
-        return cls(speed, q, float(limit) if limit is not None else None)  # type: ignore[arg-type]
+        pol = dom.get("policies") or (json.loads(meta["training_policies"]) if "training_policies" in meta else None)
+        return cls(speed, q, float(limit) if limit is not None else None,  # type: ignore[arg-type]
+                   frozenset(pol) if pol else None)
 
 
 class DomainGuard:
     """Per-cycle domain and agreement checks for one loaded virtual sensor."""
 
     def __init__(self, domain: TrainingDomain, input_names: tuple[str, ...], cfg: GuardConfig | None = None,
-                 cal: EcuCalibration | None = None) -> None:
+                 cal: EcuCalibration | None = None, policy: str | None = None) -> None:
         self.cfg = cfg or GuardConfig()
         self.cal = cal or EcuCalibration()
         self.domain = domain
+        self.policy_reason = ""
+        """Why the ECU's damper policy (``policy``: passive or law) is outside the training data's, or empty."""
+        if policy is not None and domain.policies is not None and policy not in domain.policies:
+            self.policy_reason = (f"damper policy '{policy}' not in the model's training data "
+                                  f"({', '.join(sorted(domain.policies))})")
         c = self.cfg
         if domain.speed_mps is not None:
             lo, hi = domain.speed_mps
@@ -128,7 +141,7 @@ class DomainGuard:
         kf = [signals.get(n) for n in KF_INPUTS]  # a model that reads the ECU's filter: reuse it, not a twin
         ref = tuple(float(v) for v in kf) if None not in kf else tuple(
             self._kf.step(float(a), float(p), float(q)).tolist())
-        self.reason = ""
+        self.reason = self.policy_reason
         v = signals.get(SPEED_INPUT) if SPEED_INPUT in signals else wheel_speed_mps(signals, self.cal)  # the ECU's own
         if v is not None and not self._speed[0] <= v <= self._speed[1]:
             self.reason = f"speed {v:.1f} m/s outside {self._speed[0]:.1f}..{self._speed[1]:.1f}"

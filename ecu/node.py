@@ -55,7 +55,7 @@ class EcuStats:
     """Times the node warmed its path before a periodic cycle (ecu.cycle_warmup)."""
     unknown_id_frames: int = 0
     law_speed_held_cycles: int = 0
-    """ACTIVE cycles at the damper's own setting because the speed was outside the law's (ecu/law_domain.py)."""
+    """Cycles at the damper's own setting because the speed was outside the law's (ecu/law_domain.py)."""
     state_cycles: dict[str, int] = field(default_factory=dict)
     fault_cycles: dict[str, int] = field(default_factory=dict)
     """Cycles in which each fault flag of ECU_STATUS was set, by flag name."""

@@ -57,9 +57,36 @@ def test_the_thesis_network_at_60_kmh_degrades_instead_of_harming_comfort() -> N
 
 @pytest.mark.parametrize(("road", "speed"), [("fatigue", 25.0), ("cleats", 20.0)])
 def test_no_false_alarm_for_the_thesis_network_on_its_own_roads_in_the_loop(road: str, speed: float) -> None:
+    """The speed, input and agreement checks alone (the damper-policy check set aside: it holds this network
+    under any law, the test below)."""
     states: list = []
-    _loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear"), road, speed, seconds=30.0, states=states)
+    core = EcuCore(VirtualSensor.load(THESIS), "skyhook-linear")
+    assert core.guard is not None and core.guard.policy_reason
+    core.guard.policy_reason = ""
+    _loop(core, road, speed, seconds=30.0, states=states)
     assert not any(f & Fault.VS_OUT_OF_DOMAIN for _, f in states)
+
+
+def test_a_network_trained_on_the_passive_car_does_not_drive_a_law() -> None:
+    """The thesis dataset is the passive car (training_policies ["passive"]): under a law its estimate is not
+    trusted from the first cycle, and the car is the passive-equivalent car; the corpus sensor saw every policy."""
+    from rig.comfort.runs import passive_equivalent, simulate
+
+    for name in ("thesis-mlp", "mlp4/mlp4.onnx", "tdnn4/tdnn4.onnx"):
+        assert TrainingDomain.from_metadata(VirtualSensor.load(MODELS_DIR / name).metadata).policies == {"passive"}
+    shipped = TrainingDomain.from_metadata(VirtualSensor.load(SHIPPED_MODEL).metadata)
+    assert shipped.policies is not None and {"passive", "law"} <= shipped.policies
+    states: list = []
+    held = _loop(EcuCore(VirtualSensor.load(THESIS), "skyhook-linear"), "cleats", 20.0, seconds=8.0, states=states)
+    pe = simulate(passive_equivalent(), "cleats", 20.0, duration_s=8.0)
+    assert np.max(np.abs(held["az_cog"] - pe["az_cog"])) <= 1e-12
+    assert all(f & Fault.VS_OUT_OF_DOMAIN for s, f in states if s != EcuState.INIT)
+    core = EcuCore(VirtualSensor.load(THESIS), "skyhook-linear")
+    assert "damper policy 'law' not in the model's training data (passive)" in core.guard.policy_reason
+    assert EcuCore(VirtualSensor.load(THESIS), "passive").guard.policy_reason == ""  # the passive law is its data
+    meta = {"training_policies": '["passive", "law"]'}
+    assert TrainingDomain.from_metadata(meta).policies == {"passive", "law"}
+    assert TrainingDomain.from_metadata({}).policies is None  # a model that does not say: not checked
 
 
 def test_the_domain_comes_from_the_metadata() -> None:

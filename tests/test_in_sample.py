@@ -59,6 +59,7 @@ def test_leave_one_road_out_models_list_only_the_other_roads(loro: Path) -> None
     meta = ort.InferenceSession(str(without_parallel / "fl.onnx")).get_modelmeta().custom_metadata_map
     assert json.loads(meta["training_scenarios"]) == [{"road": "cleats", "speed_kmh": 20.0}]
     assert json.loads(meta["training_families"]) == ["cleats"]
+    assert json.loads(meta["training_policies"]) == ["passive"]  # the thesis dataset: the passive car (the guard)
     seen = training_set(without_parallel)
     assert seen.covers("cleats") and not seen.covers("parallel")
     with pytest.raises(LeaveRoadOutError, match="no model trained without road 'fatigue'"):

@@ -33,6 +33,8 @@ class BenchOptions:
     controller: str = "passive"
     model: str | None = None
     oracle: bool = False
+    guard: bool = True
+    """The ECU's out-of-domain guard (False: ``ecu run --no-guard``, as the thesis ran its network)."""
     rate_hz: float | None = None
     """Cycle rate [Hz]; None: the DBC's (100 Hz for suspension.dbc, 500 Hz for dbc/suspension_fd.dbc)."""
     log: str | None = None
@@ -148,6 +150,8 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False,
             ecu_args += ["--model", opt.model]
         if opt.oracle:
             ecu_args.append("--oracle")
+        if not opt.guard:
+            ecu_args.append("--no-guard")
         if opt.params:
             ecu_args += ["--controller-params", opt.params]
         elif opt.tuned_params:

@@ -71,7 +71,8 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
     stop = StopFlag().install()
     opt = BenchOptions(road=args.road, speed_kmh=args.speed, duration_s=None if up else args.duration,
                        mode="realtime" if up else args.mode, controller=args.controller, model=args.model,
-                       oracle=args.oracle, rate_hz=args.rate, log=args.log, record=args.record, seed=args.seed,
+                       oracle=args.oracle, guard=not args.no_guard, rate_hz=args.rate, log=args.log,
+                       record=args.record, seed=args.seed,
                        rt_priority=args.rt_priority, observer_nice=args.observer_nice,
                        road_repeat=args.road_repeat, params=args.params, tuned_params=tuned,
                        vehicle=args.vehicle, port=args.port, dbc=args.dbc,
@@ -162,6 +163,9 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder; default: the ECU's, "
                    "ecu/models/hybrid-preview)")
     p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
+    p.add_argument("--no-guard", action="store_true",
+                   help="ECU without its out-of-domain guard (ecu run --no-guard), as the thesis ran its network: the "
+                        "thesis networks were trained on the passive car, so with the guard they never drive a law")
     p.add_argument("--controller-params", "--params", dest="params", metavar="FILE",
                    help="TOML file with the control law's parameters ([controller] table; --params is the old name)")
     p.add_argument("--tuned", choices=("comfort", "balanced"), metavar="MODE",

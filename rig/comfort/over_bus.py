@@ -28,6 +28,7 @@ def simulate_over_bus(system: System, road_name: str, speed_kmh: float, model: s
         record = Path(d) / "plant.parquet"
         out = run_bench(BenchOptions(road=road_name, speed_kmh=speed_kmh, duration_s=duration_s, mode="lockstep",
                                      controller=system.controller, model=str(model), oracle=system.oracle,
+                                     guard=system.guard,
                                      record=str(record), params=None if params is None else str(params)))
         if not out.ok:
             raise LaunchError(f"{system.name} on {road_name} at {speed_kmh:g} km/h failed over the bus: "

@@ -36,6 +36,8 @@ class System:
     controller: str = "passive"
     oracle: bool = False
     params: Mapping[str, float] = field(default_factory=dict)
+    guard: bool = True
+    """The ECU's out-of-domain guard (ecu/domain_guard.py); off for chapter 4's reproduction, as in the thesis."""
     plant_passive: bool = False
     """True: the plant's own Table 2.1 linear dampers (the reference); no ECU."""
     constant_current_a: float | None = None
@@ -49,17 +51,19 @@ def passive_equivalent() -> System:
 
 
 def default_systems(params: Mapping[str, float] | None = None) -> list[System]:
-    """Passive reference, the proposed system, its oracle twin and the other laws (all with the sensor)."""
+    """Chapter 4's systems: passive reference, the proposed system, its oracle twin and the other laws (all with
+    the sensor), without the out-of-domain guard, as the thesis ran them. Why: the thesis network was trained on
+    the passive car, so the guard's damper-policy check would hold it at passive-equivalent under every law."""
     p = dict(params or {})
     return [
         System("passive", plant_passive=True),
-        System("proposed", "skyhook-linear", params=p),
+        System("proposed", "skyhook-linear", params=p, guard=False),
         System("oracle-skyhook", "skyhook-linear", oracle=True, params=p),
-        System("skyhook-2state", "skyhook-2state"),
-        System("add", "add"),
-        System("groundhook", "groundhook"),
-        System("hybrid", "hybrid"),
-        System("mixed-sh-add", "mixed-sh-add"),
+        System("skyhook-2state", "skyhook-2state", guard=False),
+        System("add", "add", guard=False),
+        System("groundhook", "groundhook", guard=False),
+        System("hybrid", "hybrid", guard=False),
+        System("mixed-sh-add", "mixed-sh-add", guard=False),
     ]
 
 
@@ -74,5 +78,5 @@ def simulate(system: System, road_name: str, speed_kmh: float, model: str | Path
                                         initial_current_a=system.constant_current_a)).run()
     sim = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"))
     sensor = VirtualSensor.load(model)
-    core = EcuCore(sensor, system.controller, system.params, oracle=system.oracle)
+    core = EcuCore(sensor, system.controller, system.params, oracle=system.oracle, guard=system.guard)
     return run_closed_loop(sim, core, load_contract(), round(duration_s * sim.config.output_rate_hz))

@@ -56,7 +56,7 @@ def compare(data: dict[str, np.ndarray], manifest: dict, models_out: Path | None
             (models_out / spec.name).mkdir(parents=True, exist_ok=True)
             export(w, spec, models_out / spec.name, {"dataset_hash": manifest.get("content_hash", ""),
                                                      "split": "random",
-                                                     **metadata_entries(manifest.get("scenarios", []))})
+                                                     **metadata_entries(manifest.get("scenarios", []), manifest)})
             write_card(models_out / spec.name, spec, r, manifest.get("content_hash", ""))
     if thesis_by_scenario is None:
         thesis_by_scenario = leave_one_scenario_out(data, cfg=cfg, progress=progress)

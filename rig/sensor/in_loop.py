@@ -31,10 +31,15 @@ from rig.sensor.set_eval import SetSensorRow, corner_rows
 
 def estimates_in_loop(model: str | Path, law: str, params: dict[str, float], road: str, speed_kmh: float,
                       duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(time, estimates (n, 4), truth (n, 4)) of one closed-loop drive; row k's estimate is the ECU's from row k."""
+    """(time, estimates (n, 4), truth (n, 4)) of one closed-loop drive; row k's estimate is the ECU's from row k.
+
+    The guard is off: this is the sensor's accuracy while the law runs on its estimates. With it, a network
+    trained on the passive car (the thesis's) would be held at passive-equivalent and never see the law's dampers;
+    the shipped sensor trips it on no scenario of these sets (tests/test_domain_guard.py).
+    """
     sim = Simulator(make_road(road, length_m=road_length_for(speed_kmh, duration_s)),
                     Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"))
-    core = EcuCore(VirtualSensor.load(model), law, params)
+    core = EcuCore(VirtualSensor.load(model), law, params, guard=False)
     seen: list[np.ndarray] = []
     inner = core.cycle
 

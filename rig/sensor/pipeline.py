@@ -69,7 +69,8 @@ def train_corner_models(data: dict[str, np.ndarray], manifest: dict, out_dir: st
         meta = {"corner": corner, "dataset_hash": manifest.get("content_hash", ""), "split": "random",
                 "metrics": {k: v for k, v in asdict(m).items() if isinstance(v, float)},
                 "best_epoch": w.best_epoch, "train_config": asdict(cfg),
-                **metadata_entries(manifest.get("scenarios", []))}  # the random split trains on every scenario
+                # the random split trains on every scenario
+                **metadata_entries(manifest.get("scenarios", []), manifest)}
         path = save_onnx(mlp_to_onnx(w, inputs, [f"zu_dot_{corner}"], meta), out / f"{corner}.onnx")
         diff = float(np.max(np.abs(ort_predict(path, xte)[:, 0] - torch_predict(w, xte)[:, 0])))
         if diff > ORT_TOLERANCE:

@@ -43,12 +43,17 @@ class TrainingSet:
         return self.roads is None or road_realisation(road) in self.roads
 
 
-def metadata_entries(scenarios: list[dict]) -> dict[str, str]:
-    """The ONNX metadata entries that record a training set of ``{"road", "speed_kmh"}`` scenarios."""
+def metadata_entries(scenarios: list[dict], manifest: dict | None = None) -> dict[str, str]:
+    """The ONNX metadata entries that record a training set of ``{"road", "speed_kmh"}`` scenarios; with the
+    thesis dataset's ``manifest``, also the damper policy it was collected under (``training_policies``:
+    ``passive``, or ``law`` for a dataset collected under a semi-active law), which the ECU's guard checks."""
     fams = sorted({s["road"].split(":")[0] for s in scenarios})
-    return {"training_scenarios": json.dumps([{"road": s["road"], "speed_kmh": float(s["speed_kmh"])}
-                                              for s in scenarios]),
-            "training_families": json.dumps(fams)}
+    out = {"training_scenarios": json.dumps([{"road": s["road"], "speed_kmh": float(s["speed_kmh"])}
+                                             for s in scenarios]),
+           "training_families": json.dumps(fams)}
+    if manifest is not None and isinstance(manifest.get("spec"), dict):
+        out["training_policies"] = json.dumps(["law" if manifest["spec"].get("controller") else "passive"])
+    return out
 
 
 def _files(model: str | Path) -> list[Path]:
