@@ -26,6 +26,7 @@ from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import DEFAULT_CONTROLLER, controller_names, describe, load_controller_params
 from ecu.core import EcuCore
 from ecu.cycle_warmup import WARM_LEAD_S
+from ecu.domain_guard import policy_warning
 from ecu.errors import EcuError
 from ecu.frames import check_ecu_contract
 from ecu.node import EcuNode
@@ -40,6 +41,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cal = replace(EcuCalibration(), cycle_s=1.0 / (args.rate or contract.cycle_rate_hz))
     core = EcuCore(sensor, args.controller, load_controller_params(args.params, args.controller), cal,
                    oracle=args.oracle, guard=not args.no_guard)
+    if core.guard is not None and (warning := policy_warning(sensor.metadata, args.controller)):
+        print(f"ecu: warning: {warning}", file=sys.stderr, flush=True)
     check_ecu_contract(contract, core.required_signals)
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run

@@ -86,6 +86,21 @@ class TrainingDomain:
                    frozenset(pol) if pol else None)
 
 
+def policy_warning(meta: Mapping[str, str], controller: str) -> str | None:
+    """The one-line warning for a run whose law the model's training data never saw (None: it saw it).
+
+    Why: the ECU then stays DEGRADED at the passive-equivalent setting for the whole run, which looks like a
+    fault to whoever started the run to watch the law work.
+    """
+    policy = "passive" if controller == "passive" else "law"
+    seen = TrainingDomain.from_metadata(meta).policies
+    if seen is None or policy in seen:
+        return None
+    return (f"the virtual sensor was trained under damper policy {', '.join(sorted(seen))} only, so with controller "
+            f"'{controller}' the out-of-domain guard holds the dampers at the passive-equivalent setting the whole "
+            "run; --no-guard runs the law on it, as the thesis did")
+
+
 class DomainGuard:
     """Per-cycle domain and agreement checks for one loaded virtual sensor."""
 

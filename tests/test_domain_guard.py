@@ -84,6 +84,11 @@ def test_a_network_trained_on_the_passive_car_does_not_drive_a_law() -> None:
     core = EcuCore(VirtualSensor.load(THESIS), "skyhook-linear")
     assert "damper policy 'law' not in the model's training data (passive)" in core.guard.policy_reason
     assert EcuCore(VirtualSensor.load(THESIS), "passive").guard.policy_reason == ""  # the passive law is its data
+    from ecu.domain_guard import policy_warning
+
+    assert "--no-guard" in policy_warning(VirtualSensor.load(THESIS).metadata, "groundhook")
+    assert policy_warning(VirtualSensor.load(THESIS).metadata, "passive") is None
+    assert policy_warning(VirtualSensor.load(SHIPPED_MODEL).metadata, "groundhook") is None
     meta = {"training_policies": '["passive", "law"]'}
     assert TrainingDomain.from_metadata(meta).policies == {"passive", "law"}
     assert TrainingDomain.from_metadata({}).policies is None  # a model that does not say: not checked

@@ -185,6 +185,23 @@ def test_rig_run_tuned_outside_the_tuning_speeds_is_the_passive_equivalent_car_o
     assert len(bus) == 300 and np.max(np.abs(bus - ref)) <= 1e-9
 
 
+def test_rig_run_warns_when_the_guard_will_hold_a_passive_trained_network_and_no_guard_runs_the_law(
+        tmp_path: Path) -> None:
+    """The thesis network never saw a law's dampers: the user is told before the run, and --no-guard reaches the
+    ECU process (chapter 4 on the bench, as the thesis ran it)."""
+    thesis = str(Path(__file__).resolve().parent.parent / "ecu" / "models" / "thesis-mlp")
+    base = ("run", "--road", "cleats", "--speed", "20", "--duration", "2", "--model", thesis,
+            "--controller", "skyhook-linear")
+    guarded = rig(*base, cwd=tmp_path)
+    assert guarded.returncode == 0, guarded.stderr
+    assert "rig: warning: the virtual sensor was trained under damper policy passive only" in guarded.stderr
+    assert "--no-guard runs the law on it" in guarded.stderr and "VS_OUT_OF_DOMAIN" in guarded.stdout
+    assert "ACTIVE" not in guarded.stdout
+    free = rig(*base, "--no-guard", cwd=tmp_path)
+    assert free.returncode == 0, free.stderr
+    assert "warning" not in free.stderr and "ECU faults: none" in free.stdout and "ACTIVE" in free.stdout
+
+
 def test_rig_run_tuned_refuses_a_law_without_a_setting_or_a_second_parameter_source(tmp_path: Path) -> None:
     (tmp_path / "law.toml").write_text("[controller]\nd_min = 1000.0\n")
     for extra, says in ((["--controller", "passive"], "no tuned setting; tuned laws: skyhook-linear"),

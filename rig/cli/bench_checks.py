@@ -53,8 +53,14 @@ def check_before_start(args: argparse.Namespace) -> None:
         if spec.path is not None and not spec.path.is_file():
             raise RoadError(f"{spec.path}: road file not found")
     if args.model and args.model != "none":
+        from ecu.domain_guard import policy_warning
         from ecu.virtual_sensor import VirtualSensor
-        VirtualSensor.load(args.model)
+
+        sensor = VirtualSensor.load(args.model)
+        warning = (None if args.oracle or getattr(args, "no_guard", False)
+                   else policy_warning(sensor.metadata, args.controller))
+        if warning:
+            print(f"rig: warning: {warning}", file=sys.stderr, flush=True)
     if args.params:
         from ecu.controllers import load_controller_params
         load_controller_params(args.params, args.controller)
