@@ -11,7 +11,7 @@ Inputs are checked for plausibility (ecu/plausibility.py) and the supervisor
 (ecu/supervisor.py) picks the law: the control law (ACTIVE), a fixed comfort
 current (DEGRADED: the virtual sensor's inputs or output are unusable), or the
 fail-safe current (FAILSAFE: the IMU body signals are unusable). Where the law's setting carries a speed
-domain (ecu/law_domain.py) and the car is outside it, an ACTIVE ECU commands the damper's own
+domain (ecu/law_domain.py) and the car is outside it, an ACTIVE or DEGRADED ECU commands the damper's own
 passive-equivalent setting instead of the law.
 """
 

@@ -156,3 +156,20 @@ def test_plant_ignores_extended_and_remote_look_alikes_and_counts_commands_outsi
     finally:
         plant_bus.shutdown()
         other.shutdown()
+
+
+def test_the_plant_counts_a_failsafe_request_as_an_event_and_passive_equivalent_as_the_ecus_choice() -> None:
+    """Mode 2 (passive_equivalent: the guard, a law's speed domain) applies the damper's own setting, as mode 1
+    (failsafe) does, but only mode 1 is a fail-safe event and sets the record's damper_failsafe."""
+    bus = can.Bus(interface="virtual", channel="modes")
+    try:
+        plant = PlantNode(_sim(), bus, CONTRACT)
+        soft = np.full(4, 0.5)
+        for mode, events, in_failsafe in ((0, 0, False), (2, 0, False), (0, 0, False), (2, 0, False),
+                                          (1, 1, True), (2, 1, False), (1, 2, True), (1, 2, True)):
+            plant._apply(soft, mode)
+            assert (plant.stats.failsafe_events, plant.in_failsafe) == (events, in_failsafe), mode
+            expected = soft if mode == 0 else plant.failsafe_current
+            assert np.array_equal(plant.applied, expected)
+    finally:
+        bus.shutdown()
