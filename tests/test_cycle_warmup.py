@@ -60,8 +60,11 @@ def _closed_loop(warm: bool, steps: int = 400) -> tuple[list[bytes], dict]:
             if cmd is not None:
                 plant._apply(cmd[0], cmd[1])
         ecu_bus.sent.clear()
+    # wall-clock figures aside: the latencies, the longest cycle, and the overruns (a cycle over its 10 ms budget on
+    # a loaded machine sets OVERRUN in one run and not in the other)
     summary = {k: v for k, v in ecu.stats.summary().items()
-               if k != "warmups" and not k.startswith(("input_to_command", "cycle_time"))}
+               if k not in ("warmups", "overruns") and not k.startswith(("input_to_command", "cycle_time"))}
+    summary["fault_cycles"] = {k: v for k, v in summary["fault_cycles"].items() if k != "OVERRUN"}
     assert ecu.stats.warmups == (9 * steps if warm else 0)
     return sent, summary
 
