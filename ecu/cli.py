@@ -53,7 +53,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         stop.ignore_further()
         bus.shutdown()
-        stats = node.stats.summary()
+        stats = node.summary()
         write_summary(args.summary_json, stats)
         print("ecu " + json.dumps(stats), file=sys.stderr, flush=True)
     return 0

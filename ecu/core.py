@@ -27,7 +27,7 @@ from ecu.body_velocity import HeaveState, corner_body_velocity, corner_values, u
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
 from ecu.derived_inputs import DerivedInputs, is_derived, wheel_speed_mps
-from ecu.domain_guard import DomainGuard, GuardConfig, TrainingDomain
+from ecu.domain_guard import DomainGuard, GuardConfig, TrainingDomain, law_policy
 from ecu.law_domain import SpeedDomainState, split_domain
 from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
 from ecu.status_flags import NO_FAULT, CommandMode, EcuState, Fault
@@ -78,7 +78,7 @@ class EcuCore:
         if sensor is not None and guard is not False and not oracle:  # the oracle's estimate is not used
             self.guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names,
                                      guard if isinstance(guard, GuardConfig) else None, self.cal,
-                                     policy="passive" if controller == "passive" else "law")
+                                     policy=law_policy(controller))
         self._oracle_inputs = frozenset(ORACLE_SIGNALS)
         self._prev: tuple[float, float, np.ndarray] | None = None  # roll rate, pitch rate, zu_dot of last cycle
         self._last_currents = np.full(4, self.cal.failsafe_current_a)

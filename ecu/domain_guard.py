@@ -86,15 +86,19 @@ class TrainingDomain:
                    frozenset(pol) if pol else None)
 
 
+def law_policy(controller: str) -> str:
+    """The damper policy an ECU law makes, in the corpus's words: ``passive`` for the passive law, else ``law``."""
+    return "passive" if controller == "passive" else "law"
+
+
 def policy_warning(meta: Mapping[str, str], controller: str) -> str | None:
     """The one-line warning for a run whose law the model's training data never saw (None: it saw it).
 
     Why: the ECU then stays DEGRADED at the passive-equivalent setting for the whole run, which looks like a
     fault to whoever started the run to watch the law work.
     """
-    policy = "passive" if controller == "passive" else "law"
     seen = TrainingDomain.from_metadata(meta).policies
-    if seen is None or policy in seen:
+    if seen is None or law_policy(controller) in seen:
         return None
     return (f"the virtual sensor was trained under damper policy {', '.join(sorted(seen))} only, so with controller "
             f"'{controller}' the out-of-domain guard holds the dampers at the passive-equivalent setting the whole "
@@ -110,7 +114,7 @@ class DomainGuard:
         self.cal = cal or EcuCalibration()
         self.domain = domain
         self.policy_reason = ""
-        """Why the ECU's damper policy (``policy``: passive or law) is outside the training data's, or empty."""
+        """Why the ECU's damper policy (``policy``: :func:`law_policy`) is outside the training data's, or empty."""
         if policy is not None and domain.policies is not None and policy not in domain.policies:
             self.policy_reason = (f"damper policy '{policy}' not in the model's training data "
                                   f"({', '.join(sorted(domain.policies))})")

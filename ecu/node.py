@@ -54,8 +54,6 @@ class EcuStats:
     warmups: int = 0
     """Times the node warmed its path before a periodic cycle (ecu.cycle_warmup)."""
     unknown_id_frames: int = 0
-    law_speed_held_cycles: int = 0
-    """Cycles at the damper's own setting because the speed was outside the law's (ecu/law_domain.py)."""
     state_cycles: dict[str, int] = field(default_factory=dict)
     fault_cycles: dict[str, int] = field(default_factory=dict)
     """Cycles in which each fault flag of ECU_STATUS was set, by flag name."""
@@ -160,6 +158,12 @@ class EcuNode:
                 self.fresh.clear()
         return out
 
+    def summary(self) -> dict[str, object]:
+        """What ``--summary-json`` writes: the node's counters and latencies, and the cycles the core held the
+        damper's own setting because the speed was outside the law's (``law_speed_held_cycles``, ecu/law_domain.py)."""
+        held = self.core.law_speed.outside_cycles if self.core.law_speed is not None else 0
+        return {**self.stats.summary(), "law_speed_held_cycles": held}
+
     def run_cycle(self, step: int) -> CycleOutput:
         t0 = time.perf_counter()
         if self._last_cycle_at is not None:
@@ -169,8 +173,6 @@ class EcuNode:
         out = self.core.cycle(self.monitors.usable(self.signals), faults)
         key = out.state.name
         self.stats.state_cycles[key] = self.stats.state_cycles.get(key, 0) + 1
-        if self.core.law_speed is not None:
-            self.stats.law_speed_held_cycles = self.core.law_speed.outside_cycles
         if out.faults:
             for flag in out.faults:  # the set bits only
                 self.stats.fault_cycles[flag.name] = self.stats.fault_cycles.get(flag.name, 0) + 1

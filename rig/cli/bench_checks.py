@@ -57,8 +57,7 @@ def check_before_start(args: argparse.Namespace) -> None:
         from ecu.virtual_sensor import VirtualSensor
 
         sensor = VirtualSensor.load(args.model)
-        warning = (None if args.oracle or getattr(args, "no_guard", False)
-                   else policy_warning(sensor.metadata, args.controller))
+        warning = None if args.oracle or args.no_guard else policy_warning(sensor.metadata, args.controller)
         if warning:
             print(f"rig: warning: {warning}", file=sys.stderr, flush=True)
     if args.params:
