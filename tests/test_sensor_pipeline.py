@@ -68,6 +68,27 @@ def test_training_lowers_the_loss_and_onnx_equals_torch(tmp_path: Path) -> None:
     np.testing.assert_allclose(w.predict(x[1500:]), torch_predict(w, x[1500:]), atol=1e-5)
 
 
+def test_training_on_given_away_rows_gives_the_same_network() -> None:
+    """consume=True normalises a float32 training matrix in place (the corpus's windows are held once): the same
+    weights, history and statistics to the bit, and the given rows are then their z-scores."""
+    rng = np.random.default_rng(0)
+    x = rng.normal(3.0, 2.0, (3000, 12)).astype(np.float32)
+    y = rng.normal(size=(3000, 4))
+    xv, yv = x[:300].copy(), y[:300]
+    cfg = TrainConfig(hidden=(16, 8), epochs=2, batch_size=256)
+    a = train_mlp(x.copy(), y, xv, yv, cfg)
+    given = x.copy()
+    b = train_mlp(given, y, xv, yv, cfg, consume=True)
+    assert a.history == b.history and a.best_epoch == b.best_epoch
+    assert np.array_equal(a.mean, b.mean) and np.array_equal(a.std, b.std)
+    for (wa, ba), (wb, bb) in zip(a.layers, b.layers, strict=True):
+        assert np.array_equal(wa, wb) and np.array_equal(ba, bb)
+    assert np.allclose(given, (x - a.mean) / a.std) and not np.allclose(given, x)
+    kept = x.astype(np.float64)  # not float32: copied, the caller's rows untouched
+    train_mlp(kept, y, xv, yv, cfg, consume=True)
+    assert np.array_equal(kept, x.astype(np.float64))
+
+
 def test_train_corner_models_writes_loadable_models_and_card(small_dataset: Path, tmp_path: Path) -> None:
     data, manifest = load_dataset(small_dataset)
     rows = train_corner_models(data, manifest, tmp_path / "models", TrainConfig(hidden=(64, 32), epochs=8))

@@ -110,10 +110,13 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     x, ends = windowed(data.columns, spec.inputs, spec.window, dtype=np.float32)
     y = np.column_stack([data.columns[t][ends] for t in VIRTUAL_SENSOR_TARGETS])
     res_idx = _residual_columns(spec)
-    base = x[:, res_idx] if res_idx is not None else 0.0
+    target = y - (x[:, res_idx] if res_idx is not None else 0.0)
     val = split_by_scenario(data.columns["scenario"][ends], cfg.seed)
-    w = train_mlp(x[~val], (y - base)[~val], x[val], (y - base)[val], cfg, on_epoch=on_epoch)
-    pred = predict_weights(w, x[val], res_idx)
+    x_val, x_train = x[val], x[~val]
+    del x  # the windows are held once (as the training rows, normalised in place), not three times
+    w = train_mlp(x_train, target[~val], x_val, target[val], cfg, on_epoch=on_epoch, consume=True)
+    del x_train
+    pred = predict_weights(w, x_val, res_idx)
     val_rmse = rms(pred - y[val])
     path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse)
     from rig.sensor.guard_limit import limit_from_excess, validation_excess, write_limit

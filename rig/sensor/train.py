@@ -62,10 +62,27 @@ def zscore_stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.where(std > 1e-12, std, 1.0)
 
 
+def _normalised_tensor(x: np.ndarray, mean: np.ndarray, std: np.ndarray, consume: bool):
+    """``(x - mean) / std`` as a float32 tensor; with ``consume`` and a float32 ``x``, computed in x's own memory
+    and shared with the tensor (the same numbers: float32 arithmetic either way), so a corpus of several GB is
+    not held three times over."""
+    import torch
+
+    if consume and x.dtype == np.float32 and x.flags.writeable and x.flags.c_contiguous:
+        np.subtract(x, mean, out=x)
+        np.divide(x, std, out=x)
+        return torch.from_numpy(x)
+    return torch.tensor((x - mean) / std, dtype=torch.float32)
+
+
 def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np.ndarray,
               cfg: TrainConfig | None = None, on_epoch: Callable[[int, float, float], None] | None = None,
-              ) -> MlpWeights:
-    """Train one network (outputs = y's columns) and return the best-validation weights."""
+              consume: bool = False) -> MlpWeights:
+    """Train one network (outputs = y's columns) and return the best-validation weights.
+
+    ``consume``: the caller gives ``x_train`` away (a float32 array is normalised in place, its values are then
+    z-scores); the weights are the same either way.
+    """
     import torch
     from torch import nn
 
@@ -76,7 +93,7 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
     mean, std = zscore_stats(x_train)
     y_train = y_train.reshape(len(y_train), -1)
     y_val = y_val.reshape(len(y_val), -1)
-    xt = torch.tensor((x_train - mean) / std, dtype=torch.float32)
+    xt = _normalised_tensor(x_train, mean, std, consume)
     yt = torch.tensor(y_train, dtype=torch.float32)
     xv = torch.tensor((x_val - mean) / std, dtype=torch.float32)
     yv = torch.tensor(y_val, dtype=torch.float32)
