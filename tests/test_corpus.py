@@ -76,3 +76,29 @@ def test_corpus_is_deterministic_resumable_and_guards_its_folder(tmp_path: Path)
     assert read_manifest(a)["seed"] == 11 and json.loads((a / "manifest.json").read_text())["version"] == 1
     with pytest.raises(CorpusError, match="holds a corpus"):
         build_corpus(CorpusOptions(a, 4, seed=12, duration_s=DURATION_S))
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "ecu" / "models" / "hybrid-preview" / "hybrid-preview.onnx"
+
+
+def test_a_law_draw_with_a_sensor_runs_on_its_estimates_and_only_law_draws_change():
+    draws = [draw_scenario(3, i, DURATION_S, LAWS) for i in range(200)]
+    law = next(d for d in draws if d.policy == "law" and d.law.startswith("skyhook"))
+    oracle, sensed = run_draw(law), run_draw(law, str(SHIPPED))
+    cmd_o = np.column_stack([oracle[c] for c in COMMAND_COLUMNS])
+    cmd_s = np.column_stack([sensed[c] for c in COMMAND_COLUMNS])
+    assert np.all((cmd_s >= 0.3 - 1e-9) & (cmd_s <= 1.6 + 1e-9))
+    assert np.abs(cmd_s - cmd_o).max() > 0.05  # the law followed the estimates, not the truth
+    assert sensed.metadata["sensor_in_loop"] == SHIPPED.name and "sensor_in_loop" not in oracle.metadata
+    other = next(d for d in draws if d.policy == "random")
+    a, b = run_draw(other), run_draw(other, str(SHIPPED))
+    assert all(np.array_equal(a[k], b[k], equal_nan=True) for k in a.columns) and "sensor_in_loop" not in b.metadata
+
+
+def test_a_sensor_corpus_records_its_model_and_refuses_another(tmp_path: Path):
+    first = build_corpus(CorpusOptions(tmp_path, 1, seed=11, duration_s=DURATION_S, sensor=SHIPPED))
+    assert first["sensor"]["file"] == SHIPPED.name and len(first["sensor"]["sha256"]) == 64
+    assert read_manifest(tmp_path)["sensor"] == first["sensor"]
+    with pytest.raises(CorpusError, match="--sensor"):
+        build_corpus(CorpusOptions(tmp_path, 2, seed=11, duration_s=DURATION_S))  # the oracle would mix in
+    assert build_corpus(CorpusOptions(tmp_path / "o", 1, seed=11, duration_s=DURATION_S))["sensor"] is None

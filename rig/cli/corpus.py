@@ -28,7 +28,8 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
               end=end, file=sys.stderr, flush=True)
 
     opt = CorpusOptions(out=Path(args.out), scenarios=args.scenarios, seed=args.seed, duration_s=args.duration,
-                        scheduler=args.scheduler, workers=args.workers)
+                        scheduler=args.scheduler, workers=args.workers,
+                        sensor=None if args.sensor is None else Path(args.sensor))
     manifest = build_corpus(opt, progress=None if args.quiet else progress, should_stop=stop)
     if tty and not args.quiet:
         print(file=sys.stderr)
@@ -62,5 +63,9 @@ def add_corpus_commands(sub: argparse._SubParsersAction) -> None:
                    "(default 20)")
     p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster on 127.0.0.1)")
     p.add_argument("--workers", type=_count, default=2, help="LocalCluster worker processes (default 2)")
+    p.add_argument("--sensor", default=None, metavar="MODEL", help="run the control-law scenarios on this "
+                   "virtual sensor's estimates (guard off) instead of the oracle's, so that a network trained on "
+                   "the corpus sees the states a sensor's errors lead a law into; the manifest records the "
+                   "model's SHA-256 and a resume needs the same one (default: the oracle)")
     p.add_argument("--quiet", action="store_true", help="no progress, nothing printed on success")
     p.set_defaults(func=_cmd_corpus)

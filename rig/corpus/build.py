@@ -36,6 +36,8 @@ class CorpusOptions:
     duration_s: float = 20.0
     scheduler: str | None = None
     workers: int = 2
+    sensor: Path | None = None
+    """A virtual-sensor model: the law draws run on its estimates instead of the oracle's (see runner.run_draw)."""
 
 
 def file_name(index: int) -> str:
@@ -46,6 +48,23 @@ def _laws() -> tuple[str, ...]:
     from ecu.controllers import controller_names
 
     return tuple(n for n in controller_names() if n != "passive")
+
+
+def sensor_identity(model: Path | None) -> dict[str, str] | None:
+    """What the manifest keeps of the in-loop sensor: its file name and SHA-256 (a resume needs the same one).
+
+    A manifest written before the option existed has no ``sensor`` key and reads as None: an oracle corpus.
+    """
+    if model is None:
+        return None
+    import hashlib
+
+    from ecu.virtual_sensor import VirtualSensor
+
+    VirtualSensor.load(model)  # a model the ECU cannot run is refused here, in one line, not on every worker
+    files = sorted(model.glob("*.onnx")) if model.is_dir() else [model]
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
+    return {"file": model.name, "sha256": digest}
 
 
 def read_manifest(out: Path) -> dict[str, Any] | None:
@@ -73,14 +92,15 @@ def build_corpus(opt: CorpusOptions, progress: Callable[[int, int, dict[str, Any
     from rig.dist.cluster import dask_client
 
     out = opt.out
-    (out / SCENARIO_DIR).mkdir(parents=True, exist_ok=True)
-    head = {"version": VERSION, "seed": opt.seed, "duration_s": opt.duration_s, "laws": list(_laws())}
+    head = {"version": VERSION, "seed": opt.seed, "duration_s": opt.duration_s, "laws": list(_laws()),
+            "sensor": sensor_identity(opt.sensor)}
     old = read_manifest(out)
     if old is not None:
         theirs = {k: old.get(k) for k in head}
         if theirs != head:
             raise CorpusError(f"{out} holds a corpus of {json.dumps(theirs)}, not {json.dumps(head)}; "
-                              "use another --out or the same --seed and --duration")
+                              "use another --out or the same --seed, --duration and --sensor")
+    (out / SCENARIO_DIR).mkdir(parents=True, exist_ok=True)
     done = {int(s["index"]): s for s in (old or {}).get("scenarios", [])
             if s.get("failed") or (out / s["file"]).is_file()}
     todo = [i for i in range(opt.scenarios) if i not in done]
@@ -90,8 +110,9 @@ def build_corpus(opt: CorpusOptions, progress: Callable[[int, int, dict[str, Any
         return head | {"scenarios": [done[i] for i in sorted(done)]}
     laws = tuple(head["laws"])
     with dask_client(opt.scheduler, opt.workers) as client:
+        sensor = None if opt.sensor is None else str(opt.sensor.resolve())
         futures = [client.submit(write_draw, draw_scenario(opt.seed, i, opt.duration_s, laws), str(out),
-                                 file_name(i), pure=False) for i in todo]
+                                 file_name(i), sensor, pure=False) for i in todo]
         try:
             for fut in as_completed(futures):
                 row = fut.result()

@@ -72,8 +72,13 @@ def _random_currents(draw: ScenarioDraw, n_steps: int, dt_s: float) -> np.ndarra
     return out
 
 
-def run_draw(draw: ScenarioDraw) -> SimResult:
-    """Simulate ``draw`` under its damper policy; the result carries the commanded currents."""
+def run_draw(draw: ScenarioDraw, sensor: str | None = None) -> SimResult:
+    """Simulate ``draw`` under its damper policy; the result carries the commanded currents.
+
+    With ``sensor`` (a model path) a law draw runs on that sensor's estimates, guard off, instead of the
+    oracle's: the car then goes through the states the sensor's own errors lead the law into, which is what
+    a network trained on the result meets in the loop. The targets stay the bench truth either way.
+    """
     sim = simulator_of(draw)
     n = round(draw.duration_s * sim.config.output_rate_hz)
     if draw.policy == "law":
@@ -81,7 +86,13 @@ def run_draw(draw: ScenarioDraw) -> SimResult:
         from rig.bench.closed_loop import run_closed_loop
 
         commands: list[np.ndarray] = []
-        res = run_closed_loop(sim, EcuCore(None, draw.law, oracle=True), load_contract(), n, commands=commands)
+        if sensor is None:
+            core = EcuCore(None, draw.law, oracle=True)
+        else:
+            from ecu.virtual_sensor import VirtualSensor
+
+            core = EcuCore(VirtualSensor.load(sensor), draw.law, guard=False)
+        res = run_closed_loop(sim, core, load_contract(), n, commands=commands)
         cmd = np.array(commands)
     elif draw.policy == "random":
         cmd = _random_currents(draw, n, sim.config.dt_output_s)
@@ -91,10 +102,13 @@ def run_draw(draw: ScenarioDraw) -> SimResult:
         res = sim.run()
         cmd = np.full((n, 4), np.nan if draw.policy == "passive" else draw.current_a)
     columns = dict(res.columns) | {name: cmd[:, i] for i, name in enumerate(COMMAND_COLUMNS)}
-    return SimResult(columns, res.metadata | {"corpus": draw.as_dict()})
+    meta: dict[str, Any] = {"corpus": draw.as_dict()}
+    if sensor and draw.policy == "law":
+        meta["sensor_in_loop"] = Path(sensor).name
+    return SimResult(columns, res.metadata | meta)
 
 
-def write_draw(draw: ScenarioDraw, out_dir: str, file_name: str) -> dict[str, Any]:
+def write_draw(draw: ScenarioDraw, out_dir: str, file_name: str, sensor: str | None = None) -> dict[str, Any]:
     """Simulate and write one scenario; what the manifest keeps of it (runs on a worker).
 
     A scenario the vehicle model cannot complete (a spin, a roll-over, an undrivable road) is not an
@@ -103,7 +117,7 @@ def write_draw(draw: ScenarioDraw, out_dir: str, file_name: str) -> dict[str, An
     from rig.sensor.dataset import content_hash
 
     try:
-        res = run_draw(draw)
+        res = run_draw(draw, sensor)
     except PlantError as exc:  # beyond the car (it spun, rolled): kept in the manifest with the reason
         return {"index": draw.index, "file": None, "failed": str(exc), "spec": draw.as_dict()}
     path = Path(out_dir) / file_name
