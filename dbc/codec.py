@@ -7,10 +7,10 @@ Pure functions: :func:`encode` (values + counter -> 8 bytes with CRC), :func:`de
 invalid-frame statistics), in the spirit of opendbc's packer and parser.
 
 Bit packing is cantools' (on raw integers), or, for a message whose signals are all little-endian,
-integer shifts of the payload read as one number (the same bits, about 4 us cheaper per frame each
-way: ``MessageSpec.bits``). Scaling, range and rounding are done here from the contract so
-encode, decode and quantize agree exactly. The CRC is Profile 2's CRC-8H2F
-as cantools' ``compute_profile2_crc`` defines it, computed by :mod:`dbc.e2e_crc` (table-driven,
+integer shifts of the payload read as one number, in a function generated for the message
+(:mod:`dbc.frame_packer`: the same bits, about half the time per frame each way). Scaling, range and
+rounding are done from the contract so encode, decode and quantize agree exactly. The CRC is Profile 2's
+CRC-8H2F as cantools' ``compute_profile2_crc`` defines it, computed table-driven (:mod:`dbc.e2e_crc`,
 the same numbers), with the data ID ``(E2EDataIDBase + counter) & 0xFF`` taken from the DBC.
 
 All values are physical, in the signal's DBC unit (SI: m/s, rad, A ...).
@@ -23,9 +23,10 @@ from collections.abc import Mapping
 
 from cantools.database.errors import DecodeError
 
-from .contract import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, SignalSpec, default_contract
+from .contract import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, default_contract
 from .e2e_crc import check_profile2_crc, compute_profile2_crc
-from .errors import CodecError, SignalRangeError
+from .errors import CodecError
+from .frame_packer import RANGE_TOL, range_error
 from .frame_validity import Decoded, Validity
 
 __all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity", "clamp", "decode", "encode",
@@ -33,10 +34,8 @@ __all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity"
 
 _CRC = CRC_SIGNAL[0]
 _COUNTER = COUNTER_SIGNAL[0]
-_COUNTER_START = COUNTER_SIGNAL[1]
-_COUNTER_MASK = (1 << COUNTER_SIGNAL[2]) - 1
 # Range tolerance as a fraction of one raw step, absorbing decimal-scale float noise.
-_RANGE_TOL = 1e-6
+_RANGE_TOL = RANGE_TOL
 
 FrameData = bytes | bytearray | memoryview
 
@@ -45,15 +44,6 @@ def _spec(spec_or_name: MessageSpec | str, contract: Contract | None) -> Message
     if isinstance(spec_or_name, MessageSpec):
         return spec_or_name
     return (contract or default_contract()).by_name(spec_or_name)
-
-
-def _check_range(spec: MessageSpec, sig: SignalSpec, value: float) -> None:
-    tol = sig.scale * _RANGE_TOL
-    v = float(value)
-    if not (math.isfinite(v) and sig.minimum - tol <= v <= sig.maximum + tol):
-        raise SignalRangeError(
-            f"{spec.name}.{sig.name} = {value!r} outside [{sig.minimum}, {sig.maximum}] {sig.unit}".rstrip()
-        )
 
 
 def _check_names(spec: MessageSpec, values: Mapping[str, float], *, complete: bool) -> None:
@@ -85,28 +75,19 @@ def encode(
         raise CodecError(f"{spec.name}: counter {counter!r} outside 0..{spec.counter_modulus - 1}")
     if len(values) != len(spec.signals) or not values.keys() >= spec.name_set:
         _check_names(spec, values, complete=True)  # raises, naming the unknown or missing signals
-    bits = spec.bits
+    packer = spec.packer
+    if packer is not None:  # every signal little-endian: the message's generated function (dbc/frame_packer.py)
+        return packer.pack(values, counter, strict)
     raw: dict[str, int] = {_CRC: 0, _COUNTER: counter}
-    word = counter << _COUNTER_START
-    for name, lo, hi, offset, steps, scale, raw_lo, raw_hi, *layout in bits or spec.packing:  # SignalSpec.raw
+    for name, lo, hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.raw, inlined
         v = float(values[name])
         tol = scale * _RANGE_TOL
-        if not lo - tol <= v <= hi + tol:  # NaN fails too
-            if strict:
-                _check_range(spec, spec.signal(name), values[name])  # raises, naming the signal, value and range
-            elif v != v:
-                raise SignalRangeError(f"{spec.name}.{name} is NaN")
+        if not lo - tol <= v <= hi + tol and (strict or v != v):  # NaN fails the range too
+            raise range_error(spec, name, values[name], strict)
         x = (lo if v < lo else hi if v > hi else v) - offset
         r = round(x * steps) if steps is not None else round(x / scale)
-        r = raw_lo if r < raw_lo else raw_hi if r > raw_hi else r
-        if layout:  # every signal little-endian: the payload as one integer (cantools' packing's bits, tested)
-            word |= (r & layout[1]) << layout[0]
-        else:
-            raw[name] = r
-    if bits is None:
-        payload = bytearray(spec.db_message.encode(raw, scaling=False, strict=False))
-    else:
-        payload = bytearray(word.to_bytes(spec.length, "little"))
+        raw[name] = raw_lo if r < raw_lo else raw_hi if r > raw_hi else r
+    payload = bytearray(spec.db_message.encode(raw, scaling=False, strict=False))
     payload[0] = compute_profile2_crc(payload, spec.data_id(counter))
     return bytes(payload)
 
@@ -176,31 +157,24 @@ def decode(frame_id: int, data: FrameData, *, last_counter: int | None, extended
     payload = bytes(data)
     if len(payload) != spec.length:
         return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
-    values = {}
-    in_range = True
-    bits = spec.bits
-    if bits is None:
+    packer = spec.packer
+    if packer is not None:  # every signal little-endian: the message's generated function (cantools' numbers, tested)
+        values, counter, in_range, crc_ok = packer.unpack(payload)
+    else:
         try:
             raw = spec.db_message.decode(payload, scaling=False, decode_choices=False)
         except DecodeError:  # cannot happen at the right length; kept so decode never raises
             return Decoded(frame_id, spec.name, validity=Validity.BAD_LENGTH)
         counter = int(raw[_COUNTER])
+        values = {}
+        in_range = True
         for name, _lo, _hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.physical, inlined
             r = raw[name]
             values[name] = (r / steps if steps is not None else r * scale) + offset
             if not raw_lo <= r <= raw_hi:
                 in_range = False
-    else:  # every signal little-endian: shifts of the payload read as one integer (cantools' numbers, tested)
-        word = int.from_bytes(payload, "little")
-        counter = (word >> _COUNTER_START) & _COUNTER_MASK
-        for name, _lo, _hi, offset, steps, scale, raw_lo, raw_hi, start, mask, sign in bits:
-            r = (word >> start) & mask
-            if r & sign:
-                r -= sign << 1
-            values[name] = (r / steps if steps is not None else r * scale) + offset
-            if not raw_lo <= r <= raw_hi:
-                in_range = False
-    if not check_profile2_crc(payload, spec.data_id(counter)):
+        crc_ok = check_profile2_crc(payload, spec.data_id(counter))
+    if not crc_ok:
         return Decoded(frame_id, spec.name, values, counter, Validity.BAD_CRC)
     validity = _counter_validity(counter, last_counter, spec.counter_modulus)
     if not in_range:

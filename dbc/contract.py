@@ -30,7 +30,7 @@ from typing import Any
 
 import cantools
 
-from .contract_types import Contract, MessageSpec, SignalSpec
+from .contract_types import COUNTER_SIGNAL, CRC_SIGNAL, Contract, MessageSpec, SignalSpec
 from .errors import DbcFileError
 
 __all__ = [
@@ -47,9 +47,6 @@ __all__ = [
 
 DBC_PATH: Path = Path(__file__).with_name("suspension.dbc")
 
-#: AUTOSAR E2E Profile 2 fields: (signal name, start bit, bit length).
-CRC_SIGNAL = ("crc", 0, 8)
-COUNTER_SIGNAL = ("counter", 8, 4)
 E2E_SIGNALS: tuple[str, str] = (CRC_SIGNAL[0], COUNTER_SIGNAL[0])
 #: Classic CAN payload length every message must have, in bytes.
 FRAME_LENGTH = 8

@@ -13,11 +13,15 @@ from types import MappingProxyType
 from typing import Any
 
 from .errors import UnknownMessageError
+from .frame_packer import FramePacker, compile_packer
 
-__all__ = ["Contract", "MessageSpec", "SignalSpec"]
+__all__ = ["COUNTER_SIGNAL", "CRC_SIGNAL", "Contract", "MessageSpec", "SignalSpec"]
 
 #: The data ID of AUTOSAR E2E Profile 2 is one byte.
 _DATA_ID_MASK = 0xFF
+#: AUTOSAR E2E Profile 2 fields: (signal name, start bit, bit length).
+CRC_SIGNAL = ("crc", 0, 8)
+COUNTER_SIGNAL = ("counter", 8, 4)
 
 
 @dataclass(frozen=True)
@@ -116,6 +120,9 @@ class MessageSpec:
     little-endian integer, when every signal of the message (E2E included) is little-endian (Intel): the
     codec then packs with integer shifts instead of cantools' (about 4 us less per frame each way, and the
     bench codes 24 frames a step). None otherwise, and cantools packs."""
+    packer: FramePacker | None = field(init=False, repr=False, compare=False)
+    """:attr:`bits` compiled into one pack and one unpack function (:mod:`dbc.frame_packer`), or None with
+    :attr:`bits`."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
@@ -127,6 +134,8 @@ class MessageSpec:
         bits = _little_endian_bits(self.db_message, self._names)
         object.__setattr__(self, "bits", None if bits is None else tuple(
             row + b for row, b in zip(self.packing, bits, strict=True)))
+        object.__setattr__(self, "packer", None if bits is None else compile_packer(
+            self, COUNTER_SIGNAL[1], COUNTER_SIGNAL[2]))
 
     @property
     def signal_names(self) -> tuple[str, ...]:

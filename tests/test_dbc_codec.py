@@ -317,3 +317,25 @@ def test_a_big_endian_signal_falls_back_to_cantools_packing(tmp_path) -> None:
     decoded = decode(spec.frame_id, data, last_counter=4, contract=contract)
     assert decoded.ok and decoded.values == pytest.approx(values, abs=0.0005)
     assert spec.db_message.decode(data)["accel_x"] == pytest.approx(-1.234, abs=0.0005)
+
+
+@pytest.mark.parametrize("spec", MESSAGES + FD.messages, ids=lambda m: f"{m.name}-{m.length}")
+def test_generated_packer_rounds_and_saturates_as_signal_spec_raw(spec: MessageSpec) -> None:
+    """Off-grid and out-of-range physical values (not strict) pack to SignalSpec.raw's integers, in cantools' bits."""
+    assert spec.packer is not None and "def pack(" in spec.packer.source
+    rng = random.Random(7 * spec.frame_id + 1)
+    for _ in range(200):
+        values = {}
+        for s in spec.signals:
+            span = s.maximum - s.minimum
+            values[s.name] = rng.uniform(s.minimum - 0.2 * span, s.maximum + 0.2 * span)
+        counter = rng.randrange(spec.counter_modulus)
+        raw = {s.name: s.raw(values[s.name]) for s in spec.signals}
+        reference = bytearray(spec.db_message.encode(raw | {"crc": 0, "counter": counter}, scaling=False,
+                                                     strict=False))
+        reference[0] = compute_profile2_crc(reference, spec.data_id(counter))
+        assert encode(spec, values, counter, strict=False) == bytes(reference)
+    name = spec.signals[0].name
+    with pytest.raises(SignalRangeError, match=rf"{spec.name}\.{name} is NaN"):
+        encode(spec, {s.name: (float("nan") if s.name == name else s.minimum) for s in spec.signals}, 0,
+               strict=False)
