@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import random
 
+import numpy as np
 import pytest
 
 from dbc.codec import Receiver, Transmitter, Validity, decode
 from dbc.contract import default_contract
 from dbc.errors import DbcError
+from ecu.status_flags import EcuState, Fault
 from rig.cli.inject import split_faults
+from rig.injection.analysis import fault_signs
 from rig.injection.flood import PLAUSIBLE_CURRENT_A, SPOOF_MESSAGE, spoof_payload, unknown_frame
 from rig.injection.spec import KINDS, FaultSpec, FaultSpecError, parse_fault
 from rig.injection.stage import FaultStage, Output
@@ -261,3 +264,10 @@ def test_spoofed_commands_look_plausible_and_fail_the_crc(mode: str) -> None:
         currents = [v for k, v in d.values.items() if k.startswith("current_")]
         assert all(PLAUSIBLE_CURRENT_A[0] - 0.002 <= c <= PLAUSIBLE_CURRENT_A[1] + 0.002 for c in currents)
         assert d.values["mode"] == 0
+
+
+def test_an_overrun_alone_is_no_sign_of_a_fault_but_any_other_flag_or_state_is() -> None:
+    """A loaded machine flags OVERRUN in fault-free runs too: it must not make a row 'detected' or delay recovery."""
+    states = np.array([EcuState.ACTIVE, EcuState.ACTIVE, EcuState.ACTIVE, EcuState.DEGRADED, EcuState.ACTIVE])
+    flags = np.array([0, int(Fault.OVERRUN), int(Fault.OVERRUN | Fault.CRC), 0, int(Fault.INPUT_TIMEOUT)])
+    assert fault_signs(states, flags).tolist() == [False, False, True, True, True]

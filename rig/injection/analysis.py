@@ -5,7 +5,9 @@ every cycle); what the plant noticed is the per-step fail-safe flag of its recor
 are put on the simulated time axis: a status frame belongs to the step of the latest RIG_STEP_SYNC
 before it.
 
-- detected: the ECU left ACTIVE or raised a fault flag, or the plant put its dampers on the
+- detected: the ECU left ACTIVE or raised a fault flag (OVERRUN aside: the ECU's own cycle took longer
+  than its period, which wall-clock load brings about in any run, fault-free ones included; it stays in
+  the flags column), or the plant put its dampers on the
   fail-safe current itself (no usable command for 3 cycles; a fail-safe the ECU asked for is the
   ECU's detection), at or after the fault's start (and before its end plus ``LATE_S``).
 - time to detect: from the fault's start to the first such sign.
@@ -77,6 +79,15 @@ def status_trace(log: str | Path) -> StatusTrace:
 
 
 
+#: Flags that are no sign of an injected fault (the ECU's compute time against its period).
+TIMING_FLAGS = Fault.OVERRUN
+
+
+def fault_signs(states: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """Per status frame: is it a sign of a fault (not ACTIVE, or a flag other than :data:`TIMING_FLAGS`)?"""
+    return (np.asarray(states) != EcuState.ACTIVE) | ((np.asarray(flags, dtype=int) & ~int(TIMING_FLAGS)) != 0)
+
+
 def flag_names(bits: int) -> str:
     return "+".join(f.name for f in Fault if f.name and bits & f) or "-"
 
@@ -88,7 +99,7 @@ def analyse(log: str | Path, record: SimResult, start_s: float, stop_s: float,
     t_rec = np.asarray(record["time"])
     failsafe = np.asarray(record["damper_failsafe"]) > 0.5
     own_failsafe = np.asarray(record["failsafe_timeout"]) > 0.5  # the plant's decision, not the ECU's request
-    bad_status = (trace.state != EcuState.ACTIVE) | (trace.flags != 0)
+    bad_status = fault_signs(trace.state, trace.flags)
     in_fault = (trace.time_s >= start_s) & (trace.time_s <= stop_s + LATE_S)
     # the plant leaves its start-up fail-safe at the first command: only a later entry is a detection
     first_cmd = int(np.argmax(~failsafe)) if np.any(~failsafe) else len(failsafe)
