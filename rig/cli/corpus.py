@@ -52,7 +52,8 @@ def add_corpus_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("corpus", help="simulate a seeded corpus of scenarios on dask.distributed (resumable)",
                        description="Draw N scenarios from a documented, seeded distribution (road family and "
                        "parameters, 5-100 km/h, manoeuvre, speed profile, payload, tyre stiffness, damper policy: "
-                       "passive, constant or random currents, or a control law with the oracle; see "
+                       "passive, constant or random currents, or a control law on the oracle's velocities (with "
+                       "--sensor: on a virtual sensor's); see "
                        "rig/corpus/distribution.py), simulate them on a dask LocalCluster bound to 127.0.0.1 (or "
                        "--scheduler) and write DIR/scenarios/NNNNN.parquet plus DIR/manifest.json. Resumable: "
                        "run it again after Ctrl-C; the same seed gives the same corpus.")

@@ -20,8 +20,8 @@ manifest records it):
 * payload: 0 kg with probability 0.3, else uniform 0-400 kg; tyre stiffness factor uniform 0.9-1.1;
 * damper policy: passive (Table 2.1, linear) 0.15; a constant current, uniform 0.3-1.6 A, 0.20;
   random piecewise-constant currents (each corner its own uniform 0.3-1.6 A, held 0.1-1 s) 0.30; a
-  control law with the oracle (the ECU reads the bench truth), uniform over the registered laws but
-  passive, 0.35.
+  control law with the oracle (the ECU reads the bench truth; ``rig corpus --sensor`` puts a virtual
+  sensor there instead), uniform over the registered laws but passive, 0.35.
 """
 
 from __future__ import annotations
