@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dbc.codec import Decoded, Receiver, Transmitter, Validity, clamp, decode, encode, quantize, usable
-from dbc.contract import DBC_PATH, MessageSpec, default_contract, load_contract
+from dbc.contract import DBC_PATH, Contract, MessageSpec, default_contract, load_contract
 from dbc.errors import CodecError, SignalRangeError, UnknownMessageError
 
 C = default_contract()
@@ -275,10 +275,81 @@ def test_usable_accepts_one_lost_frame_but_not_a_repeat_or_a_bigger_jump() -> No
 FD = load_contract(DBC_PATH.with_name("suspension_fd.dbc"))
 
 
+# Layouts neither contract has: offsets of both signs, scales without a whole inverse (the codec's ``scale``
+# branch), limits off the raw grid, 33- and 32-bit signals, a 64-byte frame ending in a signal, data ID bases
+# whose counters wrap past 255. Added to the FD contract's text.
+_SYNTHETIC_MESSAGES = """
+BO_ 1024 SYNTH_64: 64 PLANT
+ SG_ crc : 0|8@1+ (1,0) [0|255] "" ECU
+ SG_ counter : 8|4@1+ (1,0) [0|15] "" ECU
+ SG_ temp : 12|12@1+ (0.1,-40) [-40|250] "degC" ECU
+ SG_ third : 24|10@1- (0.3,0) [-150|150] "" ECU
+ SG_ off_signed : 34|14@1- (0.07,12.5) [-300|500] "" ECU
+ SG_ kelvin : 48|16@1+ (0.01,273.15) [273.15|600] "K" ECU
+ SG_ neg_off : 64|8@1+ (0.5,-10) [-10|100] "" ECU
+ SG_ odd : 72|7@1- (3,1) [-150|150] "" ECU
+ SG_ big : 79|33@1+ (1,0) [0|8589934591] "" ECU
+ SG_ frac : 112|20@1- (1.2345e-05,-0.001) [-6|6] "" ECU
+ SG_ offgrid : 132|9@1+ (0.25,0) [0.1|99.9] "" ECU
+ SG_ narrow : 141|11@1- (0.002,0) [-1.001|1.003] "" ECU
+ SG_ wide_off : 152|24@1- (0.001,-1000.5) [-9000|7000] "" ECU
+ SG_ bit1 : 176|1@1+ (1,0) [0|1] "" ECU
+ SG_ third_steps : 177|12@1+ (0.3333333333333333,0) [0|1000] "" ECU
+ SG_ tail : 480|32@1- (0.1,5) [-200000000|200000000] "" ECU
+
+BO_ 1040 SYNTH_8: 8 PLANT
+ SG_ crc : 0|8@1+ (1,0) [0|255] "" ECU
+ SG_ counter : 8|4@1+ (1,0) [0|15] "" ECU
+ SG_ a : 12|13@1- (0.07,3) [-280|285] "" ECU
+ SG_ b : 25|15@1+ (0.013,-100) [-100|300] "" ECU
+ SG_ c : 40|24@1- (1.7e-06,0.25) [-14|14] "" ECU
+
+"""
+_SYNTHETIC_ATTRIBUTES = "".join(
+    f'BA_ "{a}" BO_ {i} {v};\n' for i, base, brs in ((1024, 250, 1), (1040, 200, 0))
+    for a, v in (("GenMsgCycleTime", 2), ("E2EDataIDBase", base), ("BenchOnly", 1), ("VFrameFormat", 14),
+                 ("CANFD_BRS", brs)))
+
+
+def _synthetic_contract(tmp_dir) -> Contract:
+    text = DBC_PATH.with_name("suspension_fd.dbc").read_text()
+    at = text.index("\nCM_ ")
+    path = tmp_dir / "synthetic_layouts.dbc"
+    path.write_text(text[:at] + "\n" + _SYNTHETIC_MESSAGES + text[at:].rstrip("\n") + "\n" + _SYNTHETIC_ATTRIBUTES)
+    return load_contract(path)
+
+
 @pytest.mark.parametrize("spec", MESSAGES + FD.messages, ids=lambda m: f"{m.name}-{m.length}")
 def test_integer_packing_gives_cantools_bits(spec: MessageSpec) -> None:
     """The little-endian fast path packs and unpacks exactly the bits cantools does, over random raw values."""
-    assert spec.bits is not None  # both contracts are all Intel
+    _check_packing_against_cantools(spec, C if spec in MESSAGES else FD)
+
+
+@pytest.mark.parametrize("spec", MESSAGES + FD.messages, ids=lambda m: f"{m.name}-{m.length}")
+def test_generated_packer_rounds_and_saturates_as_signal_spec_raw(spec: MessageSpec) -> None:
+    """Off-grid and out-of-range physical values (not strict) pack to SignalSpec.raw's integers, in cantools' bits."""
+    _check_rounding_against_signal_spec(spec)
+
+
+@pytest.mark.parametrize("name", ["SYNTH_64", "SYNTH_8"])
+def test_generated_packer_on_layouts_neither_contract_has(name: str, tmp_path) -> None:
+    """Offsets, non-decimal scales, off-grid limits, wide signals, 64 bytes, data IDs wrapping past 255."""
+    contract = _synthetic_contract(tmp_path)
+    spec = contract.by_name(name)
+    assert any(s.offset for s in spec.signals) and any(s._steps_per_unit is None for s in spec.signals)
+    _check_packing_against_cantools(spec, contract)
+    _check_rounding_against_signal_spec(spec)
+    values = {s.name: s.minimum for s in spec.signals}
+    first = spec.signals[0]
+    with pytest.raises(SignalRangeError, match=rf"^{name}\.{first.name} = 1000000\.0 outside \[{first.minimum}, "
+                       rf"{first.maximum}\]"):
+        encode(spec, values | {first.name: 1e6}, 0)
+    assert encode(spec, values | {first.name: 1e6}, 0, strict=False) == encode(spec, values | {
+        first.name: first.maximum}, 0)
+
+
+def _check_packing_against_cantools(spec: MessageSpec, contract: Contract) -> None:
+    assert spec.bits is not None and spec.packer is not None  # all Intel
     rng = random.Random(spec.frame_id)
     for _ in range(200):
         raw = {s.name: rng.randint(s.raw_min, s.raw_max) for s in spec.signals}
@@ -289,14 +360,14 @@ def test_integer_packing_gives_cantools_bits(spec: MessageSpec) -> None:
                                                      strict=False))
         reference[0] = compute_profile2_crc(reference, spec.data_id(counter))
         assert data == bytes(reference)
-        decoded = decode(spec.frame_id, data, last_counter=None, contract=C if spec in MESSAGES else FD)
+        decoded = decode(spec.frame_id, data, last_counter=None, contract=contract)
         expected = spec.db_message.decode(data, scaling=False, decode_choices=False)
         assert decoded.ok and decoded.counter == counter
         assert decoded.values == {s.name: s.physical(expected[s.name]) for s in spec.signals}
     # every bit pattern of the payload, signed extremes included, reads as cantools reads it
     for _ in range(200):
         body = bytes(rng.getrandbits(8) for _ in range(spec.length))
-        decoded = decode(spec.frame_id, body, last_counter=None, contract=C if spec in MESSAGES else FD)
+        decoded = decode(spec.frame_id, body, last_counter=None, contract=contract)
         expected = spec.db_message.decode(body, scaling=False, decode_choices=False)
         assert decoded.counter == expected["counter"]
         assert decoded.values == {s.name: s.physical(expected[s.name]) for s in spec.signals}
@@ -319,9 +390,7 @@ def test_a_big_endian_signal_falls_back_to_cantools_packing(tmp_path) -> None:
     assert spec.db_message.decode(data)["accel_x"] == pytest.approx(-1.234, abs=0.0005)
 
 
-@pytest.mark.parametrize("spec", MESSAGES + FD.messages, ids=lambda m: f"{m.name}-{m.length}")
-def test_generated_packer_rounds_and_saturates_as_signal_spec_raw(spec: MessageSpec) -> None:
-    """Off-grid and out-of-range physical values (not strict) pack to SignalSpec.raw's integers, in cantools' bits."""
+def _check_rounding_against_signal_spec(spec: MessageSpec) -> None:
     assert spec.packer is not None and "def pack(" in spec.packer.source
     rng = random.Random(7 * spec.frame_id + 1)
     for _ in range(200):
