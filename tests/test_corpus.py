@@ -74,7 +74,7 @@ def test_corpus_is_deterministic_resumable_and_guards_its_folder(tmp_path: Path)
         res = read_parquet(a / s["file"])
         assert len(res) == s["rows"] == 300 and res.metadata["corpus"]["road"] == s["spec"]["road"]
     assert read_manifest(a)["seed"] == 11 and json.loads((a / "manifest.json").read_text())["version"] == 1
-    with pytest.raises(CorpusError, match="holds a corpus"):
+    with pytest.raises(CorpusError, match=r"holds another corpus \(seed 11, asked for 12\)"):
         build_corpus(CorpusOptions(a, 4, seed=12, duration_s=DURATION_S))
 
 
@@ -99,6 +99,10 @@ def test_a_sensor_corpus_records_its_model_and_refuses_another(tmp_path: Path):
     first = build_corpus(CorpusOptions(tmp_path, 1, seed=11, duration_s=DURATION_S, sensor=SHIPPED))
     assert first["sensor"]["file"] == SHIPPED.name and len(first["sensor"]["sha256"]) == 64
     assert read_manifest(tmp_path)["sensor"] == first["sensor"]
-    with pytest.raises(CorpusError, match="--sensor"):
+    with pytest.raises(CorpusError, match=r"sensor hybrid-preview\.onnx \(SHA-256 [0-9a-f]{12}\), asked for the "
+                       r"oracle\); .*--sensor"):
         build_corpus(CorpusOptions(tmp_path, 2, seed=11, duration_s=DURATION_S))  # the oracle would mix in
+    # the model's folder is the same model as its ONNX file: the corpus goes on
+    more = build_corpus(CorpusOptions(tmp_path, 2, seed=11, duration_s=DURATION_S, sensor=SHIPPED.parent))
+    assert len(more["scenarios"]) == 2 and more["sensor"] == first["sensor"]
     assert build_corpus(CorpusOptions(tmp_path / "o", 1, seed=11, duration_s=DURATION_S))["sensor"] is None

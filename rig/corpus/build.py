@@ -64,7 +64,26 @@ def sensor_identity(model: Path | None) -> dict[str, str] | None:
     VirtualSensor.load(model)  # a model the ECU cannot run is refused here, in one line, not on every worker
     files = sorted(model.glob("*.onnx")) if model.is_dir() else [model]
     digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
-    return {"file": model.name, "sha256": digest}
+    return {"file": files[0].name if len(files) == 1 else model.name, "sha256": digest}
+
+
+def _describe(key: str, value: Any) -> str:
+    if key == "sensor":
+        return "the oracle" if value is None else f"{value.get('file')} (SHA-256 {str(value.get('sha256'))[:12]})"
+    return json.dumps(value)
+
+
+def head_differences(theirs: dict[str, Any], head: dict[str, Any]) -> list[str]:
+    """What differs between a folder's corpus and the one asked for, readable (the sensor by its SHA-256 only:
+    a model folder and its ONNX file are the same model)."""
+    out = []
+    for key, want in head.items():
+        have = theirs.get(key)
+        same = ((have or {}).get("sha256") == (want or {}).get("sha256") and (have is None) == (want is None)
+                if key == "sensor" else have == want)
+        if not same:
+            out.append(f"{key} {_describe(key, have)}, asked for {_describe(key, want)}")
+    return out
 
 
 def read_manifest(out: Path) -> dict[str, Any] | None:
@@ -96,9 +115,9 @@ def build_corpus(opt: CorpusOptions, progress: Callable[[int, int, dict[str, Any
             "sensor": sensor_identity(opt.sensor)}
     old = read_manifest(out)
     if old is not None:
-        theirs = {k: old.get(k) for k in head}
-        if theirs != head:
-            raise CorpusError(f"{out} holds a corpus of {json.dumps(theirs)}, not {json.dumps(head)}; "
+        differences = head_differences({k: old.get(k) for k in head}, head)
+        if differences:
+            raise CorpusError(f"{out} holds another corpus ({'; '.join(differences)}); "
                               "use another --out or the same --seed, --duration and --sensor")
     (out / SCENARIO_DIR).mkdir(parents=True, exist_ok=True)
     done = {int(s["index"]): s for s in (old or {}).get("scenarios", [])
