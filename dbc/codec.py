@@ -34,8 +34,6 @@ __all__ = ["MAX_COUNTER_DELTA", "Decoded", "Receiver", "Transmitter", "Validity"
 
 _CRC = CRC_SIGNAL[0]
 _COUNTER = COUNTER_SIGNAL[0]
-# Range tolerance as a fraction of one raw step, absorbing decimal-scale float noise.
-_RANGE_TOL = RANGE_TOL
 
 FrameData = bytes | bytearray | memoryview
 
@@ -81,7 +79,7 @@ def encode(
     raw: dict[str, int] = {_CRC: 0, _COUNTER: counter}
     for name, lo, hi, offset, steps, scale, raw_lo, raw_hi in spec.packing:  # SignalSpec.raw, inlined
         v = float(values[name])
-        tol = scale * _RANGE_TOL
+        tol = scale * RANGE_TOL  # a fraction of one raw step: decimal-scale float noise
         if not lo - tol <= v <= hi + tol and (strict or v != v):  # NaN fails the range too
             raise range_error(spec, name, values[name], strict)
         x = (lo if v < lo else hi if v > hi else v) - offset

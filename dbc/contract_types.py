@@ -118,8 +118,7 @@ class MessageSpec:
         init=False, repr=False, compare=False)
     """:attr:`packing`'s rows, each followed by ``(start bit, mask, sign bit or 0)`` in the payload read as one
     little-endian integer, when every signal of the message (E2E included) is little-endian (Intel): the
-    codec then packs with integer shifts instead of cantools' (about 4 us less per frame each way, and the
-    bench codes 24 frames a step). None otherwise, and cantools packs."""
+    numbers :attr:`packer` is generated from. None otherwise, and cantools packs."""
     packer: FramePacker | None = field(init=False, repr=False, compare=False)
     """:attr:`bits` compiled into one pack and one unpack function (:mod:`dbc.frame_packer`), or None with
     :attr:`bits`."""

@@ -20,13 +20,13 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from .e2e_crc import _INIT, _TABLE, _XOR_OUT
+from .e2e_crc import check_profile2_crc, compute_profile2_crc
 from .errors import SignalRangeError
 
 __all__ = ["FramePacker", "compile_packer", "range_error"]
 
-# Range tolerance as a fraction of one raw step (the codec's ``_RANGE_TOL``: decimal-scale float noise).
 RANGE_TOL = 1e-6
+"""Range tolerance as a fraction of one raw step, absorbing decimal-scale float noise (the codec's, both paths)."""
 
 
 @dataclass(frozen=True)
@@ -63,12 +63,9 @@ def _pack_lines(bits: tuple, length: int, data_id_base: int, counter_start: int)
             f"    r = {scaled}",
             f"    word |= (({raw_lo} if r < {raw_lo} else {raw_hi} if r > {raw_hi} else r) & {mask}) << {start}",
         ]
-    lines += [
+    lines += [  # byte 0 of the word is still 0: the CRC's place, which the CRC does not cover
         f"    body = word.to_bytes({length}, 'little')",
-        f"    crc = {_INIT}",
-        "    for b in body[1:]:",
-        "        crc = TABLE[crc ^ b]",
-        f"    return bytes((TABLE[crc ^ (({data_id_base} + counter) & 255)] ^ {_XOR_OUT},)) + body[1:]",
+        f"    return bytes((CRC(body, ({data_id_base} + counter) & 255),)) + body[1:]",
     ]
     return lines
 
@@ -84,13 +81,8 @@ def _unpack_lines(bits: tuple, data_id_base: int, counter_start: int, counter_ma
         lines += [f"    if not {raw_lo} <= r{k} <= {raw_hi}:", "        in_range = False"]
         physical = f"r{k} / {steps!r}" if steps is not None else f"r{k} * {scale!r}"
         items.append(f"{name!r}: {physical} + {offset!r}" if offset else f"{name!r}: {physical}")
-    lines += [
-        f"    crc = {_INIT}",
-        "    for b in payload[1:]:",
-        "        crc = TABLE[crc ^ b]",
-        f"    crc_ok = payload[0] == TABLE[crc ^ (({data_id_base} + counter) & 255)] ^ {_XOR_OUT}",
-        "    return {" + ", ".join(items) + "}, counter, in_range, crc_ok",
-    ]
+    lines.append("    return {" + ", ".join(items) + f"}}, counter, in_range, CRC_OK(payload, ({data_id_base} "
+                 "+ counter) & 255)")
     return lines
 
 
@@ -122,6 +114,7 @@ def compile_packer(message: Message, counter_start: int, counter_bits: int) -> F
     lines = [*_pack_lines(bits, message.length, message.data_id_base, counter_start), "",
              *_unpack_lines(bits, message.data_id_base, counter_start, (1 << counter_bits) - 1)]
     source = "\n".join(lines) + "\n"
-    namespace: dict[str, Any] = {"TABLE": _TABLE, "RANGE_ERROR": functools.partial(range_error, message)}
+    namespace: dict[str, Any] = {"CRC": compute_profile2_crc, "CRC_OK": check_profile2_crc,
+                                 "RANGE_ERROR": functools.partial(range_error, message)}
     exec(compile(source, f"<packer {message.name}>", "exec"), namespace)  # the DBC's numbers only, not a frame's
     return FramePacker(pack=namespace["pack"], unpack=namespace["unpack"], source=source)

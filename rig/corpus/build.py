@@ -79,8 +79,11 @@ def head_differences(theirs: dict[str, Any], head: dict[str, Any]) -> list[str]:
     out = []
     for key, want in head.items():
         have = theirs.get(key)
-        same = ((have or {}).get("sha256") == (want or {}).get("sha256") and (have is None) == (want is None)
-                if key == "sensor" else have == want)
+        if key == "sensor":  # by content: a model's folder and its ONNX file are one model
+            have_id, want_id = ((v or {}).get("sha256") for v in (have, want))
+            same = have_id == want_id
+        else:
+            same = have == want
         if not same:
             out.append(f"{key} {_describe(key, have)}, asked for {_describe(key, want)}")
     return out
