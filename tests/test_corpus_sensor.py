@@ -65,6 +65,26 @@ def test_rig_train_on_a_corpus_writes_a_model_the_ecu_runs(corpus: Path, tmp_pat
     assert "computed by the ECU" in listing.stdout
 
 
+def test_rig_train_corpus_takes_the_history_and_layer_sizes_it_is_given(corpus: Path, tmp_path: Path) -> None:
+    """``--window`` and ``--hidden`` reach a corpus family (``--hidden`` was once ignored there); a gru refuses
+    ``--hidden`` in one line, as it refuses ``--window``."""
+    from ecu.virtual_sensor import VirtualSensor
+
+    out = tmp_path / "m"
+    done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "hybrid",
+                           "--epochs", "1", "--window", "3", "--hidden", "16,8", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    sensor = VirtualSensor.load(out / "hybrid.onnx")
+    width = len(sensor.input_names)
+    assert sensor.window == 3 and json.loads(sensor.metadata["architecture"]) == [3 * width, 16, 8, 4]
+    assert "hidden layers [16, 8]" in (out / "MODEL_CARD.md").read_text()
+    gru = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "gru",
+                          "--hidden", "16", "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+    assert gru.returncode == 2 and "--hidden" in gru.stderr and "Traceback" not in gru.stderr
+    assert len(gru.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
+
+
 def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(corpus: Path, tmp_path: Path) -> None:
     from ecu.virtual_sensor import VirtualSensor
     from ecu.wheelbase_preview import PREVIEW_INPUTS

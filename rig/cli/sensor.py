@@ -53,7 +53,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from rig.sensor.train import TrainConfig
 
     data, manifest = load_dataset(args.data)
-    cfg = TrainConfig(hidden=args.hidden, epochs=args.epochs, seed=args.seed)
+    cfg = TrainConfig(hidden=args.hidden or TrainConfig().hidden, epochs=args.epochs, seed=args.seed)
     if args.leave_one_road_out:
         from rig.sensor.leave_road_out import train_leave_one_road_out
 
@@ -243,8 +243,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
     tr.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
     tr.add_argument("--out", required=True, help="model folder to write")
-    tr.add_argument("--hidden", type=_hidden, default=(256, 128), help="hidden layer sizes (default 256,128; "
-                    "the thesis's text says 512,256,128)")
+    tr.add_argument("--hidden", type=_hidden, default=None, help="hidden layer sizes (default 256,128, the "
+                    "thesis's table; its text says 512,256,128); with --corpus the family's own (256,128), not for gru")
     tr.add_argument("--epochs", type=int, default=None,
                     help="epochs (default 100; with --corpus 16, as the shipped hybrid-preview; gru 12)")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")

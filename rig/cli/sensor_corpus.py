@@ -21,6 +21,10 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         what = "the gru carries its own state" if args.model == "gru" else f"{args.window} is not a positive count"
         print(f"rig train: error: --window: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
+    if args.hidden is not None and args.model == "gru":
+        print("rig train: error: --hidden: the gru's layers are its own (rig/sensor/recurrent.py); drop --hidden",
+              file=sys.stderr)
+        return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
 
@@ -43,7 +47,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
                   f"(epoch {w.best_epoch}, {n} scenarios)")
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
-                                  window=args.window, on_epoch=on_epoch, progress=say)
+                                  window=args.window, hidden=args.hidden, on_epoch=on_epoch, progress=say)
     finally:
         bar.close()
     card = write_corpus_card(done)

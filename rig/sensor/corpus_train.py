@@ -95,12 +95,16 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
 
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
                        noise: bool = True, limit: int | None = None, window: int | None = None,
+                       hidden: tuple[int, ...] | None = None,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None) -> TrainedCorpusModel:
-    """Load the corpus, train model ``name`` (its history ``window`` [cycles] if given), write ``OUT/<name>.onnx``."""
+    """Load the corpus, train model ``name`` (its history ``window`` [cycles] and ``hidden`` layer sizes if given,
+    else the family's), write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
+    if hidden is not None:
+        spec = replace(spec, hidden=tuple(hidden))
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
     data = load_corpus(corpus_dir, names, noise=noise, limit=limit)
