@@ -85,6 +85,25 @@ def test_rig_train_corpus_takes_the_history_and_layer_sizes_it_is_given(corpus: 
     assert len(gru.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
 
 
+def test_rig_train_corpus_takes_the_loss_it_is_given_and_refuses_it_where_it_means_nothing(corpus: Path,
+                                                                                          tmp_path: Path) -> None:
+    from ecu.virtual_sensor import VirtualSensor
+
+    out = tmp_path / "m"
+    done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "hybrid",
+                           "--epochs", "1", "--loss", "relative", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "validation loss" in done.stderr and "(relative)" in done.stderr  # not an RMSE in m/s
+    assert VirtualSensor.load(out / "hybrid.onnx").metadata["loss"].startswith("relative")
+    assert "Loss: relative" in (out / "MODEL_CARD.md").read_text()
+    for extra in (["--corpus", str(corpus), "--model", "gru"], ["--data", str(tmp_path / "none")]):
+        bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, "--loss", "mse",
+                              "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and "--loss" in bad.stderr and "Traceback" not in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
+
+
 def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(corpus: Path, tmp_path: Path) -> None:
     from ecu.virtual_sensor import VirtualSensor
     from ecu.wheelbase_preview import PREVIEW_INPUTS

@@ -15,7 +15,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from rig.sensor.corpus_train import CORPUS_TRAIN, train_corpus_model, write_corpus_card
+    from rig.sensor.corpus_train import CORPUS_MODELS, CORPUS_TRAIN, train_corpus_model, write_corpus_card
 
     if args.window is not None and (args.window < 1 or args.model == "gru"):
         what = "the gru carries its own state" if args.model == "gru" else f"{args.window} is not a positive count"
@@ -25,15 +25,21 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         print("rig train: error: --hidden: the gru's layers are its own (rig/sensor/recurrent.py); drop --hidden",
               file=sys.stderr)
         return 2
+    if args.loss is not None and args.model == "gru":
+        print("rig train: error: --loss: the gru trains with its own loss (rig/sensor/recurrent.py); drop --loss",
+              file=sys.stderr)
+        return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
+    relative = args.model != "gru" and (args.loss or CORPUS_MODELS[args.model].loss) == "relative"
 
     def on_epoch(epoch: int, train_loss: float, val_loss: float) -> None:
-        bar.set_description(f"val RMSE {val_loss ** 0.5:.4f} m/s")
+        what = (f"validation loss {val_loss:.4g} (relative)" if relative
+                else f"validation RMSE {val_loss ** 0.5:.4f} m/s")
+        bar.set_description(what)
         bar.update(1)
         if not sys.stderr.isatty():
-            print(f"rig train: epoch {epoch}/{cfg.epochs}, validation RMSE {val_loss ** 0.5:.4f} m/s",
-                  file=sys.stderr, flush=True)
+            print(f"rig train: epoch {epoch}/{cfg.epochs}, {what}", file=sys.stderr, flush=True)
 
     say = lambda s: print(f"rig train: {s}", file=sys.stderr, flush=True)  # noqa: E731
     try:
@@ -47,7 +53,8 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
                   f"(epoch {w.best_epoch}, {n} scenarios)")
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
-                                  window=args.window, hidden=args.hidden, on_epoch=on_epoch, progress=say)
+                                  window=args.window, hidden=args.hidden, loss=args.loss, on_epoch=on_epoch,
+                                  progress=say)
     finally:
         bar.close()
     card = write_corpus_card(done)

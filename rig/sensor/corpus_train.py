@@ -37,6 +37,7 @@ from rig.sensor.corpus_data import CorpusData, load_corpus, split_by_scenario
 from rig.sensor.export import mlp_to_onnx, save_onnx
 from rig.sensor.models import windowed
 from rig.sensor.provenance import metadata_entries
+from rig.sensor.relative_loss import LOSSES
 from rig.sensor.train import MlpWeights, TrainConfig, train_mlp
 
 CORPUS_INPUTS = (*VIRTUAL_SENSOR_INPUTS, "accel_x", "accel_y", *COMMAND_INPUTS)
@@ -49,6 +50,8 @@ class CorpusModelSpec:
     inputs: tuple[str, ...]
     residual: bool = False
     hidden: tuple[int, ...] = (256, 128)
+    loss: str = "mse"
+    """A name of rig/sensor/relative_loss.py's LOSSES."""
 
 
 CORPUS_MODELS = {
@@ -95,16 +98,19 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
 
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
                        noise: bool = True, limit: int | None = None, window: int | None = None,
-                       hidden: tuple[int, ...] | None = None,
+                       hidden: tuple[int, ...] | None = None, loss: str | None = None,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None) -> TrainedCorpusModel:
-    """Load the corpus, train model ``name`` (its history ``window`` [cycles] and ``hidden`` layer sizes if given,
-    else the family's), write ``OUT/<name>.onnx``."""
+    """Load the corpus, train model ``name`` (its history ``window`` [cycles], ``hidden`` layer sizes and
+    ``loss`` if given, else the family's), write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
     if hidden is not None:
         spec = replace(spec, hidden=tuple(hidden))
+    if loss is not None:
+        spec = replace(spec, loss=loss)
+    weighting = LOSSES[spec.loss]
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
     data = load_corpus(corpus_dir, names, noise=noise, limit=limit)
@@ -118,7 +124,12 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     val = split_by_scenario(data.columns["scenario"][ends], cfg.seed)
     x_val, x_train = x[val], x[~val]
     del x  # the windows are held once (as the training rows, normalised in place), not three times
-    w = train_mlp(x_train, target[~val], x_val, target[val], cfg, on_epoch=on_epoch, consume=True)
+    weights = (None, None)
+    if weighting is not None:
+        rw = weighting.weights(y, data.columns["scenario"][ends])
+        weights = (rw[~val], rw[val])
+    w = train_mlp(x_train, target[~val], x_val, target[val], cfg, on_epoch=on_epoch, consume=True,
+                  w_train=weights[0], w_val=weights[1])
     del x_train
     pred = predict_weights(w, x_val, res_idx)
     val_rmse = rms(pred - y[val])
@@ -144,6 +155,7 @@ def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, be
             "training_source": "corpus", "training_policies": json.dumps(sorted({s["policy"] for s in data.scenarios})),
             "training_domain": json.dumps(training_domain(data, spec)), "validation": "by scenario",
             "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(best_epoch),
+            "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
 
 
@@ -174,6 +186,7 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
              f"held back for validation: RMSE {done.val_rmse_mps:.4f} m/s, epoch {done.best_epoch}); damper policies "
              f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}; the thesis, tuning and held-out "
              "roads excluded by construction.",
+             f"Loss: {meta.get('loss', 'mse')}.",
              f"Speed domain {dom['speed_mps'][0]:.1f}-{dom['speed_mps'][1]:.1f} m/s (from the wheel speeds).", ""]
     path = done.path.parent / "MODEL_CARD.md"
     path.write_text("\n".join(lines) + "\n")

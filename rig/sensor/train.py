@@ -77,8 +77,12 @@ def _normalised_tensor(x: np.ndarray, mean: np.ndarray, std: np.ndarray, consume
 
 def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np.ndarray,
               cfg: TrainConfig | None = None, on_epoch: Callable[[int, float, float], None] | None = None,
-              consume: bool = False) -> MlpWeights:
+              consume: bool = False, w_train: np.ndarray | None = None,
+              w_val: np.ndarray | None = None) -> MlpWeights:
     """Train one network (outputs = y's columns) and return the best-validation weights.
+
+    ``w_train``, ``w_val``: optional loss weights of y's shape (a weighted mean squared error, training and the
+    choice of the best epoch alike); without them every output of every row counts the same.
 
     ``consume``: the caller gives ``x_train`` away (a float32 array is normalised in place, its values are then
     z-scores); the weights are the same either way.
@@ -97,6 +101,8 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
     yt = torch.tensor(y_train, dtype=torch.float32)
     xv = torch.tensor((x_val - mean) / std, dtype=torch.float32)
     yv = torch.tensor(y_val, dtype=torch.float32)
+    wt = None if w_train is None else torch.tensor(np.reshape(w_train, y_train.shape), dtype=torch.float32)
+    wv = None if w_val is None else torch.tensor(np.reshape(w_val, y_val.shape), dtype=torch.float32)
     sizes: Sequence[int] = (x_train.shape[1], *cfg.hidden, y_train.shape[1])
     mods: list[nn.Module] = []
     for i in range(len(sizes) - 1):
@@ -106,7 +112,10 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
     net = nn.Sequential(*mods)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.l2)
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_drop_every, gamma=cfg.lr_drop_factor)
-    loss_fn = nn.MSELoss()
+    mse = nn.MSELoss()
+
+    def loss_fn(pred, y, w=None):
+        return mse(pred, y) if w is None else (w * (pred - y) ** 2).mean()
     best = (float("inf"), 0, None)
     history: dict[str, list[float]] = {"train_loss": [], "val_loss": []}
     n = len(xt)
@@ -117,14 +126,14 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
         for start in range(0, n, cfg.batch_size):
             idx = perm[start:start + cfg.batch_size]
             opt.zero_grad()
-            loss = loss_fn(net(xt[idx]), yt[idx])
+            loss = loss_fn(net(xt[idx]), yt[idx], None if wt is None else wt[idx])
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
         sched.step()
         net.eval()
         with torch.no_grad():
-            val = float(loss_fn(net(xv), yv))
+            val = float(loss_fn(net(xv), yv, wv))
         history["train_loss"].append(total / n)
         history["val_loss"].append(val)
         if val < best[0]:
