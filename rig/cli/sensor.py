@@ -256,7 +256,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--loss", choices=("mse", "relative"), default=None,
                     help="with --corpus: mse (the mean squared error over every row) or relative (each corner's "
                     "squared error divided by its true velocity's RMS in that scenario, at least 0.05 m/s, so "
-                    "quiet roads count as R^2 counts them: rig/sensor/relative_loss.py); default mse; not for gru")
+                    "quiet roads count as R^2 counts them: rig/sensor/relative_loss.py); default the family's: "
+                    "relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     tr.add_argument("--leave-one-road-out", action="store_true",
                     help="for each road of the dataset, train the four networks on the other roads only and write "

@@ -10,7 +10,8 @@ Families (all one ONNX file, four outputs, normalisation and metadata inside):
   learns the filter's error and the graph adds the filter's latest estimate back, so where the
   network knows nothing it falls back towards physics instead of towards its training mean;
 * ``hybrid-preview``: ``hybrid`` plus its own front estimates one wheelbase ago
-  (ecu/wheelbase_preview.py), which make the warp mode that no body IMU sees observable.
+  (ecu/wheelbase_preview.py), which make the warp mode that no body IMU sees observable; trained with
+  the relative loss (rig/sensor/relative_loss.py), so quiet roads count as the R^2 metric counts them.
 
 Validation is by scenario (a tenth of the corpus scenarios, never rows of a training run), so the
 kept epoch is the one that generalises to new roads, not the one that remembers the training roads.
@@ -60,7 +61,7 @@ CORPUS_MODELS = {
     "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
     "hybrid-preview": CorpusModelSpec("hybrid-preview", 10, (*CORPUS_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS),
-                                      residual=True),
+                                      residual=True, loss="relative"),
 }
 CORPUS_TRAIN = TrainConfig(epochs=16, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""

@@ -1,13 +1,15 @@
 """The relative loss: each corner's squared error scaled by how much that corner moves in its scenario.
 
 Why: the sensor is judged by R^2 per corner and scenario, averaged over them (docs/virtual-sensor.md),
-so a quiet road's error counts as much as a rough road's once divided by its variance. A plain mean
-squared error over the corpus lets the rough, fast scenarios (true velocities of 0.4-0.9 m/s RMS)
-outweigh the quiet ones (0.05-0.15 m/s) by tens of times, and the network spends itself on them.
-Dividing by the variance itself (``power`` 1) copies the metric exactly but leaves the quiet scenarios
-so few effective rows that the mean suffered; dividing by the RMS (``power`` 0.5) is the middle way
-that was measured best (600 scenarios, docs/virtual-sensor.md: R^2 thesis 0.822 -> 0.845 and held-out
-0.818 -> 0.831 against the mean squared error; with power 1: 0.822 and 0.804).
+so a quiet road's error counts as much as a rough road's once divided by its variance. The moving
+corners of the evaluation sets have true velocities of 0.05-0.47 m/s RMS: a plain mean squared error
+lets the roughest outweigh the quietest up to 90 times (their variances' ratio), and the network
+spends itself on the rough roads.
+Dividing by the variance itself (``power`` 1) copies the metric exactly; measured, it raised the worst
+cases but cost the held-out mean. Dividing by the RMS (``power`` 0.5) is the middle way that was
+measured best (600 scenarios, docs/virtual-sensor.md: R^2 thesis 0.822 -> 0.845 and held-out
+0.818 -> 0.831 against the mean squared error; with power 1: 0.822 and 0.804; on all 2986 scenarios,
+the shipped sensor: 0.868 -> 0.875 and 0.841 -> 0.862).
 """
 
 from __future__ import annotations
