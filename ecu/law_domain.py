@@ -2,9 +2,10 @@
 
 Why: a tuned setting is evidence only where it was tuned. The comfort mode's setting was tuned at 10-80
 km/h (rig/comfort/tuned/); at 100 km/h on angled corrugations the same law on the true wheel velocities
-made a_w 1.163 times that of the passive-equivalent damper, and with the shipped sensor 1.445
-(benchmarks/guard_sweep.py). Outside its speeds the law is not known to be better than the fixed damper,
-so the ECU commands the damper's passive-equivalent setting there (command mode ``passive_equivalent``,
+made a_w 1.163 times that of the passive-equivalent damper, and with the sensor shipped then 1.445
+(benchmarks/guard_sweep.py; the sensor shipped now happens to do better there, 0.931). Outside its
+speeds the law is not known to be better than the fixed damper, so the ECU commands the damper's
+passive-equivalent setting there (command mode ``passive_equivalent``,
 the reference car exactly), stays ACTIVE (nothing is faulty) and counts the cycles.
 
 A setting carries its speeds as two parameters every law accepts, ``speed_min_kmh`` and ``speed_max_kmh``

@@ -41,17 +41,12 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from rig.cli.sensor_corpus import cmd_train_corpus, refuse_corpus_options
     from rig.sensor.dataset import load_dataset
 
     if args.corpus:
-        from rig.cli.sensor_corpus import cmd_train_corpus
-
         return cmd_train_corpus(args)
-    corpus_only = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
-                                  ("--no-noise", args.no_noise or None)) if v is not None]
-    if corpus_only:
-        print(f"rig train: error: {', '.join(corpus_only)}: only with --corpus (the thesis network of --data "
-              "trains as Table 2.3 says)", file=sys.stderr)
+    if refuse_corpus_options(args):
         return 2
     if args.epochs is None:
         args.epochs = 100
@@ -254,10 +249,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--epochs", type=int, default=None,
                     help="epochs (default 100; with --corpus 16, as the shipped hybrid-preview; gru 12)")
     tr.add_argument("--loss", choices=("mse", "relative"), default=None,
-                    help="with --corpus: mse (the mean squared error over every row) or relative (each corner's "
-                    "squared error divided by its true velocity's RMS in that scenario, at least 0.05 m/s, so "
-                    "quiet roads count as R^2 counts them: rig/sensor/relative_loss.py); default the family's: "
-                    "relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")
+                    help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity in "
+                    "that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; rig/sensor/relative_loss.py);"
+                    " default relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     tr.add_argument("--leave-one-road-out", action="store_true",
                     help="for each road of the dataset, train the four networks on the other roads only and write "

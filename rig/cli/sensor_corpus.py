@@ -10,6 +10,16 @@ import argparse
 import sys
 
 
+def refuse_corpus_options(args: argparse.Namespace) -> bool:
+    """True (and one line on stderr) if a ``--data`` training was given options only a corpus family takes."""
+    given = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
+                            ("--no-noise", args.no_noise or None)) if v is not None]
+    if given:
+        print(f"rig train: error: {', '.join(given)}: only with --corpus (the thesis network of --data trains as "
+              "Table 2.3 says)", file=sys.stderr)
+    return bool(given)
+
+
 def cmd_train_corpus(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
