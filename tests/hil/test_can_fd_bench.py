@@ -25,12 +25,16 @@ from rig.bench.run import BenchOptions, run_bench
 FD_DBC = Path(__file__).resolve().parents[2] / "dbc" / "suspension_fd.dbc"
 DURATION_S = 2.0
 RATE_HZ = 500.0
+MODEL = str(Path(__file__).resolve().parents[2] / "ecu" / "models" / "hybrid")
+"""Not the default sensor: trained at 100 Hz, at 500 Hz the shipped hybrid-preview holds the untuned linear
+skyhook at its 0.3 A floor on this road (the record would be equal, but trivially); with ``hybrid`` the law
+moves the dampers, which makes the equality of the two contracts' records a test of the control loop too."""
 
 
 def _bench(tmp: Path, name: str, **kw):
     record = tmp / f"{name}.parquet"
     outcome = run_bench(BenchOptions(road="cleats", speed_kmh=20.0, duration_s=DURATION_S,
-                                     controller="skyhook-linear", record=str(record), **kw))
+                                     controller="skyhook-linear", model=MODEL, record=str(record), **kw))
     assert outcome.ok, (outcome.error, outcome.plant_summary)
     return outcome, read_parquet(record)
 
