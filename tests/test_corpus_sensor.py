@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -85,23 +86,31 @@ def test_rig_train_corpus_takes_the_history_and_layer_sizes_it_is_given(corpus: 
     assert len(gru.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
 
 
-def test_rig_train_corpus_takes_the_loss_it_is_given_and_refuses_it_where_it_means_nothing(corpus: Path,
-                                                                                          tmp_path: Path) -> None:
+def test_rig_train_corpus_takes_the_loss_and_stride_it_is_given_and_refuses_them_where_they_mean_nothing(
+        corpus: Path, tmp_path: Path) -> None:
     from ecu.virtual_sensor import VirtualSensor
 
-    out = tmp_path / "m"
-    done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "hybrid",
-                           "--epochs", "1", "--loss", "relative", "--out", str(out)],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
+    out, full = tmp_path / "m", tmp_path / "full"
+    runs = [subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "hybrid",
+                            "--epochs", "1", "--loss", "relative", *extra, "--out", str(o)],
+                           capture_output=True, text=True, timeout=600) for o, extra in ((out, ["--stride", "3"]),
+                                                                                          (full, []))]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr + runs[1].stderr
+    done = runs[0]
     assert "validation loss" in done.stderr and "(relative)" in done.stderr  # not an RMSE in m/s
-    assert VirtualSensor.load(out / "hybrid.onnx").metadata["loss"].startswith("relative")
-    assert "Loss: relative" in (out / "MODEL_CARD.md").read_text()
-    for extra in (["--corpus", str(corpus), "--model", "gru"], ["--data", str(tmp_path / "none")]):
-        bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, "--loss", "mse",
-                              "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
-        assert bad.returncode == 2 and "--loss" in bad.stderr and "Traceback" not in bad.stderr
-        assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
+    meta = VirtualSensor.load(out / "hybrid.onnx").metadata
+    assert meta["loss"].startswith("relative") and meta["training_stride"] == "3"
+    assert VirtualSensor.load(full / "hybrid.onnx").metadata["training_stride"] == "1"
+    card, card_full = ((o / "MODEL_CARD.md").read_text() for o in (out, full))
+    assert "Loss: relative" in card and "one in 3 of each scenario" in card and "one in" not in card_full
+    windows = [int(re.search(r"\((\d+) windows", c).group(1)) for c in (card, card_full)]
+    assert abs(windows[0] * 3 - windows[1]) <= 3 * 2 * len(json.loads(meta["training_scenarios"]))  # a third
+    for flag, value in (("--loss", "mse"), ("--stride", "2")):
+        for extra in (["--corpus", str(corpus), "--model", "gru"], ["--data", str(tmp_path / "none")]):
+            bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, flag, value,
+                                  "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+            assert bad.returncode == 2 and flag in bad.stderr and "Traceback" not in bad.stderr
+            assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
 
 
 def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(corpus: Path, tmp_path: Path) -> None:

@@ -35,6 +35,20 @@ def test_windows_follow_time_and_never_cross_scenarios(data: dict) -> None:
     np.testing.assert_array_equal(x[second, 0::2], data["accel_z"][n0:n0 + 5])
 
 
+def test_a_stride_keeps_every_nth_window_of_each_scenario_from_its_first(data: dict) -> None:
+    """``stride`` thins the windows (rig train --corpus --stride); each kept one is the full window there."""
+    x, ends = windowed(data, ("accel_z", "pitch_rate"), 5)
+    x3, ends3 = windowed(data, ("accel_z", "pitch_rate"), 5, stride=3)
+    first = np.flatnonzero(np.diff(data["scenario"][ends]) != 0)[0] + 1  # the first window of scenario 1
+    keep = np.concatenate([np.arange(0, first, 3), np.arange(first, ends.size, 3)])
+    np.testing.assert_array_equal(ends3, ends[keep])
+    np.testing.assert_array_equal(x3, x[keep])
+    n0, n1 = (np.sum(data["scenario"] == s) for s in (0, 1))
+    assert ends3.size == -(-(n0 - 4) // 3) + -(-(n1 - 4) // 3)
+    with pytest.raises(ValueError, match="stride"):
+        windowed(data, ("accel_z",), 5, stride=0)
+
+
 def test_temporal_model_runs_in_the_ecu_with_its_own_history(data: dict, tmp_path: Path) -> None:
     spec = ModelSpec("tdnn4", window=4, hidden=(32, 16))
     w, rows = train_random_split(data, spec, TrainConfig(hidden=(32, 16), epochs=5))

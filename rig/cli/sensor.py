@@ -10,6 +10,7 @@ from common.cli import positive_float
 from ecu.controllers import controller_names
 from ecu.virtual_sensor import SHIPPED_MODEL, THESIS_MODEL
 from plant.roads.cli_args import add_road_repeat_argument
+from rig.cli.sensor_corpus import add_corpus_options
 
 
 def _hidden(text: str) -> tuple[int, ...]:
@@ -232,26 +233,12 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     src.add_argument("--data", help="dataset folder from 'rig dataset' (the thesis network, one per corner)")
     src.add_argument("--corpus", help="corpus folder from 'rig corpus': train the --model family on it, production "
                      "sensor errors on (rig/sensor/corpus_train.py); the evaluation sets' roads are excluded")
-    tr.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "gru"),
-                    default="hybrid-preview",
-                    help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
-                    "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), hybrid "
-                    "(tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front estimates "
-                    "one wheelbase ago: the shipped sensor), gru (a recurrent network correcting the filter, its "
-                    "state carried by the ECU); default hybrid-preview")
-    tr.add_argument("--limit", type=int, default=None, help="with --corpus: use only the first N scenarios")
-    tr.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
-                    "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
-    tr.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
+    add_corpus_options(tr)
     tr.add_argument("--out", required=True, help="model folder to write")
     tr.add_argument("--hidden", type=_hidden, default=None, help="hidden layer sizes (default 256,128, the "
                     "thesis's table; its text says 512,256,128); with --corpus the family's own (256,128), not for gru")
     tr.add_argument("--epochs", type=int, default=None,
                     help="epochs (default 100; with --corpus 16, as the shipped hybrid-preview; gru 12)")
-    tr.add_argument("--loss", choices=("mse", "relative"), default=None,
-                    help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity in "
-                    "that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; rig/sensor/relative_loss.py);"
-                    " default relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     tr.add_argument("--leave-one-road-out", action="store_true",
                     help="for each road of the dataset, train the four networks on the other roads only and write "

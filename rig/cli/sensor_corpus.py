@@ -10,10 +10,33 @@ import argparse
 import sys
 
 
+def add_corpus_options(parser: argparse.ArgumentParser) -> None:
+    """The options of ``rig train`` that only a corpus family takes (refused with ``--data``)."""
+    parser.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "gru"),
+                    default="hybrid-preview",
+                    help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
+                    "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), hybrid "
+                    "(tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front estimates "
+                    "one wheelbase ago: the shipped sensor), gru (a recurrent network correcting the filter, its "
+                    "state carried by the ECU); default hybrid-preview")
+    parser.add_argument("--limit", type=int, default=None, help="with --corpus: use only the first N scenarios")
+    parser.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
+                    "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
+    parser.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
+    parser.add_argument("--loss", choices=("mse", "relative"), default=None,
+                    help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity in "
+                    "that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; rig/sensor/relative_loss.py);"
+                    " default relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")
+    parser.add_argument("--stride", type=int, default=None,
+                        help="with --corpus: train on every N-th window of each scenario (default 1: all). "
+                        "Windows 10 ms apart share all but one sample, so a corpus N times larger trains on as many "
+                        "windows (an epoch's memory and time) as the whole of one N times smaller; not for gru")
+
+
 def refuse_corpus_options(args: argparse.Namespace) -> bool:
     """True (and one line on stderr) if a ``--data`` training was given options only a corpus family takes."""
     given = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
-                            ("--no-noise", args.no_noise or None)) if v is not None]
+                            ("--stride", args.stride), ("--no-noise", args.no_noise or None)) if v is not None]
     if given:
         print(f"rig train: error: {', '.join(given)}: only with --corpus (the thesis network of --data trains as "
               "Table 2.3 says)", file=sys.stderr)
@@ -39,6 +62,10 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         print("rig train: error: --loss: the gru trains with its own loss (rig/sensor/recurrent.py); drop --loss",
               file=sys.stderr)
         return 2
+    if args.stride is not None and (args.stride < 1 or args.model == "gru"):
+        what = "the gru trains on whole sequences" if args.model == "gru" else f"{args.stride} is not a positive count"
+        print(f"rig train: error: --stride: {what} (see 'rig train --help')", file=sys.stderr)
+        return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
     relative = args.model != "gru" and (args.loss or CORPUS_MODELS[args.model].loss) == "relative"
@@ -63,7 +90,8 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
                   f"(epoch {w.best_epoch}, {n} scenarios)")
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
-                                  window=args.window, hidden=args.hidden, loss=args.loss, on_epoch=on_epoch,
+                                  window=args.window, hidden=args.hidden, loss=args.loss, stride=args.stride or 1,
+                                  on_epoch=on_epoch,
                                   progress=say)
     finally:
         bar.close()

@@ -75,6 +75,8 @@ class TrainedCorpusModel:
     best_epoch: int
     n_train_rows: int
     n_scenarios: int
+    stride: int = 1
+    """Every stride-th window of each scenario was trained on."""
 
 
 def _residual_columns(spec: CorpusModelSpec) -> list[int] | None:
@@ -99,11 +101,12 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
 
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
                        noise: bool = True, limit: int | None = None, window: int | None = None,
-                       hidden: tuple[int, ...] | None = None, loss: str | None = None,
+                       hidden: tuple[int, ...] | None = None, loss: str | None = None, stride: int = 1,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None) -> TrainedCorpusModel:
     """Load the corpus, train model ``name`` (its history ``window`` [cycles], ``hidden`` layer sizes and
-    ``loss`` if given, else the family's), write ``OUT/<name>.onnx``."""
+    ``loss`` if given, else the family's), on every ``stride``-th window of each scenario, write
+    ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
@@ -118,7 +121,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
-    x, ends = windowed(data.columns, spec.inputs, spec.window, dtype=np.float32)
+    x, ends = windowed(data.columns, spec.inputs, spec.window, dtype=np.float32, stride=stride)
     y = np.column_stack([data.columns[t][ends] for t in VIRTUAL_SENSOR_TARGETS])
     res_idx = _residual_columns(spec)
     target = y - (x[:, res_idx] if res_idx is not None else 0.0)
@@ -134,7 +137,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     del x_train
     pred = predict_weights(w, x_val, res_idx)
     val_rmse = rms(pred - y[val])
-    path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse)
+    path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse, stride)
     from rig.sensor.guard_limit import limit_from_excess, validation_excess, write_limit
 
     val_ids = np.unique(data.columns["scenario"][ends][val]).tolist()
@@ -142,7 +145,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     write_limit(path, limit)
     if progress:
         progress(f"guard agreement limit {limit:.3f} m/s (from the {len(val_ids)} validation scenarios)")
-    return TrainedCorpusModel(path, spec, val_rmse, w.best_epoch, int((~val).sum()), len(data.scenarios))
+    return TrainedCorpusModel(path, spec, val_rmse, w.best_epoch, int((~val).sum()), len(data.scenarios), stride)
 
 
 def predict_weights(w: MlpWeights, x: np.ndarray, residual_of: Sequence[int] | None) -> np.ndarray:
@@ -150,19 +153,22 @@ def predict_weights(w: MlpWeights, x: np.ndarray, residual_of: Sequence[int] | N
     return out + x[:, list(residual_of)] if residual_of is not None else out
 
 
-def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, best_epoch: int) -> dict[str, str]:
+def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, best_epoch: int,
+                    stride: int = 1) -> dict[str, str]:
     """The ONNX metadata every corpus-trained family carries: provenance, domain, validation."""
     return {**metadata_entries(data.scenarios), "window": str(spec.window), "model": spec.name,
             "training_source": "corpus", "training_policies": json.dumps(sorted({s["policy"] for s in data.scenarios})),
             "training_domain": json.dumps(training_domain(data, spec)), "validation": "by scenario",
             "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(best_epoch),
+            "training_stride": str(stride),
             "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
 
 
-def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float) -> Path:
+def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float,
+                        stride: int = 1) -> Path:
     out.mkdir(parents=True, exist_ok=True)
-    meta = corpus_metadata(data, spec, val_rmse, w.best_epoch)
+    meta = corpus_metadata(data, spec, val_rmse, w.best_epoch, stride)
     model = mlp_to_onnx(w, spec.inputs, list(VIRTUAL_SENSOR_TARGETS), meta, residual_of=_residual_columns(spec))
     return save_onnx(model, out / f"{spec.name}.onnx")
 
@@ -183,7 +189,8 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
              f"input: the last {spec.window} cycle(s) at 100 Hz of {', '.join(spec.inputs)}.",
              *(["The network learns the error of the ECU's quarter-car Kalman filter (`kf_zu_dot_*`); the graph adds "
                 "the filter's latest estimate back."] if spec.residual else []), "",
-             f"Trained on {done.n_scenarios} corpus scenarios ({done.n_train_rows} windows; a tenth of the scenarios "
+             f"Trained on {done.n_scenarios} corpus scenarios ({done.n_train_rows} windows"
+             f"{f', one in {done.stride} of each scenario' if done.stride > 1 else ''}; a tenth of the scenarios "
              f"held back for validation: RMSE {done.val_rmse_mps:.4f} m/s, epoch {done.best_epoch}); damper policies "
              f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}; the thesis, tuning and held-out "
              "roads excluded by construction.",

@@ -39,23 +39,29 @@ MODELS = {"mlp4": ModelSpec("mlp4"), "tdnn4": ModelSpec("tdnn4", window=10)}
 
 
 def windowed(data: dict[str, np.ndarray], inputs: Sequence[str], window: int,
-             dtype: type = np.float64) -> tuple[np.ndarray, np.ndarray]:
+             dtype: type = np.float64, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Rows [x(t-W+1) .. x(t)] flattened (oldest first), and the index of each window's last sample.
 
     ``dtype=np.float32`` halves the memory of a large corpus (the network trains in float32 anyway).
+    ``stride`` keeps every stride-th window of each scenario (the first one always): 10 ms apart,
+    neighbouring windows share all but one sample, so a larger corpus can be trained on in the
+    same memory and time.
     """
+    if stride < 1:
+        raise ValueError(f"stride must be >= 1, got {stride}")
     x = np.column_stack([data[n] for n in inputs]).astype(dtype, copy=False)
     per = [np.flatnonzero(data["scenario"] == sid) for sid in np.unique(data["scenario"])]
     per = [idx for idx in per if idx.size >= window]
     n_in = x.shape[1]
-    out = np.empty((sum(idx.size - window + 1 for idx in per), window * n_in), dtype=x.dtype)  # filled in place:
+    counts = [-(-(idx.size - window + 1) // stride) for idx in per]
+    out = np.empty((sum(counts), window * n_in), dtype=x.dtype)  # filled in place:
     row = 0  # no list of blocks to concatenate, so a large corpus needs the output's memory only once
-    for idx in per:
-        xs, n = x[idx], idx.size - window + 1
+    for idx, n in zip(per, counts, strict=True):
+        xs = x[idx]
         for k in range(window):
-            out[row:row + n, k * n_in:(k + 1) * n_in] = xs[k:k + n]
+            out[row:row + n, k * n_in:(k + 1) * n_in] = xs[k:k + (n - 1) * stride + 1:stride]
         row += n
-    ends = np.concatenate([idx[window - 1:] for idx in per]) if per else np.empty(0, dtype=np.int64)
+    ends = np.concatenate([idx[window - 1::stride] for idx in per]) if per else np.empty(0, dtype=np.int64)
     return out, ends
 
 
