@@ -69,11 +69,19 @@ class WheelbasePreview:
 
 
 def preview_columns(front: np.ndarray, speed_mps: np.ndarray, cal: EcuCalibration | None = None) -> np.ndarray:
-    """(n, 2) preview values over a run whose front velocities (n, 2) are known in advance (training: the truth)."""
+    """(n, 2) preview values over a run whose front velocities (n, 2) are known in advance (training: the truth).
+
+    The ring buffer's reading, for every cycle at once: cycle k reads the value recorded ``d`` cycles
+    before it (:meth:`WheelbasePreview.delay_cycles`, the same rounding), 0 where ``d`` is 0 or reaches
+    back before the run's start.
+    """
     p = WheelbasePreview(cal)
-    out = np.empty((len(speed_mps), 2))
-    for k, (v, (fl, fr)) in enumerate(zip(speed_mps.tolist(), np.asarray(front, dtype=np.float64).tolist(),
-                                          strict=True)):
-        out[k] = p.value(v)
-        p.record(fl, fr)
+    front = np.asarray(front, dtype=np.float64).reshape(-1, 2)
+    v = np.asarray(speed_mps, dtype=np.float64).reshape(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = np.where(v >= MIN_SPEED_MPS, np.maximum(1, np.round(p._span / v)), 0).astype(np.int64)
+    k = np.arange(v.size)
+    ok = (d > 0) & (d <= k) & (d <= p._cap)
+    out = np.zeros((v.size, 2))
+    out[ok] = front[(k - d)[ok]]
     return out

@@ -45,6 +45,18 @@ def test_the_ecu_filter_equals_the_offline_kalman_baseline() -> None:
     assert np.corrcoef(ecu[:, 0], truth[:, 0])[0, 1] > 0.5  # a real estimate, not zeros
 
 
+def test_a_whole_run_of_the_filter_equals_stepping_it_cycle_by_cycle() -> None:
+    """``run`` (training data) builds every cycle's measurements at once; the ECU steps. Same estimates."""
+    rng = np.random.default_rng(4)
+    a, p, q = (np.cumsum(rng.normal(scale=s, size=3000)) for s in (0.5, 0.01, 0.01))
+    f = QuarterCarFilter()
+    stepped = np.array([f.step(float(x), float(y), float(z)) for x, y, z in zip(a, p, q, strict=True)])
+    whole = QuarterCarFilter().run(a, p, q)
+    assert whole.shape == (3000, 4) and np.abs(stepped).max() > 0.1
+    np.testing.assert_allclose(whole, stepped, rtol=0, atol=1e-12 * np.abs(stepped).max())
+    np.testing.assert_array_equal(f.run(a[:10], p[:10], q[:10]), whole[:10])  # from rest each time
+
+
 def test_the_ecu_feeds_a_model_what_it_was_trained_on(tmp_path: Path) -> None:
     inputs = ("accel_z", "roll_rate", "pitch_rate", "wheel_speed_fl", *COMMAND_INPUTS, *KF_INPUTS)
     path = tiny_residual_model(tmp_path / "tiny.onnx", inputs, seed=3)

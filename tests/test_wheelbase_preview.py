@@ -47,6 +47,20 @@ def test_preview_columns_equal_the_ring_buffer() -> None:
     np.testing.assert_array_equal(got[:53], 0.0)  # 2.662 m at 5 m/s: 53 cycles before the first value
 
 
+def test_preview_columns_equal_the_ring_buffer_on_every_cycle() -> None:
+    """Every cycle, including standstill, too slow, NaN and rounding halves, as the ECU's buffer reads it."""
+    rng = np.random.default_rng(1)
+    front = rng.normal(size=(2000, 2))
+    span = wheelbase_m(EcuCalibration()) / 0.01
+    speed = np.concatenate([np.zeros(50), np.linspace(0.5, 40.0, 1500), [np.nan, 1.0, span / 10.5, span / 11.5],
+                            rng.uniform(0.0, 40.0, 446)])
+    p, stepped = WheelbasePreview(), []
+    for v, (fl, fr) in zip(speed, front, strict=True):
+        stepped.append(p.value(float(v)))
+        p.record(float(fl), float(fr))
+    np.testing.assert_array_equal(preview_columns(front, speed), np.array(stepped))
+
+
 def test_the_training_preview_is_the_truth_plus_coloured_noise() -> None:
     from rig.sensor.corpus_data import TEACHER_NOISE_MPS, teacher_preview
 
