@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rig.sensor.relative_loss import LOSSES
+
 
 def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     """The options of ``rig train`` that only a corpus family takes (refused with ``--data``)."""
@@ -23,7 +25,7 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
                     "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
     parser.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
-    parser.add_argument("--loss", choices=("mse", "relative"), default=None,
+    parser.add_argument("--loss", choices=tuple(LOSSES), default=None,
                     help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity in "
                     "that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; rig/sensor/relative_loss.py);"
                     " default relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")

@@ -132,6 +132,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     if weighting is not None:
         rw = weighting.weights(y, data.columns["scenario"][ends])
         weights = (rw[~val], rw[val])
+        del rw  # the two slices are copies; the whole array need not live through the training
     w = train_mlp(x_train, target[~val], x_val, target[val], cfg, on_epoch=on_epoch, consume=True,
                   w_train=weights[0], w_val=weights[1])
     del x_train
