@@ -72,7 +72,9 @@ def _cmd_inputs(args: argparse.Namespace) -> int:
     sensor = VirtualSensor.load(args.model)
     names = sensor.input_names
     units = input_units([n for n in names if not is_derived(n)])
-    window = f"; each of the last {sensor.window} cycles, oldest first" if sensor.window > 1 else ""
+    rate = f"{1 / sensor.cycle_s:g} Hz"
+    window = (f"; each of the last {sensor.window} samples at {rate}, oldest first (at a faster ECU rate, a whole "
+              "multiple of it, every n-th cycle's)" if sensor.window > 1 else f"; trained at {rate}")
     print(f"{args.model}: inputs in ONNX order{window}:")
     for i, name in enumerate(names):
         if is_derived(name):

@@ -59,6 +59,8 @@ class EcuCore:
                  plausibility: PlausibilityConfig | None = None, guard: GuardConfig | bool = True) -> None:
         self.sensor = sensor
         self.cal = cal or EcuCalibration()
+        if sensor is not None:
+            sensor.run_at(self.cal.cycle_s)  # its window keeps the time base it was trained at
         self.controller_name = controller
         self.controller = make_controller(controller, params, self.cal)
         domain = split_domain(params)[1]

@@ -12,7 +12,9 @@ The feature order is the model's metadata entry ``input_names`` (a JSON list)
 when present, else the default order of :data:`ecu.contract.VIRTUAL_SENSOR_INPUTS`.
 A temporal model declares ``window`` = W in its metadata: its input is the last W
 feature vectors, oldest first ([N, W * n_features]); the sensor keeps that history
-itself and reports the estimate invalid until it is full.
+itself and reports the estimate invalid until it is full. ``cycle_s`` (default 0.01 s) is the
+sample period the model was trained at; an ECU running a whole multiple faster feeds the window
+every n-th cycle's features (:meth:`VirtualSensor.run_at`).
 A recurrent model carries its state across ECU cycles through the graph: a second input
 ``state_in`` [1, H] and a second output ``state_out`` [1, H]; the sensor feeds each cycle's
 ``state_out`` back as the next cycle's ``state_in`` (zeros after a reset).
@@ -23,7 +25,6 @@ never an exception.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,8 +32,16 @@ from pathlib import Path
 import numpy as np
 
 from dbc.vocabulary import CORNERS
-from ecu.contract import VIRTUAL_SENSOR_INPUTS
 from ecu.errors import ModelError
+from ecu.model_file import (
+    DEFAULT_CYCLE_S,
+    merged_session,
+    model_cycle_s,
+    model_input_names,
+    model_state_size,
+    model_window,
+    open_session,
+)
 
 #: Where the shipped models live, one folder each (``ecu/models/<name>/``).
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -52,101 +61,6 @@ class Estimate:
     valid: np.ndarray
 
 
-def _options():
-    import onnxruntime as ort
-
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = 1  # one ECU cycle is tiny: threads only add latency and jitter
-    opts.inter_op_num_threads = 1
-    opts.log_severity_level = 3
-    return opts
-
-
-def _session(path: Path):  # -> onnxruntime.InferenceSession
-    import onnxruntime as ort
-
-    if not path.is_file():
-        raise ModelError(f"{path}: model file not found")
-    try:
-        return ort.InferenceSession(str(path), sess_options=_options(), providers=["CPUExecutionProvider"])
-    except Exception as exc:  # onnxruntime raises its own exception types for every load failure
-        reason = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
-        raise ModelError(f"{path}: not a loadable ONNX model ({reason})") from None
-
-
-def _window(session, path: Path) -> int:
-    raw = session.get_modelmeta().custom_metadata_map.get("window", "1")
-    try:
-        w = int(raw)
-    except ValueError:
-        raise ModelError(f"{path}: metadata 'window' must be a whole number, got {raw!r}") from None
-    if not 1 <= w <= 1000:
-        raise ModelError(f"{path}: metadata 'window' must be within 1..1000, got {w}")
-    return w
-
-
-def _input_names(session, path: Path) -> tuple[str, ...]:
-    meta = session.get_modelmeta().custom_metadata_map
-    if "input_names" not in meta:
-        return VIRTUAL_SENSOR_INPUTS
-    try:
-        names = tuple(json.loads(meta["input_names"]))
-    except (ValueError, TypeError):
-        raise ModelError(f"{path}: metadata 'input_names' is not a JSON list of signal names") from None
-    if not names or not all(isinstance(n, str) for n in names):
-        raise ModelError(f"{path}: metadata 'input_names' must list the input signals")
-    return names
-
-
-def _merged_session(files: list[Path]):
-    """One session running the four per-corner graphs side by side, outputs concatenated [N, 4].
-
-    One onnxruntime call per ECU cycle instead of four: the per-call overhead dominates these small
-    networks. The graphs are the same nodes with prefixed names, so the numbers are identical.
-    None if the models cannot be merged (then the four sessions are used as they are).
-    """
-    try:
-        import onnx
-        import onnxruntime as ort
-        from onnx import compose, helper
-
-        models = [compose.add_prefix(onnx.load(str(f)), f"c{i}_") for i, f in enumerate(files)]
-        input_info = onnx.ValueInfoProto()
-        input_info.CopyFrom(models[0].graph.input[0])
-        input_info.name = "features"
-        nodes, inits, outs = [], [], []
-        for m in models:
-            g = m.graph
-            nodes.append(helper.make_node("Identity", ["features"], [g.input[0].name]))
-            nodes.extend(g.node)
-            inits.extend(g.initializer)
-            outs.append(g.output[0].name)
-        nodes.append(helper.make_node("Concat", outs, ["zu_dot"], axis=1))
-        out_info = helper.make_tensor_value_info("zu_dot", onnx.TensorProto.FLOAT, ["N", 4])
-        merged = helper.make_model(helper.make_graph(nodes, "virtual_sensor_4", [input_info], [out_info], inits),
-                                   opset_imports=models[0].opset_import)
-        merged.ir_version = models[0].ir_version
-        return ort.InferenceSession(merged.SerializeToString(), sess_options=_options(),
-                                    providers=["CPUExecutionProvider"])
-    except Exception:  # any model the merge does not understand still runs, four calls a cycle
-        return None
-
-
-def _state_size(session, path: Path) -> int:
-    """H if the model is recurrent (inputs features + state_in, outputs zu_dot + state_out), else 0."""
-    ins = {i.name: i for i in session.get_inputs()}
-    if "state_in" not in ins:
-        return 0
-    outs = {o.name for o in session.get_outputs()}
-    if set(ins) != {"features", "state_in"} or not {"zu_dot", "state_out"} <= outs:
-        raise ModelError(f"{path}: a recurrent model needs inputs 'features' and 'state_in' and outputs 'zu_dot' "
-                         f"and 'state_out'; it has inputs {sorted(ins)} and outputs {sorted(outs)}")
-    h = ins["state_in"].shape[-1] if ins["state_in"].shape else None
-    if not isinstance(h, int) or h <= 0:
-        raise ModelError(f"{path}: 'state_in' must have a fixed size [1, H], it has shape {ins['state_in'].shape}")
-    return h
-
-
 class VirtualSensor:
     """Loaded model(s) plus the feature order they expect."""
 
@@ -163,14 +77,41 @@ class VirtualSensor:
         """The (first) model file's ONNX metadata: provenance and training domain for the guard."""
         self._state: np.ndarray | None = None  # a recurrent model's state, [1, H] float32
         self._io: tuple | None = None  # (session, its IO binding or None) once bound (_bind)
+        self.cycle_s = DEFAULT_CYCLE_S
+        """The sample period [s] of the model's training data (metadata ``cycle_s``)."""
+        self._hist: np.ndarray | None = None  # at a faster ECU: every cycle's features, for a dilated window
+        self._dilation = 1
         self.reset()
 
     def reset(self) -> None:
         """Forget the history of a temporal model (after a gap in the inputs)."""
         if self.window > 1:
             self._buf[:] = np.nan
+        if self._hist is not None:
+            self._hist[:] = np.nan
         if self._state is not None:
             self._state[:] = 0.0
+
+    def run_at(self, ecu_cycle_s: float) -> None:
+        """Feed the model at an ECU cycle faster than its own, keeping its time base.
+
+        Why: a window of 10 samples trained 10 ms apart means 100 ms of history; fed every 2 ms cycle it
+        would see 20 ms, and the shipped sensor then held an untuned law at its lowest current. So at an
+        ECU cycle ``cycle_s / n`` the window is built from every n-th cycle's features (the newest always
+        included), and the estimate is still fresh every cycle. A recurrent model's state steps once per
+        call, so it runs only at its own rate; any other ratio than a whole number is refused too.
+        """
+        ratio = self.cycle_s / ecu_cycle_s
+        n = round(ratio)
+        if n < 1 or abs(ratio - n) > 1e-6 * n:
+            raise ModelError(f"{self.source}: trained at {1 / self.cycle_s:g} Hz, the ECU runs at "
+                             f"{1 / ecu_cycle_s:g} Hz; use a rate that is a whole multiple of the model's")
+        if n > 1 and self._state is not None:
+            raise ModelError(f"{self.source}: a recurrent model runs at its own rate only ({1 / self.cycle_s:g} Hz), "
+                             f"not at {1 / ecu_cycle_s:g} Hz")
+        self._hist = (np.full(((self.window - 1) * n + 1, self._width), np.nan, dtype=np.float32)
+                      if n > 1 and self.window > 1 else None)
+        self._dilation = n
 
     @property
     def state_size(self) -> int:
@@ -230,15 +171,15 @@ class VirtualSensor:
                 if len(found) != 1:
                     raise ModelError(f"{path}: expected exactly one '*{suffix}.onnx' per corner, found {len(found)}")
                 files.append(found[0])
-            sessions = [_session(f) for f in files]
+            sessions = [open_session(f) for f in files]
             expected_out = 1
         else:
             files = [path]
-            sessions = [_session(path)]
+            sessions = [open_session(path)]
             expected_out = 4
-        names = _input_names(sessions[0], files[0])
-        window = _window(sessions[0], files[0])
-        state_size = _state_size(sessions[0], files[0]) if len(files) == 1 else 0
+        names = model_input_names(sessions[0], files[0])
+        window = model_window(sessions[0], files[0])
+        state_size = model_state_size(sessions[0], files[0]) if len(files) == 1 else 0
         for f, s in zip(files, sessions, strict=True):
             ins, outs = s.get_inputs(), s.get_outputs()
             if state_size:
@@ -249,17 +190,18 @@ class VirtualSensor:
             if isinstance(width, int) and width != window * len(names):
                 raise ModelError(f"{f}: input has {width} features but the contract lists "
                                  f"{window} x {len(names)}")
-            if _input_names(s, f) != names or _window(s, f) != window:
+            if model_input_names(s, f) != names or model_window(s, f) != window:
                 raise ModelError(f"{f}: its input_names or window differ from the other corners' models")
             out_width = outs[0].shape[-1] if outs[0].shape else None
             if isinstance(out_width, int) and out_width != expected_out:
                 raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
         sensor = cls(sessions, names, path, window)
+        sensor.cycle_s = model_cycle_s(sessions[0], files[0])
         if state_size:
             sensor._state = np.zeros((1, state_size), dtype=np.float32)
         sensor._probe(files)
         if len(sessions) == 4:
-            merged = _merged_session(files)
+            merged = merged_session(files)
             if merged is not None:
                 sensor._sessions = [merged]
                 sensor._in = ["features"]
@@ -288,7 +230,14 @@ class VirtualSensor:
             self.reset()
             return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
         buf, k = self._buf[0], self._width
-        if self.window > 1:  # the window slides in place: one copy a cycle
+        if self._hist is not None:  # an ECU faster than the model: every n-th cycle's features, newest last
+            h = self._hist
+            h[:-1] = h[1:]
+            h[-1] = x
+            if h[0, 0] != h[0, 0]:
+                return Estimate(np.full(4, np.nan), np.zeros(4, dtype=bool))
+            buf.reshape(self.window, k)[:] = h[::self._dilation]
+        elif self.window > 1:  # the window slides in place: one copy a cycle
             buf[:-k] = buf[k:]
             buf[-k:] = x
             if buf[0] != buf[0]:  # NaN: the window is not full yet

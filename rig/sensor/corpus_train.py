@@ -162,6 +162,7 @@ def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, be
             "training_domain": json.dumps(training_domain(data, spec)), "validation": "by scenario",
             "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(best_epoch),
             "training_stride": str(stride),
+            "cycle_s": f"{float(np.median(np.diff(data.columns['time'][:200]))):.6g}",
             "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
 

@@ -19,6 +19,7 @@ from onnx import TensorProto, helper, numpy_helper
 
 from common.atomic_io import atomic_path
 from ecu.contract import input_units
+from ecu.model_file import DEFAULT_CYCLE_S
 from rig.sensor.train import MlpWeights
 
 OPSET = 17
@@ -67,6 +68,7 @@ def mlp_to_onnx(weights: MlpWeights, input_names: Sequence[str], output_names: S
         "input_units": json.dumps(list(input_units(input_names).values())),
         "output_names": json.dumps(list(output_names)),
         "architecture": json.dumps([n_in, *[w.shape[1] for w, _ in weights.layers]]),
+        "cycle_s": f"{DEFAULT_CYCLE_S:g}",  # every dataset and corpus is sampled at 100 Hz; a caller may say otherwise
         **{k: v if isinstance(v, str) else json.dumps(v) for k, v in (metadata or {}).items()},
     }
     helper.set_model_props(model, props)

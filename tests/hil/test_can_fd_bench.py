@@ -26,9 +26,10 @@ FD_DBC = Path(__file__).resolve().parents[2] / "dbc" / "suspension_fd.dbc"
 DURATION_S = 2.0
 RATE_HZ = 500.0
 MODEL = str(Path(__file__).resolve().parents[2] / "ecu" / "models" / "hybrid")
-"""Not the default sensor: trained at 100 Hz, at 500 Hz the shipped hybrid-preview holds the untuned linear
-skyhook at its 0.3 A floor on this road (the record would be equal, but trivially); with ``hybrid`` the law
-moves the dampers, which makes the equality of the two contracts' records a test of the control loop too."""
+"""Not the default sensor: over these 2 s the shipped hybrid-preview holds the untuned linear skyhook at its
+0.3 A floor (at 100 Hz too: the cleats come later), so the records would be equal, but trivially; with
+``hybrid`` the law moves the dampers, which makes the equality of the two contracts' records a test of the
+control loop too."""
 
 
 def _bench(tmp: Path, name: str, **kw):
