@@ -105,3 +105,13 @@ def test_a_recurrent_model_runs_at_its_own_rate_only(tmp_path: Path) -> None:
     for bad in ("ten ms", "0"):
         with pytest.raises(ModelError, match="cycle_s"):
             VirtualSensor.load(_recurrent(tmp_path / "b.onnx", cycle_s=bad))
+
+
+def test_ecu_run_at_a_rate_the_model_cannot_follow_exits_with_one_line() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "ecu", "run", "--rate", "250", "--interface", "virtual",
+                          "--channel", "rate-test"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.strip().count("\n") == 0 and "whole multiple" in out.stderr and "READY" not in out.stdout
