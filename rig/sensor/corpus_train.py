@@ -36,7 +36,7 @@ from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT, is_derive
 from ecu.wheelbase_preview import PREVIEW_INPUTS
 from rig.sensor.corpus_data import CorpusData, load_corpus, split_by_scenario
 from rig.sensor.export import mlp_to_onnx, save_onnx
-from rig.sensor.models import windowed
+from rig.sensor.lazy_windows import LazyWindows, window_ends
 from rig.sensor.provenance import metadata_entries
 from rig.sensor.relative_loss import LOSSES
 from rig.sensor.train import MlpWeights, TrainConfig, train_mlp
@@ -121,21 +121,21 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
-    x, ends = windowed(data.columns, spec.inputs, spec.window, dtype=np.float32, stride=stride)
+    cols = np.column_stack([data.columns[n] for n in spec.inputs]).astype(np.float32)
+    ends = window_ends(data.columns["scenario"], spec.window, stride)
+    windows = LazyWindows(cols, ends, spec.window)  # gathered per batch: the columns, not W copies of them
     y = np.column_stack([data.columns[t][ends] for t in VIRTUAL_SENSOR_TARGETS])
     res_idx = _residual_columns(spec)
-    target = y - (x[:, res_idx] if res_idx is not None else 0.0)
+    target = y - (windows.last([spec.inputs.index(n) for n in KF_INPUTS]) if spec.residual else 0.0)
     val = split_by_scenario(data.columns["scenario"][ends], cfg.seed)
-    x_val, x_train = x[val], x[~val]
-    del x  # the windows are held once (as the training rows, normalised in place), not three times
     weights = (None, None)
     if weighting is not None:
         rw = weighting.weights(y, data.columns["scenario"][ends])
         weights = (rw[~val], rw[val])
         del rw  # the two slices are copies; the whole array need not live through the training
-    w = train_mlp(x_train, target[~val], x_val, target[val], cfg, on_epoch=on_epoch, consume=True,
+    x_val = windows.subset(val).materialise()  # a tenth of the rows, used every epoch
+    w = train_mlp(windows.subset(~val), target[~val], x_val, target[val], cfg, on_epoch=on_epoch,
                   w_train=weights[0], w_val=weights[1])
-    del x_train
     pred = predict_weights(w, x_val, res_idx)
     val_rmse = rms(pred - y[val])
     path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse, stride)

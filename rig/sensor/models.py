@@ -22,6 +22,7 @@ import numpy as np
 from dbc.vocabulary import CORNERS
 from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
 from rig.sensor.export import mlp_to_onnx, save_onnx
+from rig.sensor.lazy_windows import LazyWindows, window_ends
 from rig.sensor.metrics import mae, r2, rmse
 from rig.sensor.studies import StudyRow
 from rig.sensor.train import MlpWeights, TrainConfig, train_mlp
@@ -43,26 +44,12 @@ def windowed(data: dict[str, np.ndarray], inputs: Sequence[str], window: int,
     """Rows [x(t-W+1) .. x(t)] flattened (oldest first), and the index of each window's last sample.
 
     ``dtype=np.float32`` halves the memory of a large corpus (the network trains in float32 anyway).
-    ``stride`` keeps every stride-th window of each scenario (the first one always): 10 ms apart,
-    neighbouring windows share all but one sample, so a larger corpus can be trained on in the
-    same memory and time.
+    ``stride`` keeps every stride-th window of each scenario (the first one always). A window never
+    spans two scenarios (rig/sensor/lazy_windows.py: the corpus trains on the same rows gathered per batch).
     """
-    if stride < 1:
-        raise ValueError(f"stride must be >= 1, got {stride}")
     x = np.column_stack([data[n] for n in inputs]).astype(dtype, copy=False)
-    per = [np.flatnonzero(data["scenario"] == sid) for sid in np.unique(data["scenario"])]
-    per = [idx for idx in per if idx.size >= window]
-    n_in = x.shape[1]
-    counts = [-(-(idx.size - window + 1) // stride) for idx in per]
-    out = np.empty((sum(counts), window * n_in), dtype=x.dtype)  # filled in place:
-    row = 0  # no list of blocks to concatenate, so a large corpus needs the output's memory only once
-    for idx, n in zip(per, counts, strict=True):
-        xs = x[idx]
-        for k in range(window):
-            out[row:row + n, k * n_in:(k + 1) * n_in] = xs[k:k + (n - 1) * stride + 1:stride]
-        row += n
-    ends = np.concatenate([idx[window - 1::stride] for idx in per]) if per else np.empty(0, dtype=np.int64)
-    return out, ends
+    ends = window_ends(data["scenario"], window, stride)
+    return LazyWindows(x, ends, window).materialise(), ends
 
 
 def _targets(data: dict[str, np.ndarray], ends: np.ndarray) -> np.ndarray:

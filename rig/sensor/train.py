@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rig.sensor.lazy_windows import LazyWindows
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -75,7 +77,8 @@ def _normalised_tensor(x: np.ndarray, mean: np.ndarray, std: np.ndarray, consume
     return torch.tensor((x - mean) / std, dtype=torch.float32)
 
 
-def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np.ndarray,
+def train_mlp(x_train: np.ndarray | LazyWindows, y_train: np.ndarray, x_val: np.ndarray | LazyWindows,
+              y_val: np.ndarray,
               cfg: TrainConfig | None = None, on_epoch: Callable[[int, float, float], None] | None = None,
               consume: bool = False, w_train: np.ndarray | None = None,
               w_val: np.ndarray | None = None) -> MlpWeights:
@@ -83,6 +86,9 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
 
     ``w_train``, ``w_val``: optional loss weights of y's shape (a weighted mean squared error, training and the
     choice of the best epoch alike); without them every output of every row counts the same.
+
+    ``x_train`` and ``x_val`` may be :class:`LazyWindows`: the training windows are then gathered and
+    normalised batch by batch (the validation windows once), never held as one matrix.
 
     ``consume``: the caller gives ``x_train`` away (a float32 array is normalised in place, its values are then
     z-scores); the weights are the same either way.
@@ -94,16 +100,23 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     rng = np.random.default_rng(cfg.seed)
-    mean, std = zscore_stats(x_train)
+    lazy = isinstance(x_train, LazyWindows)
+    mean, std = x_train.zscore_stats() if lazy else zscore_stats(x_train)
+    if isinstance(x_val, LazyWindows):
+        x_val = x_val.materialise()
     y_train = y_train.reshape(len(y_train), -1)
     y_val = y_val.reshape(len(y_val), -1)
-    xt = _normalised_tensor(x_train, mean, std, consume)
+    if lazy:
+        mean_t, std_t = (torch.tensor(v, dtype=torch.float32) for v in (mean, std))
+        xt = None
+    else:
+        xt = _normalised_tensor(x_train, mean, std, consume)
     yt = torch.tensor(y_train, dtype=torch.float32)
     xv = torch.tensor((x_val - mean) / std, dtype=torch.float32)
     yv = torch.tensor(y_val, dtype=torch.float32)
     wt = None if w_train is None else torch.tensor(np.reshape(w_train, y_train.shape), dtype=torch.float32)
     wv = None if w_val is None else torch.tensor(np.reshape(w_val, y_val.shape), dtype=torch.float32)
-    sizes: Sequence[int] = (x_train.shape[1], *cfg.hidden, y_train.shape[1])
+    sizes: Sequence[int] = (int(mean.size), *cfg.hidden, y_train.shape[1])
     mods: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         mods.append(nn.Linear(sizes[i], sizes[i + 1]))
@@ -118,7 +131,13 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
         return mse(pred, y) if w is None else (w * (pred - y) ** 2).mean()
     best = (float("inf"), 0, None)
     history: dict[str, list[float]] = {"train_loss": [], "val_loss": []}
-    n = len(xt)
+    n = len(x_train)
+
+    def batch(idx):
+        if xt is not None:
+            return xt[idx]
+        return (torch.from_numpy(x_train.take(idx.numpy())) - mean_t) / std_t
+
     for epoch in range(1, cfg.epochs + 1):
         net.train()
         perm = torch.from_numpy(rng.permutation(n))
@@ -126,7 +145,7 @@ def train_mlp(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val
         for start in range(0, n, cfg.batch_size):
             idx = perm[start:start + cfg.batch_size]
             opt.zero_grad()
-            loss = loss_fn(net(xt[idx]), yt[idx], None if wt is None else wt[idx])
+            loss = loss_fn(net(batch(idx)), yt[idx], None if wt is None else wt[idx])
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
