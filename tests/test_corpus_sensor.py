@@ -98,6 +98,7 @@ def test_rig_train_corpus_takes_the_loss_and_stride_it_is_given_and_refuses_them
     assert all(r.returncode == 0 for r in runs), runs[0].stderr + runs[1].stderr
     done = runs[0]
     assert "validation loss" in done.stderr and "(relative)" in done.stderr  # not an RMSE in m/s
+    assert "rig train: loading " in done.stderr and "measuring the guard's agreement limit" in done.stderr  # no silence
     meta = VirtualSensor.load(out / "hybrid.onnx").metadata
     assert meta["loss"].startswith("relative") and meta["training_stride"] == "3"
     assert VirtualSensor.load(full / "hybrid.onnx").metadata["training_stride"] == "1"

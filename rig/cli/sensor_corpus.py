@@ -80,7 +80,20 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         if not sys.stderr.isatty():
             print(f"rig train: epoch {epoch}/{cfg.epochs}, {what}", file=sys.stderr, flush=True)
 
-    say = lambda s: print(f"rig train: {s}", file=sys.stderr, flush=True)  # noqa: E731
+    load_bar = tqdm(unit="scenario", desc="loading the corpus", leave=False, disable=not sys.stderr.isatty())
+
+    def say(message: str) -> None:
+        load_bar.close()  # the loading is over by the first message; its bar gives way to the line
+        tqdm.write(f"rig train: {message}", file=sys.stderr)  # above a running epoch bar, not through it
+        sys.stderr.flush()
+
+    def on_load(k: int, n: int) -> None:
+        if load_bar.total is None:  # the first scenario loaded (one on an evaluation road is skipped, not counted)
+            load_bar.reset(total=n)
+            if not sys.stderr.isatty():
+                say(f"loading {n} corpus scenarios")
+        load_bar.n = k
+        load_bar.refresh()
     try:
         if args.model == "gru":
             from rig.sensor.recurrent import GruConfig, train_gru_model
@@ -94,8 +107,9 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
                                   window=args.window, hidden=args.hidden, loss=args.loss, stride=args.stride or 1,
                                   on_epoch=on_epoch,
-                                  progress=say)
+                                  progress=say, loading=on_load)
     finally:
+        load_bar.close()
         bar.close()
     card = write_corpus_card(done)
     print(f"wrote {done.path} and {card}: validation RMSE {done.val_rmse_mps:.4f} m/s on held-back corpus scenarios "

@@ -103,10 +103,11 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
                        noise: bool = True, limit: int | None = None, window: int | None = None,
                        hidden: tuple[int, ...] | None = None, loss: str | None = None, stride: int = 1,
                        on_epoch: Callable[[int, float, float], None] | None = None,
-                       progress: Callable[[str], None] | None = None) -> TrainedCorpusModel:
-    """Load the corpus, train model ``name`` (its history ``window`` [cycles], ``hidden`` layer sizes and
-    ``loss`` if given, else the family's), on every ``stride``-th window of each scenario, write
-    ``OUT/<name>.onnx``."""
+                       progress: Callable[[str], None] | None = None,
+                       loading: Callable[[int, int], None] | None = None) -> TrainedCorpusModel:
+    """Load the corpus (``loading(k, n)`` after each scenario), train model ``name`` (its history ``window``
+    [cycles], ``hidden`` layer sizes and ``loss`` if given, else the family's) on every ``stride``-th window
+    of each scenario, write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
@@ -117,7 +118,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     weighting = LOSSES[spec.loss]
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
-    data = load_corpus(corpus_dir, names, noise=noise, limit=limit)
+    data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading)
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
@@ -142,6 +143,8 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     from rig.sensor.guard_limit import limit_from_excess, validation_excess, write_limit
 
     val_ids = np.unique(data.columns["scenario"][ends][val]).tolist()
+    if progress:
+        progress(f"measuring the guard's agreement limit on the {len(val_ids)} validation scenarios (the ECU's loop)")
     limit = limit_from_excess(validation_excess(path, corpus_dir, val_ids))  # the guard's, in the ECU's loop order
     write_limit(path, limit)
     if progress:
