@@ -15,24 +15,28 @@ from rig.sensor.relative_loss import LOSSES
 def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     """The options of ``rig train`` that only a corpus family takes (refused with ``--data``)."""
     parser.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "gru"),
-                    default="hybrid-preview",
-                    help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
-                    "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), hybrid "
-                    "(tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front estimates "
-                    "one wheelbase ago: the shipped sensor), gru (a recurrent network correcting the filter, its "
-                    "state carried by the ECU); default hybrid-preview")
-    parser.add_argument("--limit", type=int, default=None, help="with --corpus: use only the first N scenarios")
+                        default="hybrid-preview",
+                        help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
+                        "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), "
+                        "hybrid (tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front "
+                        "estimates one wheelbase ago: the shipped sensor), gru (a recurrent network correcting the "
+                        "filter, its state carried by the ECU); default hybrid-preview")
+    parser.add_argument("--limit", type=int, default=None,
+                        help="with --corpus: use only the first N finished scenarios (a scenario the corpus "
+                        "could not run is skipped, so a grown corpus can give later ones)")
     parser.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
-                    "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
+                        "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
     parser.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
     parser.add_argument("--loss", choices=tuple(LOSSES), default=None,
-                    help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity in "
-                    "that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; rig/sensor/relative_loss.py);"
-                    " default relative for hybrid-preview (the shipped sensor), mse for the others; not for gru")
+                        help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity "
+                        "in that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; "
+                        "rig/sensor/relative_loss.py); default relative for hybrid-preview (the shipped sensor), "
+                        "mse for the others; not for gru")
     parser.add_argument("--stride", type=int, default=None,
                         help="with --corpus: train on every N-th window of each scenario (default 1: all). "
                         "Windows 10 ms apart share all but one sample, so a corpus N times larger trains on as many "
-                        "windows (an epoch's memory and time) as the whole of one N times smaller; not for gru")
+                        "windows (an epoch's time) as the whole of one N times smaller, but not as well "
+                        "(docs/virtual-sensor.md); not for gru")
 
 
 def refuse_corpus_options(args: argparse.Namespace) -> bool:
