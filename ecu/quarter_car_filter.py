@@ -86,6 +86,12 @@ def steady_state_gain(cal: QuarterCarCalibration, i: int, dt_s: float) -> tuple[
     return Ad, K, C
 
 
+def corner_update(cal: QuarterCarCalibration, i: int, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(M, K) of corner ``i``: one cycle of its filter is x' = M x + K z, M = (I - K C) Ad."""
+    ad, k, c = steady_state_gain(cal, i, dt_s)
+    return (np.eye(4) - k @ c) @ ad, k
+
+
 @functools.lru_cache(maxsize=16)
 def corner_transfer_functions(cal: QuarterCarCalibration, dt_s: float) -> tuple[tuple[TransferFunction, ...], ...]:
     """Per corner, the (numerator, denominator) from each of its two measurements to its zu_dot estimate.
@@ -99,8 +105,7 @@ def corner_transfer_functions(cal: QuarterCarCalibration, dt_s: float) -> tuple[
     pick[0, 3] = 1.0
     out = []
     for i in range(4):
-        ad, k, c = steady_state_gain(cal, i, dt_s)
-        m = (np.eye(4) - k @ c) @ ad
+        m, k = corner_update(cal, i, dt_s)
         out.append(tuple(tuple(v.reshape(-1) for v in ss2tf(m, k[:, j:j + 1], pick @ m, pick @ k[:, j:j + 1]))
                          for j in range(2)))
     return tuple(out)
@@ -112,11 +117,11 @@ class QuarterCarFilter:
     def __init__(self, cal: EcuCalibration | None = None, qc: QuarterCarCalibration | None = None) -> None:
         self.cal = cal or EcuCalibration()
         self.qc = qc or QuarterCarCalibration()
-        mats = [steady_state_gain(self.qc, i, self.cal.cycle_s) for i in range(4)]
+        mats = [corner_update(self.qc, i, self.cal.cycle_s) for i in range(4)]
         # One affine update for all four corners: x' = (I - K C) Ad x + K z, block-diagonal (16 states,
         # 8 measurements), two small products per cycle instead of a predict-correct pair per corner.
-        self._M = scipy.linalg.block_diag(*[(np.eye(4) - K @ C) @ Ad for Ad, K, C in mats])  # (16, 16)
-        self._Kz = scipy.linalg.block_diag(*[K for _, K, _ in mats])  # (16, 8)
+        self._M = scipy.linalg.block_diag(*[m for m, _ in mats])  # (16, 16)
+        self._Kz = scipy.linalg.block_diag(*[k for _, k in mats])  # (16, 8)
         self._z = np.empty(8)
         self.reset()
 
