@@ -106,3 +106,41 @@ def test_a_sensor_corpus_records_its_model_and_refuses_another(tmp_path: Path):
     more = build_corpus(CorpusOptions(tmp_path, 2, seed=11, duration_s=DURATION_S, sensor=SHIPPED.parent))
     assert len(more["scenarios"]) == 2 and more["sensor"] == first["sensor"]
     assert build_corpus(CorpusOptions(tmp_path / "o", 1, seed=11, duration_s=DURATION_S))["sensor"] is None
+
+
+def test_distribution_2_draws_smoother_roads_and_drawn_paving_and_leaves_version_1_alone():
+    from plant.roads.registry import make_road
+    from rig.corpus.distribution import VERSION
+
+    assert VERSION == 1 and draw_scenario(0, 2, 20.0, LAWS) == draw_scenario(0, 2, 20.0, LAWS, 1)
+    assert draw_scenario(0, 2, 20.0, LAWS).road == "iso8608-B:seed=616130500"  # the shipped sensor's corpus
+    a = [draw_scenario(0, i, 20.0, LAWS, 2) for i in range(400)]
+    assert a == [draw_scenario(0, i, 20.0, LAWS, 2) for i in range(400)]
+    families = [d.road.split(":")[0] for d in a]
+    assert set(families) == {"iso8608", "waves", "bump", "pothole", "corrugations", "cleats", "fatigue", "mixed"}
+    assert all(f"seed={DEFAULT_SEED}" not in d.road for d in a)
+
+    def value(road: str, key: str) -> float:
+        return float(dict(kv.split("=") for kv in road.split(":")[1].split(","))[key])
+
+    gd = np.array([value(d.road, "gd_n0_m3") for d in a if d.road.startswith("iso8608:")])
+    assert gd.min() >= 4e-6 and gd.max() <= 1.024e-3 and (gd < 32e-6).sum() >= 10  # smooth roads: below class B
+    paving = [d.road for d in a if d.road.startswith("fatigue:")]
+    lengths = np.array([value(r, "block_length_m") for r in paving])
+    assert len(paving) >= 20 and lengths.min() >= 0.08 and lengths.max() <= 0.30 and np.ptp(lengths) > 0.15
+    heights = np.array([value(r, "block_amplitude_m") for r in paving])
+    assert heights.min() >= 0.002 and heights.max() <= 0.015
+    waves = np.array([value(d.road, "amplitude_m") for d in a if d.road.startswith("waves:")])
+    assert waves.min() >= 0.002 and waves.max() <= 0.03 and (waves < 0.005).any()
+    for d in a[:40]:  # every drawn spec is a road the plant builds
+        make_road(d.road, length_m=60.0)
+    with pytest.raises(ValueError, match="unknown corpus distribution 3"):
+        draw_scenario(0, 0, 20.0, LAWS, 3)
+
+
+def test_a_corpus_of_distribution_2_records_it_and_a_resume_needs_it(tmp_path: Path):
+    built = build_corpus(CorpusOptions(tmp_path, 1, seed=11, duration_s=DURATION_S, distribution=2))
+    assert built["version"] == 2 and read_manifest(tmp_path)["version"] == 2
+    assert built["scenarios"][0]["spec"]["road"] == draw_scenario(11, 0, DURATION_S, LAWS, 2).road
+    with pytest.raises(CorpusError, match=r"version 2, asked for 1.*--distribution"):
+        build_corpus(CorpusOptions(tmp_path, 2, seed=11, duration_s=DURATION_S))

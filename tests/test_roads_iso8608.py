@@ -19,6 +19,7 @@ from plant.roads.iso8608 import (
     iso8608_sigma_m,
     profile_psd,
 )
+from plant.roads.registry import make_road
 
 LONG_M = 2000.0  # long enough for Welch segments of 164 m with ~20 averages
 
@@ -142,3 +143,12 @@ def test_500_m_road_builds_fast():
     elapsed = time.perf_counter() - start
     assert road.nx == 50001
     assert elapsed < 1.0
+
+
+def test_the_plain_family_takes_any_roughness_and_is_the_class_preset_at_its_mean():
+    """``iso8608:gd_n0_m3=X`` (the corpus's smooth roads) is the class road when X is the class mean."""
+    preset = make_road("iso8608-C:seed=5", length_m=60.0)
+    plain = make_road(f"iso8608:gd_n0_m3={ISO8608_CLASSES['C']!r},seed=5", length_m=60.0)
+    np.testing.assert_array_equal(plain.z_m, preset.z_m)
+    smooth = make_road(f"iso8608:gd_n0_m3={ISO8608_CLASSES['C'] / 64!r},seed=5", length_m=60.0)
+    np.testing.assert_allclose(smooth.z_m, preset.z_m / 8.0, rtol=1e-12, atol=1e-15)  # heights scale with sqrt(Gd)

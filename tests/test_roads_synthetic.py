@@ -192,7 +192,7 @@ def test_bad_geometry_raises_road_error():
 def test_registry_names_and_errors():
     expected = ("parallel", "angled", "cleats", "fatigue", *(f"iso8608-{c}" for c in "ABCDEFGH"))
     assert ROAD_NAMES[:len(expected)] == expected  # the thesis roads and ISO classes first, then the other families
-    assert set(ROAD_NAMES[len(expected):]) == {"waves", "corrugations", "bump", "pothole", "mixed"}
+    assert set(ROAD_NAMES[len(expected):]) == {"iso8608", "waves", "corrugations", "bump", "pothole", "mixed"}
     assert make_road("ISO8608-c", length_m=50.0).name == "iso8608-C"
     with pytest.raises(RoadError) as info:
         make_road("bumpy")

@@ -215,3 +215,4 @@ for _letter in ISO8608_CLASSES:
     register(Family(f"iso8608-{_letter}", Iso8608Road,
                     f"ISO 8608 random road, class {_letter} mean roughness, partially coherent tracks",
                     preset={"gd_n0_m3": ISO8608_CLASSES[_letter]}))
+register(Family("iso8608", Iso8608Road, "ISO 8608 random road of any roughness (gd_n0_m3), partially coherent tracks"))

@@ -29,7 +29,7 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
 
     opt = CorpusOptions(out=Path(args.out), scenarios=args.scenarios, seed=args.seed, duration_s=args.duration,
                         scheduler=args.scheduler, workers=args.workers,
-                        sensor=None if args.sensor is None else Path(args.sensor))
+                        sensor=None if args.sensor is None else Path(args.sensor), distribution=args.distribution)
     manifest = build_corpus(opt, progress=None if args.quiet else progress, should_stop=stop)
     if tty and not args.quiet:
         print(file=sys.stderr)
@@ -48,6 +48,7 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
 
 def add_corpus_commands(sub: argparse._SubParsersAction) -> None:
     from common.cli import positive_float
+    from rig.corpus.distribution import VERSION, VERSIONS
 
     p = sub.add_parser("corpus", help="simulate a seeded corpus of scenarios on dask.distributed (resumable)",
                        description="Draw N scenarios from a documented, seeded distribution (road family and "
@@ -68,5 +69,10 @@ def add_corpus_commands(sub: argparse._SubParsersAction) -> None:
                    "virtual sensor's estimates (guard off) instead of the oracle's, so that a network trained on "
                    "the corpus sees the states a sensor's errors lead a law into; the manifest records the "
                    "model's SHA-256 and a resume needs the same one (default: the oracle)")
+    p.add_argument("--distribution", type=int, choices=VERSIONS, default=VERSION,
+                   help=f"which documented distribution to draw from (default {VERSION}, the shipped sensor's): 2 adds "
+                   "smoother roads (ISO 8608 down to below class A, smaller waves and ridges) and paving of drawn "
+                   "sett sizes and heights; measured, it lowers a sensor's error on smooth roads with sensor errors "
+                   "on and costs it on the rough ones (rig/corpus/distribution.py); a resume needs the same one")
     p.add_argument("--quiet", action="store_true", help="no progress, nothing printed on success")
     p.set_defaults(func=_cmd_corpus)

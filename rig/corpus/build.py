@@ -38,6 +38,8 @@ class CorpusOptions:
     workers: int = 2
     sensor: Path | None = None
     """A virtual-sensor model: the law draws run on its estimates instead of the oracle's (see runner.run_draw)."""
+    distribution: int = VERSION
+    """Which of the documented distributions the scenarios are drawn from (rig/corpus/distribution.py)."""
 
 
 def file_name(index: int) -> str:
@@ -114,14 +116,14 @@ def build_corpus(opt: CorpusOptions, progress: Callable[[int, int, dict[str, Any
     from rig.dist.cluster import dask_client
 
     out = opt.out
-    head = {"version": VERSION, "seed": opt.seed, "duration_s": opt.duration_s, "laws": list(_laws()),
+    head = {"version": opt.distribution, "seed": opt.seed, "duration_s": opt.duration_s, "laws": list(_laws()),
             "sensor": sensor_identity(opt.sensor)}
     old = read_manifest(out)
     if old is not None:
         differences = head_differences({k: old.get(k) for k in head}, head)
         if differences:
             raise CorpusError(f"{out} holds another corpus ({'; '.join(differences)}); "
-                              "use another --out or the same --seed, --duration and --sensor")
+                              "use another --out or the same --seed, --duration, --sensor and --distribution")
     (out / SCENARIO_DIR).mkdir(parents=True, exist_ok=True)
     done = {int(s["index"]): s for s in (old or {}).get("scenarios", [])
             if s.get("failed") or (out / s["file"]).is_file()}
@@ -133,8 +135,8 @@ def build_corpus(opt: CorpusOptions, progress: Callable[[int, int, dict[str, Any
     laws = tuple(head["laws"])
     with dask_client(opt.scheduler, opt.workers) as client:
         sensor = None if opt.sensor is None else str(opt.sensor.resolve())
-        futures = [client.submit(write_draw, draw_scenario(opt.seed, i, opt.duration_s, laws), str(out),
-                                 file_name(i), sensor, pure=False) for i in todo]
+        draws = [draw_scenario(opt.seed, i, opt.duration_s, laws, opt.distribution) for i in todo]
+        futures = [client.submit(write_draw, d, str(out), file_name(d.index), sensor, pure=False) for d in draws]
         try:
             for fut in as_completed(futures):
                 row = fut.result()

@@ -22,6 +22,20 @@ manifest records it):
   random piecewise-constant currents (each corner its own uniform 0.3-1.6 A, held 0.1-1 s) 0.30; a
   control law with the oracle (the ECU reads the bench truth; ``rig corpus --sensor`` puts a virtual
   sensor there instead), uniform over the registered laws but passive, 0.35.
+
+Distribution 2 (``rig corpus --distribution 2``) widens the roads' amplitudes downwards, to the
+smooth asphalt of measured roads, and varies the paving: everything as version 1 but the road
+family (probability): iso8608 0.35 with ``Gd(n0)`` log-uniform 4e-6 to 1.024e-3 m^3 (below class
+A's mean to class D's), waves 0.15 with amplitudes log-uniform 2-30 mm, bump 0.10, pothole 0.10,
+corrugations 0.10 with ridges log-uniform 5-30 mm, cleats 0.05, paving 0.10 (the fatigue family
+with its geometry drawn: ISO layer ``Gd(n0)`` log-uniform 4e-6 to 4.096e-3 m^3, setts 0.08-0.30 m
+long and wide, heights log-uniform within +-2 to +-15 mm, edges rounded over 5-30 mm) and mixed 0.05.
+Why: on smooth roads, the wheels moving 0.02-0.05 m/s RMS (measured asphalt), the shipped sensor's
+error does not shrink with the road. Measured on 600 scenarios of each (16 epochs, the relative
+loss, docs/virtual-sensor.md): with production sensor errors, version 2 has a 10-30 % lower error on
+the smooth ISO roads (class A at 20 km/h 0.0142 against 0.0183 m/s). It loses 0.04 of R^2 on the
+thesis and held-out sets (0.807 against 0.845, 0.795 against 0.831), where the rough roads it draws
+less often are. With exact signals it gains nothing. So version 1 stays the default.
 """
 
 from __future__ import annotations
@@ -36,6 +50,8 @@ from plant.roads.iso8608 import DEFAULT_SEED
 from plant.vehicle_params import VehicleParams
 
 VERSION = 1
+"""The distribution ``rig corpus`` draws unless told otherwise (:data:`VERSIONS`)."""
+VERSIONS = (1, 2)
 SPEED_KMH = (5.0, 100.0)
 CURRENT_A = (0.3, 1.6)
 MAX_LATERAL_MPS2 = 5.0
@@ -44,6 +60,8 @@ LANE_CHANGE_MAX_KMH = 60.0
 WHEELBASE_M, STEERING_RATIO = VehicleParams().wheelbase_m, VehicleParams().steering_ratio  # the sine cap's car
 _ROADS = (("iso8608-B", 0.10), ("iso8608-C", 0.15), ("iso8608-D", 0.10), ("waves", 0.15), ("bump", 0.10),
           ("pothole", 0.10), ("corrugations", 0.10), ("cleats", 0.05), ("fatigue", 0.05), ("mixed", 0.10))
+_ROADS_V2 = (("iso8608", 0.35), ("waves", 0.15), ("bump", 0.10), ("pothole", 0.10), ("corrugations", 0.10),
+             ("cleats", 0.05), ("paving", 0.10), ("mixed", 0.05))
 _STEER = (("straight", 0.60), ("lane-change", 0.15), ("sine", 0.10), ("circle", 0.15))
 _PROFILE = (("constant", 0.70), ("accelerate", 0.15), ("brake", 0.15))
 _POLICY = (("passive", 0.15), ("constant", 0.20), ("random", 0.30), ("law", 0.35))
@@ -86,8 +104,36 @@ def _seed(rng: np.random.Generator) -> int:
             return s
 
 
+def _log_uniform(rng: np.random.Generator, low: float, high: float) -> float:
+    return float(math.exp(rng.uniform(math.log(low), math.log(high))))
+
+
+def _road_v2(rng: np.random.Generator) -> str:
+    """A road of distribution 2: smaller amplitudes and drawn paving (the module docstring)."""
+    fam = _pick(rng, _ROADS_V2)
+    u, lu = rng.uniform, (lambda a, b: _log_uniform(rng, a, b))
+    if fam == "iso8608":
+        return f"iso8608:gd_n0_m3={lu(4e-6, 1.024e-3):.4g},seed={_seed(rng)}"
+    if fam == "paving":
+        return (f"fatigue:gd_n0_m3={lu(4e-6, 4.096e-3):.4g},block_length_m={u(0.08, 0.30):.3f},"
+                f"block_width_m={u(0.08, 0.30):.3f},block_amplitude_m={lu(0.002, 0.015):.4f},"
+                f"edge_rounding_m={u(0.005, 0.03):.4f},seed={_seed(rng)}")
+    if fam == "waves":
+        phase = (0, 90, 180)[int(rng.integers(3))]
+        return f"waves:wavelength_m={u(3, 30):.3f},amplitude_m={lu(0.002, 0.03):.4f},phase_lr_deg={phase}"
+    if fam == "corrugations":
+        ridge = u(0.2, 0.5)
+        return (f"corrugations:height_m={lu(0.005, 0.03):.4f},ridge_length_m={ridge:.3f},"
+                f"spacing_m={u(max(0.8, ridge + 0.05), 2.5):.3f},angle_deg={u(-30, 30):.2f}")
+    return _family_road(rng, fam)
+
+
 def _road(rng: np.random.Generator) -> str:
-    fam = _pick(rng, _ROADS)
+    return _family_road(rng, _pick(rng, _ROADS))
+
+
+def _family_road(rng: np.random.Generator, fam: str) -> str:
+    """A road of family ``fam`` with version 1's parameter ranges."""
     u = rng.uniform
     if fam.startswith("iso8608") or fam in ("fatigue", "mixed"):
         return f"{fam}:seed={_seed(rng)}"
@@ -107,10 +153,13 @@ def _road(rng: np.random.Generator) -> str:
     return f"cleats:height_m={u(0.02, 0.04):.4f},spacing_m={u(1.5, 4.0):.3f}"
 
 
-def draw_scenario(seed: int, index: int, duration_s: float, laws: tuple[str, ...]) -> ScenarioDraw:
-    """Scenario ``index`` of the corpus of ``seed`` (see the module docstring)."""
+def draw_scenario(seed: int, index: int, duration_s: float, laws: tuple[str, ...],
+                  distribution: int = VERSION) -> ScenarioDraw:
+    """Scenario ``index`` of the corpus of ``seed`` drawn from ``distribution`` (the module docstring)."""
+    if distribution not in VERSIONS:
+        raise ValueError(f"unknown corpus distribution {distribution}: use one of {', '.join(map(str, VERSIONS))}")
     rng = np.random.default_rng([seed, index])
-    road = _road(rng)
+    road = _road(rng) if distribution == 1 else _road_v2(rng)
     speed = float(round(rng.uniform(*SPEED_KMH), 2))
     steer = _pick(rng, _STEER)
     params: dict[str, float] = {}
