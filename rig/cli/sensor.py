@@ -83,7 +83,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ecu.virtual_sensor import VirtualSensor
-    from rig.sensor.evaluate import evaluate_on_dataset, evaluate_on_road, write_report
+    from rig.sensor.evaluate import evaluate_on_dataset, write_report
 
     if bool(args.road) != (args.speed is not None):
         print("rig evaluate-sensor: error: --road and --speed go together (see 'rig evaluate-sensor --help')",
@@ -97,7 +97,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             print("rig evaluate-sensor: error: --set names its own roads: give --set, --road/--speed or --data "
                   "(see 'rig evaluate-sensor --help')", file=sys.stderr)
             return 2
-        from rig.sensor.set_eval import KALMAN, evaluate_on_set, write_set_report
+        from rig.sensor.set_eval import KALMAN, VARIANTS, evaluate_on_set, write_set_report
 
         if args.in_loop and args.models == KALMAN:
             print("rig evaluate-sensor: error: --in-loop needs an ONNX model the ECU can run, not the 'kalman' "
@@ -105,7 +105,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             return 2
         out.mkdir(parents=True, exist_ok=True)
         rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
-            f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants))
+            f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants or VARIANTS))
         if args.in_loop:
             from rig.sensor.in_loop import in_loop_on_set, tuned_laws
 
@@ -115,17 +115,21 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         print(md.read_text())
         print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
         return 0
+    if args.models == "kalman" or (args.variants and not args.road):
+        print("rig evaluate-sensor: error: " + ("'kalman' is scored with --set, and beside the model with --road; "
+              "give a model file or folder" if args.models == "kalman" else "--variants goes with --set or --road"),
+              file=sys.stderr)
+        return 2
     sensor = VirtualSensor.load(args.models)
     out.mkdir(parents=True, exist_ok=True)
     if args.road:
-        rows = evaluate_on_road(sensor, args.road, args.speed, args.duration, out, args.road_repeat)
-        title = f"Virtual sensor on {args.road} at {args.speed:g} km/h"
-    else:
-        from rig.sensor.dataset import DatasetSpec, build_dataset, load_dataset
-        data = load_dataset(args.data)[0] if args.data else build_dataset(DatasetSpec())
-        rows = evaluate_on_dataset(sensor, data)
-        title = "Table 2.4: virtual sensor, random split"
-    md = write_report(rows, out, title, model=str(args.models))
+        from rig.cli.sensor_road import evaluate_road
+
+        return evaluate_road(sensor, args, out)
+    from rig.sensor.dataset import DatasetSpec, build_dataset, load_dataset
+    data = load_dataset(args.data)[0] if args.data else build_dataset(DatasetSpec())
+    rows = evaluate_on_dataset(sensor, data)
+    md = write_report(rows, out, "Table 2.4: virtual sensor, random split", model=str(args.models))
     print(md.read_text())
     print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
     return 0
@@ -251,14 +255,17 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     f"Table 2.4, without --set or --road, the thesis network {THESIS_MODEL.name}); with --set, "
                     "'kalman' scores the ECU's quarter-car filter, the physics baseline")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
-    ev.add_argument("--road", help="evaluate on this road instead (name or .crg)")
+    ev.add_argument("--road", help="evaluate on this road instead (name or .crg); also writes road_comparison.csv "
+                    "and .md, the model beside the ECU's quarter-car filter with exact signals and with production "
+                    "sensor errors")
     ev.add_argument("--set", choices=("thesis", "tuning", "held-out"), default=None,
                     help="evaluate on every scenario of this road set instead (fresh passive drives; "
                     "sensor_metrics.csv with model, set, scenario, corner, rmse, r2, in_sample)")
-    ev.add_argument("--variants", nargs="+", choices=("nominal", "noise", "payload", "tyre"),
-                    default=["nominal", "noise", "payload", "tyre"],
-                    help="with --set: the car and sensors to drive it with: nominal, noise (production sensor "
-                    "errors, plant/sensor_profiles.py), payload (+250 kg), tyre (stiffness -10 %%); default all")
+    ev.add_argument("--variants", nargs="+", choices=("nominal", "noise", "payload", "tyre"), default=None,
+                    help="with --set or --road: the car and sensors to drive it with: nominal, noise (production "
+                    "sensor errors, plant/sensor_profiles.py), payload (+250 kg), tyre (stiffness -10 %%); default "
+                    "all with --set, nominal and noise with --road (road_comparison.csv: the model beside the "
+                    "ECU's quarter-car filter on each)")
     ev.add_argument("--in-loop", choices=("comfort", "balanced"), default=None, metavar="MODE",
                     help="with --set: also drive every scenario under each tuned law of MODE (comfort or balanced; "
                     "rig/comfort/tuned/) with this sensor in the ECU and score the estimates it computed "
