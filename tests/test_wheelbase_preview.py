@@ -113,3 +113,35 @@ def test_the_preview_falls_back_to_the_filter_where_the_sensor_has_no_estimate()
     assert got["preview_zu_dot_rr"] == pytest.approx(first["kf_zu_dot_fr"])
     d.reset()
     assert d.update(sig, np.full(4, 0.8))["preview_zu_dot_rl"] == 0.0
+
+
+def test_the_scaled_training_preview_errs_as_the_fed_back_estimate_does_and_fixed_is_unchanged() -> None:
+    """``--preview-noise scaled``: the noise follows the wheel's motion (the estimate's fitted error), so a smooth
+    road's preview is not drowned in the rough roads' 0.08 m/s; ``fixed`` draws exactly what it always drew."""
+    from rig.sensor.corpus_data import (
+        SCALED_NOISE_FLOOR_MPS,
+        SCALED_NOISE_GAIN,
+        TEACHER_NOISE_MPS,
+        preview_noise_mps,
+        teacher_preview,
+    )
+
+    n = 40000
+    t = np.arange(n) * 0.01
+    lag = 27  # a wheelbase at 10 m/s, in cycles
+    for amplitude in (0.02, 0.5):
+        cols = {"time": t, "zu_dot_fl": amplitude * np.sin(t), "zu_dot_fr": amplitude * np.cos(t),
+                "vehicle_speed_wheels": np.full(n, 10.0)}
+        want = np.hypot(SCALED_NOISE_GAIN * amplitude / np.sqrt(2), SCALED_NOISE_FLOOR_MPS)
+        np.testing.assert_allclose(preview_noise_mps(np.column_stack([cols["zu_dot_fl"], cols["zu_dot_fr"]]), t,
+                                                     "scaled"), want, rtol=1e-3)
+        scaled = teacher_preview(cols, 5, EcuCalibration(), "scaled")
+        err = scaled[PREVIEW_INPUTS[0]][lag:] - cols["zu_dot_fl"][:-lag]
+        assert abs(np.std(err) / want - 1) < 0.15
+        fixed = teacher_preview(cols, 5, EcuCalibration(), "fixed")
+        err = fixed[PREVIEW_INPUTS[0]][lag:] - cols["zu_dot_fl"][:-lag]
+        assert abs(np.std(err) / TEACHER_NOISE_MPS - 1) < 0.15
+    np.testing.assert_array_equal(teacher_preview(cols, 5, EcuCalibration())[PREVIEW_INPUTS[1]],
+                                  fixed[PREVIEW_INPUTS[1]])  # the default is fixed
+    with pytest.raises(ValueError, match="unknown preview noise 'loud'"):
+        preview_noise_mps(np.zeros((3, 2)), np.zeros(3), "loud")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rig.sensor.corpus_data import PREVIEW_NOISES
 from rig.sensor.relative_loss import LOSSES
 
 
@@ -39,10 +40,18 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "(docs/virtual-sensor.md); not for gru")
 
 
+    parser.add_argument("--preview-noise", choices=PREVIEW_NOISES, default=None,
+                        help="with --corpus, for hybrid-preview: how large the noise on the preview's training values "
+                        "is: fixed (0.08 m/s, default, as the shipped sensor) or scaled (the fed-back estimate's "
+                        "fitted error for that scenario's wheel motion: less on smooth roads; "
+                        "rig/sensor/corpus_data.py)")
+
+
 def refuse_corpus_options(args: argparse.Namespace) -> bool:
     """True (and one line on stderr) if a ``--data`` training was given options only a corpus family takes."""
     given = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
-                            ("--stride", args.stride), ("--no-noise", args.no_noise or None)) if v is not None]
+                            ("--stride", args.stride), ("--no-noise", args.no_noise or None),
+                            ("--preview-noise", args.preview_noise)) if v is not None]
     if given:
         print(f"rig train: error: {', '.join(given)}: only with --corpus (the thesis network of --data trains as "
               "Table 2.3 says)", file=sys.stderr)
@@ -71,6 +80,10 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
     if args.stride is not None and (args.stride < 1 or args.model == "gru"):
         what = "the gru trains on whole sequences" if args.model == "gru" else f"{args.stride} is not a positive count"
         print(f"rig train: error: --stride: {what} (see 'rig train --help')", file=sys.stderr)
+        return 2
+    if args.preview_noise is not None and args.model != "hybrid-preview":
+        print(f"rig train: error: --preview-noise: {args.model} has no wheelbase preview; only hybrid-preview "
+              "takes it", file=sys.stderr)
         return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
@@ -110,7 +123,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
                                   window=args.window, hidden=args.hidden, loss=args.loss, stride=args.stride or 1,
-                                  on_epoch=on_epoch,
+                                  preview_noise=args.preview_noise or "fixed", on_epoch=on_epoch,
                                   progress=say, loading=on_load)
     finally:
         load_bar.close()

@@ -56,6 +56,8 @@ class CorpusData:
     excluded: list[str]
     """Roads dropped because they are roads of an evaluation set."""
     noise: bool
+    preview_noise: str = "fixed"
+    """How the training preview's noise was sized (:data:`PREVIEW_NOISES`)."""
 
 
 def evaluation_roads() -> frozenset[str]:
@@ -66,7 +68,7 @@ def evaluation_roads() -> frozenset[str]:
 
 
 def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
-                     cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:
+                     cal: EcuCalibration | None = None, preview_noise: str = "fixed") -> dict[str, np.ndarray]:
     """One corpus run as the ECU would have seen it: noisy sensors, derived inputs, exact targets."""
     cal = cal or EcuCalibration()
     res = read_parquet(path)
@@ -75,7 +77,7 @@ def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
         cols = apply_to_columns(cols, sensor_profile("production", seed=index))
     cols |= derived_columns(cols, cal)
     if any(n in PREVIEW_INPUTS for n in names):
-        cols |= teacher_preview(cols, index, cal)
+        cols |= teacher_preview(cols, index, cal, preview_noise)
     keep = cols["time"] >= DROP_FIRST_S - 1e-9
     return {n: np.asarray(cols[n])[keep] for n in ("time", *names, *VIRTUAL_SENSOR_TARGETS)}
 
@@ -100,13 +102,38 @@ the model's own estimate; trained on the bare truth it trusts the value too much
 to weigh it (0.812 / 0.811); retraining on its own fed-back estimates instead gave 0.802 / 0.803."""
 
 
-def teacher_preview(cols: dict[str, np.ndarray], seed: int, cal: EcuCalibration) -> dict[str, np.ndarray]:
+PREVIEW_NOISES = ("fixed", "scaled")
+"""``fixed``: the preview's training noise is TEACHER_NOISE_MPS on every scenario. ``scaled``: it is the
+fitted error of the estimate the ECU feeds back, ``sqrt((SCALED_NOISE_GAIN v)^2 + SCALED_NOISE_FLOOR_MPS^2)``
+for a front wheel moving ``v`` m/s RMS in that scenario. Why: on a smooth road the fed-back estimate errs
+by far less than 0.08 m/s, and a network taught that the preview is that noisy there learns to ignore it
+(600 scenarios: 4-8 % less error on smooth roads, the evaluation sets unchanged; docs/virtual-sensor.md)."""
+SCALED_NOISE_GAIN = 0.4
+SCALED_NOISE_FLOOR_MPS = 0.012
+
+
+def preview_noise_mps(front: np.ndarray, time: np.ndarray, how: str = "fixed") -> np.ndarray:
+    """The preview's training noise [m/s RMS] per front wheel (columns of ``front``, true velocities [m/s])."""
+    if how not in PREVIEW_NOISES:
+        raise ValueError(f"unknown preview noise '{how}': use one of {', '.join(PREVIEW_NOISES)}")
+    if how == "fixed":
+        return np.full(front.shape[1], TEACHER_NOISE_MPS)
+    moving = np.sqrt(np.mean(front[time >= DROP_FIRST_S - 1e-9] ** 2, axis=0))
+    return np.sqrt((SCALED_NOISE_GAIN * moving) ** 2 + SCALED_NOISE_FLOOR_MPS ** 2)
+
+
+def teacher_preview(cols: dict[str, np.ndarray], seed: int, cal: EcuCalibration,
+                    how: str = "fixed") -> dict[str, np.ndarray]:
     """The training values of the wheelbase preview: the true front velocities one wheelbase back, plus noise."""
     from scipy.signal import lfilter
 
     front = np.column_stack([cols["zu_dot_fl"], cols["zu_dot_fr"]])
     rng = np.random.default_rng([seed, 7])
-    white = rng.normal(0.0, TEACHER_NOISE_MPS * np.sqrt(1 - TEACHER_NOISE_POLE ** 2), front.shape)
+    if how == "fixed":  # as every sensor shipped so far was trained, draw for draw
+        white = rng.normal(0.0, TEACHER_NOISE_MPS * np.sqrt(1 - TEACHER_NOISE_POLE ** 2), front.shape)
+    else:
+        level = preview_noise_mps(front, np.asarray(cols["time"]), how)
+        white = rng.normal(0.0, 1.0, front.shape) * (level * np.sqrt(1 - TEACHER_NOISE_POLE ** 2))
     noisy = front + lfilter([1.0], [1.0, -TEACHER_NOISE_POLE], white, axis=0)
     pv = preview_columns(noisy, np.asarray(cols[SPEED_INPUT], dtype=np.float64), cal)
     return {n: pv[:, i] for i, n in enumerate(PREVIEW_INPUTS)}
@@ -125,7 +152,7 @@ def finished_scenarios(root: Path) -> list[dict]:
 
 
 def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,
-                progress: Callable[[int, int], None] | None = None) -> CorpusData:
+                progress: Callable[[int, int], None] | None = None, preview_noise: str = "fixed") -> CorpusData:
     """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given)."""
     root = Path(corpus_dir)
     done = finished_scenarios(root)
@@ -140,7 +167,7 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
         if road_realisation(spec["road"]) in banned:
             excluded.append(spec["road"])
             continue
-        cols = scenario_columns(root / s["file"], int(s["index"]), noise, names)
+        cols = scenario_columns(root / s["file"], int(s["index"]), noise, names, preview_noise=preview_noise)
         cols["scenario"] = np.full(cols["time"].size, int(s["index"]), dtype=np.int64)
         parts.append(cols)
         kept.append({"index": int(s["index"]), "road": spec["road"], "speed_kmh": float(spec["speed_kmh"]),
@@ -151,4 +178,4 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
     if not parts:
         raise CorpusDataError(f"{root}: every scenario is on a road of an evaluation set; nothing left to train on")
     columns = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
-    return CorpusData(columns, kept, excluded, noise)
+    return CorpusData(columns, kept, excluded, noise, preview_noise)

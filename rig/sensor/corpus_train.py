@@ -102,12 +102,14 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
                        noise: bool = True, limit: int | None = None, window: int | None = None,
                        hidden: tuple[int, ...] | None = None, loss: str | None = None, stride: int = 1,
+                       preview_noise: str = "fixed",
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None,
                        loading: Callable[[int, int], None] | None = None) -> TrainedCorpusModel:
     """Load the corpus (``loading(k, n)`` after each scenario), train model ``name`` (its history ``window``
     [cycles], ``hidden`` layer sizes and ``loss`` if given, else the family's) on every ``stride``-th window
-    of each scenario, write ``OUT/<name>.onnx``."""
+    of each scenario, the preview's training noise sized as ``preview_noise`` says (corpus_data.PREVIEW_NOISES),
+    write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
@@ -118,7 +120,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     weighting = LOSSES[spec.loss]
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
-    data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading)
+    data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading, preview_noise=preview_noise)
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
@@ -167,7 +169,8 @@ def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, be
             "training_stride": str(stride),
             "cycle_s": f"{float(np.median(np.diff(data.columns['time'][:200]))):.6g}",
             "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
-            "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]"}
+            "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]",
+            **({"training_preview_noise": data.preview_noise} if set(PREVIEW_INPUTS) & set(spec.inputs) else {})}
 
 
 def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float,
@@ -200,6 +203,8 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
              f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}; the thesis, tuning and held-out "
              "roads excluded by construction.",
              f"Loss: {meta.get('loss', 'mse')}.",
+             *([f"Preview training noise: {meta['training_preview_noise']} (rig/sensor/corpus_data.py)."]
+               if "training_preview_noise" in meta else []),
              f"Speed domain {dom['speed_mps'][0]:.1f}-{dom['speed_mps'][1]:.1f} m/s (from the wheel speeds).", ""]
     path = done.path.parent / "MODEL_CARD.md"
     path.write_text("\n".join(lines) + "\n")
