@@ -38,8 +38,6 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "Windows 10 ms apart share all but one sample, so a corpus N times larger trains on as many "
                         "windows (an epoch's time) as the whole of one N times smaller, but not as well "
                         "(docs/virtual-sensor.md); not for gru")
-
-
     parser.add_argument("--preview-noise", choices=PREVIEW_NOISES, default=None,
                         help="with --corpus, for hybrid-preview: how large the noise on the preview's training values "
                         "is: fixed (0.08 m/s, default, as the shipped sensor) or scaled (the fed-back estimate's "
