@@ -253,7 +253,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--out", required=True, help="output folder (sensor_metrics.csv, sensor_metrics.md, plots)")
     ev.add_argument("--models", default=None, help="model file or folder (default: the ECU's shipped model; for "
                     f"Table 2.4, without --set or --road, the thesis network {THESIS_MODEL.name}); with --set, "
-                    "'kalman' scores the ECU's quarter-car filter, the physics baseline")
+                    "'kalman' scores the ECU's quarter-car filter, the physics baseline (--road scores it beside "
+                    "the model)")
     ev.add_argument("--data", help="dataset folder (default: build the thesis dataset in memory)")
     ev.add_argument("--road", help="evaluate on this road instead (name or .crg); also writes road_comparison.csv "
                     "and .md, the model beside the ECU's quarter-car filter with exact signals and with production "
