@@ -23,15 +23,15 @@ manifest records it):
   control law with the oracle (the ECU reads the bench truth; ``rig corpus --sensor`` puts a virtual
   sensor there instead), uniform over the registered laws but passive, 0.35.
 
-Distribution 2 (``rig corpus --distribution 2``) widens the roads' amplitudes downwards, to the
-smooth asphalt of measured roads, and varies the paving: everything as version 1 but the road
-family (probability): iso8608 0.35 with ``Gd(n0)`` log-uniform 4e-6 to 1.024e-3 m^3 (below class
+Distribution 2 (``rig corpus --distribution 2``) widens the roads' amplitudes downwards, to ISO
+8608 class A and below (the standard's smoothest class), and varies the paving: everything as
+version 1 but the road family (probability): iso8608 0.35 with ``Gd(n0)`` log-uniform 4e-6 to 1.024e-3 m^3 (below class
 A's mean to class D's), waves 0.15 with amplitudes log-uniform 2-30 mm, bump 0.10, pothole 0.10,
 corrugations 0.10 with ridges log-uniform 5-30 mm, cleats 0.05, paving 0.10 (the fatigue family
 with its geometry drawn: ISO layer ``Gd(n0)`` log-uniform 4e-6 to 4.096e-3 m^3, setts 0.08-0.30 m
 long and wide, heights log-uniform within +-2 to +-15 mm, edges rounded over 5-30 mm) and mixed 0.05.
-Why: on smooth roads, the wheels moving 0.02-0.05 m/s RMS (measured asphalt), the shipped sensor's
-error does not shrink with the road. Measured on 600 scenarios of each (16 epochs, the relative
+Why: on smooth roads, the wheels moving 0.02-0.05 m/s RMS (class A at 20-80 km/h), the shipped
+sensor's error does not shrink with the road. Measured on 600 scenarios of each (16 epochs, the relative
 loss, docs/virtual-sensor.md): with production sensor errors, version 2 has a 10-30 % lower error on
 the smooth ISO roads (class A at 20 km/h 0.0142 against 0.0183 m/s). It loses 0.04 of R^2 on the
 thesis and held-out sets (0.807 against 0.845, 0.795 against 0.831), where the rough roads it draws

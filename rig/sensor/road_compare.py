@@ -1,15 +1,15 @@
 """``rig evaluate-sensor --road``: the sensor beside the ECU's quarter-car filter, exact signals and real ones.
 
 Why both, on any road a user brings (a measured ``.crg`` surface above all): with exact signals the
-filter's error scales with the road, while a corpus sensor's has a floor of about 0.012 m/s (it was
-trained with production sensor errors on, and has learned not to trust small signals). So on a
-smooth road - an ISO 8608 class A surface at 20 km/h moves the wheels 0.018 m/s RMS, about what a
-measured asphalt road does - the shipped sensor scores below the filter with exact signals
-(docs/virtual-sensor.md). With the production sensor errors on, the filter's error rises to about
-0.06 m/s and the sensor is the better one on every road measured. (What the filter suffers from is the
-rate gyros' white noise: it forms each corner's acceleration with a backward difference of the roll and
-pitch rates. On that road the biases alone move its error from 0.0092 to 0.0119 m/s, the noise alone
-to 0.055.) A figure for one of the two conditions alone would mislead either way.
+filter's error scales with the road, while a corpus sensor's has a floor of about 0.013 m/s (it was
+trained with production sensor errors on, and has learned not to trust small signals). So on a smooth
+road the shipped sensor scores below the filter with exact signals: on ISO 8608 class A, the
+standard's smoothest class, the wheels move 0.018 m/s RMS at 20 km/h (docs/virtual-sensor.md). With
+the production sensor errors on, the filter's error rises to 0.07-0.12 m/s, and the sensor is the
+better one on every road measured. What the filter suffers from is the rate gyros' white noise: it
+forms each corner's acceleration with a backward difference of the roll and pitch rates. On that
+road the biases alone move its error from 0.0092 to 0.0119 m/s, the noise alone to 0.055. A figure
+for one of the two conditions alone would mislead either way.
 
 Each variant is one fresh passive drive (the first 10 s dropped), shared by the two estimators;
 ``road_comparison.csv`` has the columns model, variant, corner, rmse, r2, truth_rms.
