@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from common.stats import rms
 from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS
 from ecu.derived_inputs import SPEED_INPUT, derived_columns
@@ -118,8 +119,9 @@ def preview_noise_mps(front: np.ndarray, time: np.ndarray, how: str = "fixed") -
         raise ValueError(f"unknown preview noise '{how}': use one of {', '.join(PREVIEW_NOISES)}")
     if how == "fixed":
         return np.full(front.shape[1], TEACHER_NOISE_MPS)
-    moving = np.sqrt(np.mean(front[time >= DROP_FIRST_S - 1e-9] ** 2, axis=0))
-    return np.sqrt((SCALED_NOISE_GAIN * moving) ** 2 + SCALED_NOISE_FLOOR_MPS ** 2)
+    kept = front[time >= DROP_FIRST_S - 1e-9]
+    moving = np.array([rms(kept[:, j]) for j in range(front.shape[1])])
+    return np.hypot(SCALED_NOISE_GAIN * moving, SCALED_NOISE_FLOOR_MPS)
 
 
 def teacher_preview(cols: dict[str, np.ndarray], seed: int, cal: EcuCalibration,
