@@ -124,21 +124,26 @@ def evaluate_on_road(sensor: VirtualSensor, road_spec: str, speed_kmh: float, du
     road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s), repeat=road_repeat)
     check_duration(duration_s)  # after the road: a bad road file is the first thing to hear about
     res = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run().window(LEAD_S)
+    return score_road_drive(sensor, road.name, speed_kmh, res, out)
+
+
+def score_road_drive(sensor: VirtualSensor, road_name: str, speed_kmh: float, res, out: Path) -> list[CornerMetrics]:
+    """Table 2.4's metrics and the time plot of one passive drive ``res`` (its lead-in already dropped)."""
     cols = {n: res[n] for n in res.names}
     sensor.reset()
     est = predict(sensor, cols)
-    ok = scored(est, f"{road.name} at {speed_kmh:g} km/h")
+    ok = scored(est, f"{road_name} at {speed_kmh:g} km/h")
     rows = []
     for i, c in enumerate(CORNERS):
         y = res[f"zu_dot_{c}"][ok]
         e = est[ok, i]
-        rows.append(CornerMetrics(c, f"{road.name}@{speed_kmh:g}", float("nan"), rmse(y, e), r2(y, e), mae(y, e)))
+        rows.append(CornerMetrics(c, f"{road_name}@{speed_kmh:g}", float("nan"), rmse(y, e), r2(y, e), mae(y, e)))
     t = res["time"]
     keep = t < t[0] + 5.0
     truth = {c: res[f"zu_dot_{c}"][keep] for c in CORNERS}
     estimate = {c: est[keep, i] for i, c in enumerate(CORNERS)}
-    plot_time_series(t[keep], truth, estimate, CORNERS, out / f"sensor_{road.name}_{speed_kmh:g}kmh.png",
-                     f"Virtual sensor on {road.name} at {speed_kmh:g} km/h (passive)")
+    plot_time_series(t[keep], truth, estimate, CORNERS, out / f"sensor_{road_name}_{speed_kmh:g}kmh.png",
+                     f"Virtual sensor on {road_name} at {speed_kmh:g} km/h (passive)")
     return rows
 
 

@@ -49,25 +49,35 @@ class RoadComparisonRow:
     truth_rms: float
 
 
-def compare_on_road(sensor, model: str, road_spec: str, speed_kmh: float, duration_s: float,
-                    variants: tuple[str, ...] = ROAD_VARIANTS,
-                    road_repeat: str | int = "auto") -> list[RoadComparisonRow]:
-    """``sensor`` (a loaded :class:`~ecu.virtual_sensor.VirtualSensor` named ``model``) and the filter, per variant."""
-    road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s), repeat=road_repeat)
+def road_drives(road, speed_kmh: float, duration_s: float, variants: tuple[str, ...]) -> dict:
+    """One fresh passive drive per variant on ``road`` (a built road), lead-in dropped, by variant name."""
     check_duration(duration_s)
+    scenario = Scenario(speed_kmh=speed_kmh, duration_s=duration_s)
+    return {v: variant_simulator(road, scenario, v, 0).run().window(LEAD_S) for v in dict.fromkeys(variants)}
+
+
+def compare_drives(sensor, model: str, label: str, drives: dict) -> list[RoadComparisonRow]:
+    """``sensor`` (named ``model``) and the filter scored on each drive of :func:`road_drives`."""
     rows: list[RoadComparisonRow] = []
-    for variant in variants:
-        res = variant_simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s), variant, 0).run()
-        res = res.window(LEAD_S)
+    for variant, res in drives.items():
         cols = {n: res[n] for n in res.names}
         truth = np.column_stack([res[f"zu_dot_{c}"] for c in CORNERS])
         for name, estimator in ((model, sensor), (KALMAN, KalmanSensor())):
             estimator.reset()
             est = predict(estimator, cols)
-            ok = scored(est, f"{road.name} at {speed_kmh:g} km/h ({variant})")
+            ok = scored(est, f"{label} ({variant})")
             rows += [RoadComparisonRow(name, variant, c, rmse(truth[ok, i], est[ok, i]), r2(truth[ok, i], est[ok, i]),
                                        rms_of(truth[ok, i])) for i, c in enumerate(CORNERS)]
     return rows
+
+
+def compare_on_road(sensor, model: str, road_spec: str, speed_kmh: float, duration_s: float,
+                    variants: tuple[str, ...] = ROAD_VARIANTS,
+                    road_repeat: str | int = "auto") -> list[RoadComparisonRow]:
+    """``sensor`` (a loaded :class:`~ecu.virtual_sensor.VirtualSensor` named ``model``) and the filter, per variant."""
+    road = make_road(road_spec, length_m=road_length_for(speed_kmh, duration_s), repeat=road_repeat)
+    drives = road_drives(road, speed_kmh, duration_s, variants)
+    return compare_drives(sensor, model, f"{road.name} at {speed_kmh:g} km/h", drives)
 
 
 def comparison_markdown(rows: list[RoadComparisonRow], title: str) -> str:
