@@ -126,7 +126,7 @@ def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(c
     domain = json.loads(sensor.metadata["training_domain"])
     assert "preview_zu_dot_rl" not in domain["input_quantiles"]
     assert domain["agreement_abs_limit_mps"] >= 0.3  # measured on its validation scenarios, never below the default
-    assert sensor.metadata["training_preview_noise"] == "fixed"
+    assert sensor.metadata["training_preview_noise"] == "scaled"  # the family's default, as the shipped file
     listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(done.path)],
                              capture_output=True, text=True, timeout=120)
     assert listing.returncode == 0 and "one wheelbase ago" in listing.stdout
@@ -137,10 +137,10 @@ def test_rig_train_takes_the_preview_noise_for_the_preview_family_only(corpus: P
 
     out = tmp_path / "m"
     done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--epochs", "1",
-                           "--preview-noise", "scaled", "--out", str(out)], capture_output=True, text=True, timeout=600)
+                           "--preview-noise", "fixed", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert VirtualSensor.load(out / "hybrid-preview.onnx").metadata["training_preview_noise"] == "scaled"
-    assert "Preview training noise: scaled" in (out / "MODEL_CARD.md").read_text()
+    assert VirtualSensor.load(out / "hybrid-preview.onnx").metadata["training_preview_noise"] == "fixed"
+    assert "Preview training noise: fixed" in (out / "MODEL_CARD.md").read_text()
     for extra in (["--corpus", str(corpus), "--model", "hybrid"], ["--data", str(tmp_path / "none")]):
         bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, "--preview-noise", "scaled",
                               "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)

@@ -41,8 +41,8 @@ def test_on_a_smooth_road_the_filter_wins_with_exact_signals_and_the_sensor_with
     assert 0.01 < motion < 0.03  # class A at 20 km/h: the wheels move about 0.02 m/s RMS
     sensor_exact, filter_exact = _mean_rmse(rows, "shipped", "nominal"), _mean_rmse(rows, KALMAN, "nominal")
     sensor_real, filter_real = _mean_rmse(rows, "shipped", "noise"), _mean_rmse(rows, KALMAN, "noise")
-    assert filter_exact < 0.8 * sensor_exact  # measured 0.0094 against 0.0144 m/s
-    assert filter_real > 2.5 * sensor_real  # measured 0.056 against 0.015 m/s: the filter carries the biases
+    assert filter_exact < 0.8 * sensor_exact  # measured 0.0094 against 0.0132 m/s (the file before: 0.0144)
+    assert filter_real > 2.5 * sensor_real  # measured 0.056 against 0.014 m/s: the filter carries the rates' noise
     assert sensor_real < 1.5 * sensor_exact  # the sensor hardly notices the errors it was trained with
     # the filter's error with exact signals is a fraction of the road's motion, as on a rough road
     assert filter_exact < 0.6 * motion

@@ -40,9 +40,9 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "(docs/virtual-sensor.md); not for gru")
     parser.add_argument("--preview-noise", choices=PREVIEW_NOISES, default=None,
                         help="with --corpus, for hybrid-preview: how large the noise on the preview's training values "
-                        "is: fixed (0.08 m/s, default, as the shipped sensor) or scaled (the fed-back estimate's "
-                        "fitted error for that scenario's wheel motion: less on smooth roads; "
-                        "rig/sensor/corpus_data.py)")
+                        "is: scaled (default, as the shipped sensor: the fed-back estimate's fitted error for that "
+                        "scenario's wheel motion, less on smooth roads; rig/sensor/corpus_data.py) or fixed "
+                        "(0.08 m/s, as the version before it)")
 
 
 def refuse_corpus_options(args: argparse.Namespace) -> bool:
@@ -121,7 +121,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
                                   window=args.window, hidden=args.hidden, loss=args.loss, stride=args.stride or 1,
-                                  preview_noise=args.preview_noise or "fixed", on_epoch=on_epoch,
+                                  preview_noise=args.preview_noise, on_epoch=on_epoch,
                                   progress=say, loading=on_load)
     finally:
         load_bar.close()

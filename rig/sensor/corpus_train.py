@@ -53,6 +53,9 @@ class CorpusModelSpec:
     hidden: tuple[int, ...] = (256, 128)
     loss: str = "mse"
     """A name of rig/sensor/relative_loss.py's LOSSES."""
+    preview_noise: str = "fixed"
+    """How the wheelbase preview's training noise is sized (corpus_data.PREVIEW_NOISES); only a family with
+    the preview inputs has any."""
 
 
 CORPUS_MODELS = {
@@ -61,7 +64,7 @@ CORPUS_MODELS = {
     "tdnn-c": CorpusModelSpec("tdnn-c", 10, CORPUS_INPUTS),
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
     "hybrid-preview": CorpusModelSpec("hybrid-preview", 10, (*CORPUS_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS),
-                                      residual=True, loss="relative"),
+                                      residual=True, loss="relative", preview_noise="scaled"),
 }
 CORPUS_TRAIN = TrainConfig(epochs=16, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""
@@ -102,14 +105,14 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
                        noise: bool = True, limit: int | None = None, window: int | None = None,
                        hidden: tuple[int, ...] | None = None, loss: str | None = None, stride: int = 1,
-                       preview_noise: str = "fixed",
+                       preview_noise: str | None = None,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None,
                        loading: Callable[[int, int], None] | None = None) -> TrainedCorpusModel:
     """Load the corpus (``loading(k, n)`` after each scenario), train model ``name`` (its history ``window``
     [cycles], ``hidden`` layer sizes and ``loss`` if given, else the family's) on every ``stride``-th window
-    of each scenario, the preview's training noise sized as ``preview_noise`` says (corpus_data.PREVIEW_NOISES),
-    write ``OUT/<name>.onnx``."""
+    of each scenario, the preview's training noise sized as ``preview_noise`` says (corpus_data.PREVIEW_NOISES;
+    else the family's), write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
@@ -117,10 +120,13 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
         spec = replace(spec, hidden=tuple(hidden))
     if loss is not None:
         spec = replace(spec, loss=loss)
+    if preview_noise is not None:
+        spec = replace(spec, preview_noise=preview_noise)
     weighting = LOSSES[spec.loss]
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
-    data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading, preview_noise=preview_noise)
+    data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading,
+                       preview_noise=spec.preview_noise)
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
