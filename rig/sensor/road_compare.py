@@ -1,7 +1,7 @@
 """``rig evaluate-sensor --road``: the sensor beside the ECU's quarter-car filter, exact signals and real ones.
 
 Why both, on any road a user brings (a measured ``.crg`` surface above all): with exact signals the
-filter's error scales with the road, while a corpus sensor's has a floor of about 0.013 m/s (it was
+filter's error scales with the road, while a corpus sensor's has a floor of about 0.011 m/s (it was
 trained with production sensor errors on, and has learned not to trust small signals). So on a smooth
 road the shipped sensor scores below the filter with exact signals: on ISO 8608 class A, the
 standard's smoothest class, the wheels move 0.018 m/s RMS at 20 km/h (docs/virtual-sensor.md). With
