@@ -20,7 +20,8 @@ def test_short_campaign_detects_recovers_and_keeps_commands_in_limits(tmp_path: 
     assert ref["detected"] is False and ref["worst_state"] == "ACTIVE" and ref["comfort_change_pct"] == 0.0
 
     lost = rows["drop-wheel-speeds-r"]  # timeout after 3 cycles -> DEGRADED; back 10 cycles after the end
-    assert lost["detected"] and lost["detected_by"] == "ecu" and lost["worst_state"] == "DEGRADED"
+    # the ECU must see it; in a slow phase the plant may also count a late command in that window ("ecu+plant")
+    assert lost["detected"] and "ecu" in lost["detected_by"].split("+") and lost["worst_state"] == "DEGRADED"
     assert 0.01 <= lost["time_to_detect_s"] <= 0.06 and "INPUT_TIMEOUT" in lost["fault_flags"]
     assert 0.05 <= lost["time_to_recover_s"] <= 0.3
 
