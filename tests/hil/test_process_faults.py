@@ -22,7 +22,7 @@ from rig.bench.decode import read_log
 from rig.bench.launcher import Bench
 
 READY_TIMEOUT_S = 60.0
-DURATION_S = 9.0
+DURATION_S = 13.0  # long enough for a restarted ECU that takes 6 s to start on a loaded machine
 
 
 def _bench_up(bench: Bench, log: Path) -> list[str]:
@@ -73,7 +73,8 @@ def test_kill_9_ecu_plant_fails_safe_within_3_cycles_and_a_restarted_ecu_takes_o
     gaps = np.diff(steps_of_commands)
     k = int(np.argmax(gaps))
     last_before, first_after = steps_of_commands[k], steps_of_commands[k + 1]
-    assert 50 <= gaps[k] <= 400, gaps[k]  # away 1 s plus the new ECU's start-up (1-2.6 s seen on 2 cores)
+    # away 1 s plus the new ECU's start-up: 1-3.3 s seen on 2 cores, the longest in a loaded phase
+    assert 50 <= gaps[k] <= 700, gaps[k]
     rec = read_parquet(rec_path)
     flag = np.asarray(rec["damper_failsafe"])
     # record row i is the step integrated with what was applied after publishing step i - 1
