@@ -111,6 +111,55 @@ def corner_transfer_functions(cal: QuarterCarCalibration, dt_s: float) -> tuple[
     return tuple(out)
 
 
+class CornerMeasurements:
+    """The two measurements of each corner's filter (body acceleration, body velocity), FL FR RL RR.
+
+    One place for them: the passive filter below and the damping-scheduled one
+    (ecu/damped_quarter_car_filter.py) must see exactly the same measurements.
+    """
+
+    def __init__(self, cal: EcuCalibration) -> None:
+        self.cal = cal
+        self._z = np.empty(8)
+        self.reset()
+
+    def reset(self) -> None:
+        self._heave = HeaveState()
+        self._prev: tuple[float, float] | None = None
+
+    def update(self, accel_z_mps2: float, roll_rate_rps: float, pitch_rate_rps: float) -> np.ndarray:
+        """This cycle's measurements, (acceleration, velocity) per corner, in one array of 8 (reused)."""
+        dt = self.cal.cycle_s
+        if self._prev is None:
+            p_dot = q_dot = 0.0
+        else:
+            p_dot, q_dot = (roll_rate_rps - self._prev[0]) / dt, (pitch_rate_rps - self._prev[1]) / dt
+        self._prev = (roll_rate_rps, pitch_rate_rps)
+        self._heave = update_heave(self._heave, accel_z_mps2, self.cal)
+        acc = corner_values(accel_z_mps2, p_dot, q_dot, self.cal)  # per corner: body acceleration, then velocity
+        vel = corner_values(self._heave.velocity_mps, roll_rate_rps, pitch_rate_rps, self.cal)
+        self._z[:] = (acc[0], vel[0], acc[1], vel[1], acc[2], vel[2], acc[3], vel[3])
+        return self._z
+
+    @staticmethod
+    def over_run(accel_z: np.ndarray, roll_rate: np.ndarray, pitch_rate: np.ndarray,
+                 cal: EcuCalibration) -> np.ndarray:
+        """The measurements (n, 8) of every cycle of one time-ordered run from rest: the same formulas, in
+        the same order, as :meth:`update`, built at once."""
+        from scipy.signal import lfilter
+
+        a, p, q = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (accel_z, roll_rate, pitch_rate))
+        dt = cal.cycle_s
+        p_dot, q_dot = np.zeros_like(p), np.zeros_like(q)
+        p_dot[1:], q_dot[1:] = (p[1:] - p[:-1]) / dt, (q[1:] - q[:-1]) / dt
+        heave = lfilter([dt], [1.0, -cal.heave_leak_factor], a)  # update_heave's leaky integrator
+        z = np.empty((a.size, 8))
+        for i, (x, y) in enumerate(zip(cal.corner_x_m, cal.corner_y_m, strict=True)):
+            z[:, 2 * i] = a + y * p_dot - x * q_dot
+            z[:, 2 * i + 1] = heave + y * p - x * q
+        return z
+
+
 class QuarterCarFilter:
     """Four steady-state filters stepped once per ECU cycle from the IMU's heave, roll and pitch signals."""
 
@@ -122,28 +171,18 @@ class QuarterCarFilter:
         # 8 measurements), two small products per cycle instead of a predict-correct pair per corner.
         self._M = scipy.linalg.block_diag(*[m for m, _ in mats])  # (16, 16)
         self._Kz = scipy.linalg.block_diag(*[k for _, k in mats])  # (16, 8)
-        self._z = np.empty(8)
+        self._measure = CornerMeasurements(self.cal)
         self.reset()
 
     def reset(self) -> None:
         """Back to rest (the IMU was lost: the states no longer describe the car)."""
         self._state = np.zeros(16)  # four corners' states, one after the other
-        self._heave = HeaveState()
-        self._prev: tuple[float, float] | None = None
+        self._measure.reset()
 
     def step(self, accel_z_mps2: float, roll_rate_rps: float, pitch_rate_rps: float) -> np.ndarray:
         """One cycle; the four zu_dot estimates [m/s], FL FR RL RR."""
-        dt = self.cal.cycle_s
-        if self._prev is None:
-            p_dot = q_dot = 0.0
-        else:
-            p_dot, q_dot = (roll_rate_rps - self._prev[0]) / dt, (pitch_rate_rps - self._prev[1]) / dt
-        self._prev = (roll_rate_rps, pitch_rate_rps)
-        self._heave = update_heave(self._heave, accel_z_mps2, self.cal)
-        acc = corner_values(accel_z_mps2, p_dot, q_dot, self.cal)  # per corner: body acceleration, then velocity
-        vel = corner_values(self._heave.velocity_mps, roll_rate_rps, pitch_rate_rps, self.cal)
-        self._z[:] = (acc[0], vel[0], acc[1], vel[1], acc[2], vel[2], acc[3], vel[3])
-        self._state = self._M @ self._state + self._Kz @ self._z
+        z = self._measure.update(accel_z_mps2, roll_rate_rps, pitch_rate_rps)
+        self._state = self._M @ self._state + self._Kz @ z
         return self._state[3::4].copy()
 
     def run(self, accel_z: np.ndarray, roll_rate: np.ndarray, pitch_rate: np.ndarray) -> np.ndarray:
@@ -156,17 +195,9 @@ class QuarterCarFilter:
         """
         from scipy.signal import lfilter
 
-        a, p, q = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (accel_z, roll_rate, pitch_rate))
-        dt = self.cal.cycle_s
-        p_dot, q_dot = np.zeros_like(p), np.zeros_like(q)
-        p_dot[1:], q_dot[1:] = (p[1:] - p[:-1]) / dt, (q[1:] - q[:-1]) / dt
-        heave = lfilter([dt], [1.0, -self.cal.heave_leak_factor], a)  # update_heave's leaky integrator
-        z = np.empty((a.size, 8))
-        for i, (x, y) in enumerate(zip(self.cal.corner_x_m, self.cal.corner_y_m, strict=True)):
-            z[:, 2 * i] = a + y * p_dot - x * q_dot
-            z[:, 2 * i + 1] = heave + y * p - x * q
-        out = np.zeros((a.size, 4))
-        for i, corner in enumerate(corner_transfer_functions(self.qc, dt)):
+        z = CornerMeasurements.over_run(accel_z, roll_rate, pitch_rate, self.cal)
+        out = np.zeros((z.shape[0], 4))
+        for i, corner in enumerate(corner_transfer_functions(self.qc, self.cal.cycle_s)):
             for j, (num, den) in enumerate(corner):
                 out[:, i] += lfilter(num, den, z[:, 2 * i + j])
         self.reset()
