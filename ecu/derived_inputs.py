@@ -10,6 +10,8 @@ saw in training.
 * ``command_current_fl`` .. ``_rr`` [A]: the currents the ECU commanded last cycle (those the
   dampers ran with while the latest frames were measured);
 * ``kf_zu_dot_fl`` .. ``_rr`` [m/s]: the causal quarter-car Kalman filter (ecu/quarter_car_filter.py);
+* ``kf_damped_zu_dot_fl`` .. ``_rr`` [m/s]: the same filter scheduled on the damping the ECU commanded
+  (ecu/damped_quarter_car_filter.py): under a law the passive filter's damping is wrong by up to 2.5x;
 * ``vehicle_speed_wheels`` [m/s]: the mean of the four wheel speeds times the calibrated rolling radius;
 * ``preview_zu_dot_rl``, ``_rr`` [m/s]: the sensor's own estimate of the front wheel on the same side
   one wheelbase ago (ecu/wheelbase_preview.py): fed back from the model's outputs, so it exists only
@@ -25,16 +27,19 @@ import numpy as np
 
 from dbc.vocabulary import per_corner
 from ecu.calibration import EcuCalibration
+from ecu.damped_quarter_car_filter import DampedQuarterCarFilter
 from ecu.quarter_car_filter import QuarterCarFilter
 from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
 
 COMMAND_INPUTS = per_corner("command_current")
 KF_INPUTS = per_corner("kf_zu_dot")
+KF_DAMPED_INPUTS = per_corner("kf_damped_zu_dot")
 SPEED_INPUT = "vehicle_speed_wheels"
 WHEEL_SPEEDS = per_corner("wheel_speed")
 DERIVED_INPUTS: dict[str, tuple[str, str]] = {
     **{n: ("A", "current the ECU commanded last cycle") for n in COMMAND_INPUTS},
     **{n: ("m/s", "causal quarter-car Kalman filter estimate") for n in KF_INPUTS},
+    **{n: ("m/s", "the same filter with the damping the ECU commanded") for n in KF_DAMPED_INPUTS},
     SPEED_INPUT: ("m/s", "mean wheel speed x calibrated rolling radius"),
     **{n: ("m/s", "the sensor's own front-wheel estimate of that side, one wheelbase ago") for n in PREVIEW_INPUTS},
 }
@@ -60,6 +65,7 @@ class DerivedInputs:
         # the preview falls back to the filter's front estimates where the sensor has none
         needs_kf = any(n in KF_INPUTS or n in PREVIEW_INPUTS for n in self.names)
         self._kf = QuarterCarFilter(self.cal) if needs_kf else None
+        self._kf_damped = DampedQuarterCarFilter(self.cal) if any(n in KF_DAMPED_INPUTS for n in self.names) else None
         self._speed = SPEED_INPUT in self.names
         self._preview = WheelbasePreview(self.cal) if any(n in PREVIEW_INPUTS for n in self.names) else None
         self._kf_front = (0.0, 0.0)
@@ -70,6 +76,8 @@ class DerivedInputs:
     def reset(self) -> None:
         if self._kf is not None:
             self._kf.reset()
+        if self._kf_damped is not None:
+            self._kf_damped.reset()
         if self._preview is not None:
             self._preview.reset()
         self._kf_front = (0.0, 0.0)
@@ -88,6 +96,14 @@ class DerivedInputs:
                 kf = self._kf.step(float(a), float(p), float(q)).tolist()
                 out.update(zip(KF_INPUTS, kf, strict=True))
                 self._kf_front = (kf[0], kf[1])
+        if self._kf_damped is not None:
+            a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
+            if a is None or p is None or q is None:
+                self._kf_damped.reset()
+                out.update(dict.fromkeys(KF_DAMPED_INPUTS))
+            else:
+                out.update(zip(KF_DAMPED_INPUTS, self._kf_damped.step(float(a), float(p), float(q), last_currents_a),
+                               strict=True))
         if self._speed or self._preview is not None:
             speed = wheel_speed_mps(signals, self.cal)
             if self._speed:
@@ -105,8 +121,12 @@ class DerivedInputs:
             self._preview.record(fl, fr)
 
 
-def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | None = None) -> dict[str, np.ndarray]:
+def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | None = None,
+                    names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
     """The derived inputs over one time-ordered run, as the ECU computes them cycle by cycle.
+
+    ``names``: the inputs a model reads; the damping-scheduled filter runs only when they include it (or
+    when ``names`` is None), since its compiled loop costs a few seconds the first time in a process.
 
     The ECU's last command is the run's ``command_current_*`` (the currents applied while each row was
     measured, as a corpus run records them) where given, else the fail-safe (passive-equivalent)
@@ -119,5 +139,9 @@ def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | Non
     kf = QuarterCarFilter(cal).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"])
     out = {n: np.asarray(commands_a[:, i], dtype=np.float64) for i, n in enumerate(COMMAND_INPUTS)}
     out |= {n: kf[:, i] for i, n in enumerate(KF_INPUTS)}
+    if names is None or set(KF_DAMPED_INPUTS) & set(names):
+        kfd = DampedQuarterCarFilter(cal).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"],
+                                              commands_a)
+        out |= {n: kfd[:, i] for i, n in enumerate(KF_DAMPED_INPUTS)}
     out[SPEED_INPUT] = np.mean(np.column_stack([columns[n] for n in WHEEL_SPEEDS]), axis=1) * cal.wheel_rolling_radius_m
     return out

@@ -132,6 +132,22 @@ def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(c
     assert listing.returncode == 0 and "one wheelbase ago" in listing.stdout
 
 
+def test_the_damped_family_reads_the_scheduled_filter_and_the_ecu_runs_it(corpus: Path, tmp_path: Path) -> None:
+    from ecu.derived_inputs import KF_DAMPED_INPUTS
+    from ecu.virtual_sensor import VirtualSensor
+
+    out = tmp_path / "m"
+    done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--epochs", "1",
+                           "--model", "hybrid-damped", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    sensor = VirtualSensor.load(out / "hybrid-damped.onnx")
+    assert set(KF_DAMPED_INPUTS) <= set(sensor.input_names) and "kf_zu_dot_fl" in sensor.input_names
+    assert json.loads(sensor.metadata["residual_of"]) == [f"kf_zu_dot_{c}" for c in ("fl", "fr", "rl", "rr")]
+    listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(out / "hybrid-damped.onnx")],
+                             capture_output=True, text=True, timeout=120)
+    assert listing.returncode == 0 and "the damping the ECU commanded" in listing.stdout
+
+
 def test_rig_train_takes_the_preview_noise_for_the_preview_family_only(corpus: Path, tmp_path: Path) -> None:
     from ecu.virtual_sensor import VirtualSensor
 

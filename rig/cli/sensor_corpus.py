@@ -15,13 +15,15 @@ from rig.sensor.relative_loss import LOSSES
 
 def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     """The options of ``rig train`` that only a corpus family takes (refused with ``--data``)."""
-    parser.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "gru"),
+    parser.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "hybrid-damped",
+                                                 "gru"),
                         default="hybrid-preview",
                         help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
                         "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), "
                         "hybrid (tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front "
-                        "estimates one wheelbase ago: the shipped sensor), gru (a recurrent network correcting the "
-                        "filter, its state carried by the ECU); default hybrid-preview")
+                        "estimates one wheelbase ago: the shipped sensor), hybrid-damped (hybrid-preview plus the "
+                        "quarter-car filter scheduled on the damping the ECU commanded), gru (a recurrent network "
+                        "correcting the filter, its state carried by the ECU); default hybrid-preview")
     parser.add_argument("--limit", type=int, default=None,
                         help="with --corpus: use only the first N finished scenarios (a scenario the corpus "
                         "could not run is skipped, so a grown corpus can give later ones)")
@@ -31,7 +33,8 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loss", choices=tuple(LOSSES), default=None,
                         help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity "
                         "in that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; "
-                        "rig/sensor/relative_loss.py); default relative for hybrid-preview (the shipped sensor), "
+                        "rig/sensor/relative_loss.py); default relative for hybrid-preview (the shipped sensor) and "
+                        "hybrid-damped, "
                         "mse for the others; not for gru")
     parser.add_argument("--stride", type=int, default=None,
                         help="with --corpus: train on every N-th window of each scenario (default 1: all). "
@@ -39,7 +42,8 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "windows (an epoch's time) as the whole of one N times smaller, but not as well "
                         "(docs/virtual-sensor.md); not for gru")
     parser.add_argument("--preview-noise", choices=PREVIEW_NOISES, default=None,
-                        help="with --corpus, for hybrid-preview: how large the noise on the preview's training values "
+                        help="with --corpus, for hybrid-preview and hybrid-damped: how large the noise on the "
+                        "preview's training values "
                         "is: scaled (default, as the shipped sensor: the fed-back estimate's fitted error for that "
                         "scenario's wheel motion, less on smooth roads; rig/sensor/corpus_data.py) or fixed "
                         "(0.08 m/s, as the version before it)")
@@ -79,9 +83,9 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         what = "the gru trains on whole sequences" if args.model == "gru" else f"{args.stride} is not a positive count"
         print(f"rig train: error: --stride: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
-    if args.preview_noise is not None and args.model != "hybrid-preview":
+    if args.preview_noise is not None and args.model not in ("hybrid-preview", "hybrid-damped"):
         print(f"rig train: error: --preview-noise: {args.model} has no wheelbase preview; only hybrid-preview "
-              "takes it", file=sys.stderr)
+              "and hybrid-damped take it", file=sys.stderr)
         return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())

@@ -76,7 +76,7 @@ def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
     cols = {n: res[n] for n in res.names}
     if noise:
         cols = apply_to_columns(cols, sensor_profile("production", seed=index))
-    cols |= derived_columns(cols, cal)
+    cols |= derived_columns(cols, cal, names)
     if any(n in PREVIEW_INPUTS for n in names):
         cols |= teacher_preview(cols, index, cal, preview_noise)
     keep = cols["time"] >= DROP_FIRST_S - 1e-9

@@ -11,7 +11,9 @@ Families (all one ONNX file, four outputs, normalisation and metadata inside):
   network knows nothing it falls back towards physics instead of towards its training mean;
 * ``hybrid-preview``: ``hybrid`` plus its own front estimates one wheelbase ago
   (ecu/wheelbase_preview.py), which make the warp mode that no body IMU sees observable; trained with
-  the relative loss (rig/sensor/relative_loss.py), so quiet roads count as the R^2 metric counts them.
+  the relative loss (rig/sensor/relative_loss.py), so quiet roads count as the R^2 metric counts them;
+* ``hybrid-damped``: ``hybrid-preview`` plus the quarter-car filter scheduled on the damping the ECU
+  commanded (ecu/damped_quarter_car_filter.py), the physics estimate that stays right under a soft law.
 
 Validation is by scenario (a tenth of the corpus scenarios, never rows of a training run), so the
 kept epoch is the one that generalises to new roads, not the one that remembers the training roads.
@@ -32,7 +34,7 @@ import numpy as np
 
 from common.stats import rms
 from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
-from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, SPEED_INPUT, is_derived
+from ecu.derived_inputs import COMMAND_INPUTS, KF_DAMPED_INPUTS, KF_INPUTS, SPEED_INPUT, is_derived
 from ecu.wheelbase_preview import PREVIEW_INPUTS
 from rig.sensor.corpus_data import CorpusData, load_corpus, split_by_scenario
 from rig.sensor.export import mlp_to_onnx, save_onnx
@@ -65,6 +67,9 @@ CORPUS_MODELS = {
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
     "hybrid-preview": CorpusModelSpec("hybrid-preview", 10, (*CORPUS_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS),
                                       residual=True, loss="relative", preview_noise="scaled"),
+    "hybrid-damped": CorpusModelSpec("hybrid-damped", 10,
+                                     (*CORPUS_INPUTS, *KF_INPUTS, *KF_DAMPED_INPUTS, *PREVIEW_INPUTS),
+                                     residual=True, loss="relative", preview_noise="scaled"),
 }
 CORPUS_TRAIN = TrainConfig(epochs=16, batch_size=1024, learning_rate=0.003, lr_drop_every=3, lr_drop_factor=0.5)
 """Fewer, larger batches than the thesis's 100 epochs of 128: the corpus has ~50 times its rows."""

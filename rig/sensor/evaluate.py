@@ -58,7 +58,7 @@ def with_derived_inputs(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -
 
     if not any(is_derived(n) and n not in columns for n in sensor.input_names):
         return columns
-    return {**columns, **derived_columns(columns)}
+    return {**columns, **derived_columns(columns, names=sensor.input_names)}
 
 
 def predict(sensor: VirtualSensor, columns: dict[str, np.ndarray], mask: np.ndarray | None = None) -> np.ndarray:
@@ -90,7 +90,7 @@ def predict_fed_back(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> n
                          for k in names])
     cols = [names.index(k) for k in PREVIEW_INPUTS]
     if SPEED_INPUT not in columns or KF_INPUTS[0] not in columns:  # the delay needs the speed, the fall-back the filter
-        columns = {**columns, **derived_columns(columns)}
+        columns = {**columns, **derived_columns(columns, names=names)}
     speed = columns[SPEED_INPUT]
     kf = np.column_stack([columns[k] for k in KF_INPUTS[:2]])
     preview = WheelbasePreview()
