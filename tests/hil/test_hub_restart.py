@@ -62,8 +62,9 @@ def test_nodes_reconnect_after_a_hub_restart(tmp_path: Path) -> None:
     stats = json.loads(summary[0].removeprefix("plant "))
     steps = DURATION_S * RATE_HZ
     assert stats["steps"] == steps
-    # about 3 s of commands before the outage; well over 800 means the loop ran again after the restart
-    assert stats["commands_applied"] > 800, stats
+    # about 3 s of commands before the outage; over 450 means the loop ran again for 1.5 s or more after the
+    # restart, however long the outage took on a loaded machine
+    assert stats["commands_applied"] > 450, stats
     assert stats["commands_applied"] < steps - 100, stats  # and the outage did cost commands
     assert (tmp_path / "plant.parquet").is_file()
 

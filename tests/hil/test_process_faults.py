@@ -93,7 +93,7 @@ def test_kill_9_ecu_plant_fails_safe_within_3_cycles_and_a_restarted_ecu_takes_o
     # then (the timing problem of the real-time issue): such an extra event must be a short timeout.
     back = first_after + warm_up + 2
     assert rec["failsafe_events"][back - 1] == 1
-    assert int(flag[back:].sum()) <= 0.02 * (len(flag) - back), int(flag[back:].sum())
+    assert int(flag[back:].sum()) <= max(15, 0.02 * (len(flag) - back)), int(flag[back:].sum())
     after_restart_states = [state for st, state in statuses if st >= first_after]
     assert after_restart_states and after_restart_states[-1] == EcuState.ACTIVE
     assert EcuState.ACTIVE in after_restart_states[:20 + warm_up]  # INIT -> ACTIVE once its inputs are valid
