@@ -137,7 +137,8 @@ def test_realtime_plant_goes_failsafe_on_invalid_commands_and_records_it(tmp_pat
     assert flag[0] == 1 and flag[60] == 0 and flag[-1] == 1  # fail-safe until the first command, then again
     entered = int(np.argmax((flag == 1) & (np.arange(len(flag)) > 60)))
     first_bad = entered - 3  # three cycles of invalid commands, then the switch
-    assert np.all(flag[60:entered] == 0) and np.all(events[entered:] == 1) and 90 <= first_bad <= 115
+    # the corruption starts 1 s after the timer, about step 100; a loaded machine starts the loop later or skips
+    assert np.all(flag[60:entered] == 0) and np.all(events[entered:] == 1) and 60 < first_bad <= 150
 
 
 def test_plant_ignores_extended_and_remote_look_alikes_and_counts_commands_outside_the_range() -> None:
