@@ -39,7 +39,7 @@ WHEEL_SPEEDS = per_corner("wheel_speed")
 DERIVED_INPUTS: dict[str, tuple[str, str]] = {
     **{n: ("A", "current the ECU commanded last cycle") for n in COMMAND_INPUTS},
     **{n: ("m/s", "causal quarter-car Kalman filter estimate") for n in KF_INPUTS},
-    **{n: ("m/s", "the same filter with the damping the ECU commanded") for n in KF_DAMPED_INPUTS},
+    **{n: ("m/s", "quarter-car Kalman filter with the damping the ECU commanded") for n in KF_DAMPED_INPUTS},
     SPEED_INPUT: ("m/s", "mean wheel speed x calibrated rolling radius"),
     **{n: ("m/s", "the sensor's own front-wheel estimate of that side, one wheelbase ago") for n in PREVIEW_INPUTS},
 }
