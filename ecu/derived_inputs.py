@@ -87,23 +87,22 @@ class DerivedInputs:
         out: dict[str, float | None] = {}
         for i, n in enumerate(COMMAND_INPUTS):
             out[n] = float(last_currents_a[i])
+        a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
+        imu = None if a is None or p is None or q is None else (float(a), float(p), float(q))
         if self._kf is not None:
-            a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
-            if a is None or p is None or q is None:
+            if imu is None:
                 self._kf.reset()
                 out.update(dict.fromkeys(KF_INPUTS))
             else:
-                kf = self._kf.step(float(a), float(p), float(q)).tolist()
+                kf = self._kf.step(*imu).tolist()
                 out.update(zip(KF_INPUTS, kf, strict=True))
                 self._kf_front = (kf[0], kf[1])
         if self._kf_damped is not None:
-            a, p, q = signals.get("accel_z"), signals.get("roll_rate"), signals.get("pitch_rate")
-            if a is None or p is None or q is None:
+            if imu is None:
                 self._kf_damped.reset()
                 out.update(dict.fromkeys(KF_DAMPED_INPUTS))
             else:
-                out.update(zip(KF_DAMPED_INPUTS, self._kf_damped.step(float(a), float(p), float(q), last_currents_a),
-                               strict=True))
+                out.update(zip(KF_DAMPED_INPUTS, self._kf_damped.step(*imu, last_currents_a), strict=True))
         if self._speed or self._preview is not None:
             speed = wheel_speed_mps(signals, self.cal)
             if self._speed:
