@@ -90,10 +90,6 @@ class DampedQuarterCarFilter:
         j = np.rint((np.log(coefficient_nspm) - self._log_low) / self._log_step)
         return np.clip(j, 0, self.schedule.grid_points - 1).astype(np.int64)
 
-    def coefficients_nspm(self, valve_a: np.ndarray) -> np.ndarray:
-        """The ECU's table's low-speed coefficient of each corner at its valve current."""
-        return np.array([np.interp(valve_a[i], *self._tables[i]) for i in range(4)])
-
     def step(self, accel_z_mps2: float, roll_rate_rps: float, pitch_rate_rps: float,
              command_a: np.ndarray) -> list[float]:
         """One cycle; ``command_a`` the currents commanded last cycle (FL FR RL RR); the four zu_dot [m/s].
@@ -128,8 +124,7 @@ class DampedQuarterCarFilter:
         for n in range(cmd.shape[0]):  # the lag: 4 values a row, cheap next to the filter
             v = v + self._lag_gain * (cmd[n] - v)
             valve[n] = v
-        coef = np.column_stack([np.interp(valve[:, i], *self._tables[i]) for i in range(4)])
-        j = self.grid_index(coef)
+        j = self.grid_index(self.damper.coefficient_at(valve))
         self.reset()
         return _scheduled_run(self._m, self._k, j, z)
 

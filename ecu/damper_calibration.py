@@ -54,10 +54,11 @@ class DamperCalibration:
         return out
 
     def coefficient_at(self, current_a: np.ndarray) -> np.ndarray:
-        """The calibration's coefficients at given currents (its forward map)."""
+        """The calibration's coefficients at given currents (its forward map): FL FR RL RR on the last axis,
+        one cycle (4,) or a whole run (n, 4)."""
         i = np.asarray(current_a, dtype=np.float64)
-        return np.concatenate([np.interp(i[:2], self.currents_a, self.front_nspm),
-                               np.interp(i[2:], self.currents_a, self.rear_nspm)])
+        return np.concatenate([np.interp(i[..., :2], self.currents_a, self.front_nspm),
+                               np.interp(i[..., 2:], self.currents_a, self.rear_nspm)], axis=-1)
 
 
 def interp_scalar(x: float, xp: tuple[float, ...], fp: tuple[float, ...]) -> float:

@@ -82,7 +82,7 @@ def test_the_grid_index_is_the_nearest_in_log_and_clipped() -> None:
     g = f.grid_nspm
     np.testing.assert_array_equal(f.grid_index(g), np.arange(g.size))
     np.testing.assert_array_equal(f.grid_index(np.array([1.0, 1e6, g[3] * 1.01, g[3] * 0.99])), [0, g.size - 1, 3, 3])
-    np.testing.assert_allclose(f.coefficients_nspm(np.array([0.3, 0.3, 1.6, 1.6])), [1000, 1000, 7200, 7200])
+    np.testing.assert_allclose(f.damper.coefficient_at(np.array([0.3, 0.3, 1.6, 1.6])), [1000, 1000, 7200, 7200])
 
 
 def test_the_ecu_feeds_the_damped_filter_as_it_was_trained(tmp_path: Path) -> None:
