@@ -1,4 +1,4 @@
-"""The quarter-car filter scheduled on the damping the ECU commands: a physics estimate that holds under a law.
+"""The quarter-car filter scheduled on the damping the ECU commands: a physics estimate meant for a law's damping.
 
 Why: the passive filter (ecu/quarter_car_filter.py) believes in the passive damping, 2500 N s/m at
 the front. Under a comfort law the dampers run at 1000-3500 N s/m, and the body acceleration it
@@ -9,7 +9,8 @@ command, the ECU's own current -> coefficient table (ecu/damper_calibration.py),
 steady-state gain of the quarter car with that damping, precomputed on a geometric grid of
 coefficients (a gain-scheduled filter; the nearest grid point is used). Same states, measurements
 and noise as the passive filter; with the passive-equivalent current throughout it is that filter
-up to the grid's spacing (tested).
+up to the grid's spacing (tested). In the loop under the comfort law it errs about as much as the
+passive filter (docs/virtual-sensor.md, "The damping the ECU commanded").
 """
 
 from __future__ import annotations

@@ -65,6 +65,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
+    from ecu.wheelbase_preview import PREVIEW_INPUTS
     from rig.sensor.corpus_train import CORPUS_MODELS, CORPUS_TRAIN, train_corpus_model, write_corpus_card
 
     if args.window is not None and (args.window < 1 or args.model == "gru"):
@@ -83,9 +84,10 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         what = "the gru trains on whole sequences" if args.model == "gru" else f"{args.stride} is not a positive count"
         print(f"rig train: error: --stride: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
-    if args.preview_noise is not None and args.model not in ("hybrid-preview", "hybrid-damped"):
-        print(f"rig train: error: --preview-noise: {args.model} has no wheelbase preview; only hybrid-preview "
-              "and hybrid-damped take it", file=sys.stderr)
+    with_preview = [n for n, spec in CORPUS_MODELS.items() if set(PREVIEW_INPUTS) & set(spec.inputs)]
+    if args.preview_noise is not None and args.model not in with_preview:
+        print(f"rig train: error: --preview-noise: {args.model} has no wheelbase preview; only "
+              f"{' and '.join(with_preview)} take it", file=sys.stderr)
         return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())

@@ -13,7 +13,8 @@ Families (all one ONNX file, four outputs, normalisation and metadata inside):
   (ecu/wheelbase_preview.py), which make the warp mode that no body IMU sees observable; trained with
   the relative loss (rig/sensor/relative_loss.py), so quiet roads count as the R^2 metric counts them;
 * ``hybrid-damped``: ``hybrid-preview`` plus the quarter-car filter scheduled on the damping the ECU
-  commanded (ecu/damped_quarter_car_filter.py), the physics estimate that stays right under a soft law.
+  commanded (ecu/damped_quarter_car_filter.py), meant for the soft damping a comfort law runs with
+  (measured and not kept: docs/virtual-sensor.md).
 
 Validation is by scenario (a tenth of the corpus scenarios, never rows of a training run), so the
 kept epoch is the one that generalises to new roads, not the one that remembers the training roads.
