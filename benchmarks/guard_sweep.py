@@ -1,11 +1,12 @@
 """Is any shipped sensor, guard on, worse than the passive-equivalent damper anywhere from 5 to 100 km/h?
 
     python benchmarks/guard_sweep.py [--speeds 5,10,20,30,45,60,80,100] [--window 10] [--workers 2] [--csv FILE]
-                                     [--oracle]
+                                     [--oracle] [--models NAME|PATH ...]
 
 Every road of the thesis and held-out sets at every speed of ``--speeds``; per road and speed the
 passive-equivalent car (0.815 A, no ECU) and, for each model in ``ecu/models/``, the comfort mode's
-tuned law with that sensor and the ECU's out-of-domain guard on. Prints each model's worst
+tuned law with that sensor and the ECU's out-of-domain guard on (``--models`` for only some of them:
+a name in ``ecu/models/`` or a model's path). Prints each model's worst
 a_w ratio to passive-equivalent, how many cases are above 1.000 and 1.01, and the worst of them with
 the passive-equivalent a_w (a ratio of two imperceptible numbers, below about 0.02 m/s^2, says
 little). The speeds include 10-30 km/h, the edge of the thesis networks' training speeds (10-25 km/h),
@@ -36,6 +37,24 @@ def shipped_models() -> list[Path]:
     for d in sorted(p for p in MODELS_DIR.iterdir() if p.is_dir()):
         files = sorted(d.glob("*.onnx"))
         out.append(d if (d / "fl.onnx").exists() or len(files) != 1 else files[0])
+    return out
+
+
+def chosen_models(names: list[str] | None) -> list[Path]:
+    """``--models``: each a shipped model's name (its folder in ``ecu/models/``) or a model file or folder;
+    None: every shipped model. ValueError (one line) for a name that is neither."""
+    shipped = shipped_models()
+    if not names:
+        return shipped
+    by_name = {p.parent.name if p.is_file() else p.name: p for p in shipped}
+    out = []
+    for n in names:
+        if n in by_name:
+            out.append(by_name[n])
+        elif Path(n).exists():
+            out.append(Path(n))
+        else:
+            raise ValueError(f"--models {n}: neither a shipped model ({', '.join(by_name)}) nor a file or folder")
     return out
 
 
@@ -100,10 +119,16 @@ def main() -> int:
     ap.add_argument("--oracle", action="store_true",
                     help="also run the law on the true wheel velocities (rows of model 'oracle'): where the oracle "
                          "is above 1.000 too, the law is worse than the fixed damper there, not the sensor")
+    ap.add_argument("--models", nargs="+", metavar="NAME|PATH",
+                    help="only these sensors: shipped models by name (e.g. hybrid-preview) or model files or folders "
+                         "(default every model in ecu/models/)")
     args = ap.parse_args()
     speeds = args.speeds
     roads = list(dict.fromkeys(sc.road for s in ("thesis", "held-out") for sc in scenarios(s)))
-    models = [str(m) for m in shipped_models()]
+    try:
+        models = [str(m) for m in chosen_models(args.models)]
+    except ValueError as exc:
+        ap.error(str(exc))
     print(f"{len(roads)} roads x {len(speeds)} speeds, models: {', '.join(Path(m).name for m in models)}", flush=True)
     with dask_client(workers=args.workers) as client:
         futs = [client.submit(one_road, r, v, models, LEAD_S + args.window, args.oracle, pure=False)
