@@ -98,6 +98,11 @@ def clamp(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
     nearest 0 and counts as clamped, so a node can always transmit and report it.
     """
     spec = _spec(spec_or_name, contract)
+    if len(values) == len(spec.packing):  # all signals, as a node sends them: the generated function
+        try:
+            return spec.quantizer.clamp(values)
+        except KeyError:
+            pass  # a name the message lacks: the loop below says which
     out: dict[str, float] = {}
     n_clamped = 0
     for name, value in values.items():
@@ -121,6 +126,11 @@ def quantize(spec_or_name: MessageSpec | str, values: Mapping[str, float], *,
     E2E, so an in-process loop can apply exactly the CAN quantization.
     """
     spec = _spec(spec_or_name, contract)
+    if len(values) == len(spec.packing):  # all signals, as the in-process loop passes them (dbc/quantizer.py)
+        try:
+            return spec.quantizer.quantize(values)
+        except KeyError:
+            pass  # a name the message lacks: the loop below says which
     out: dict[str, float] = {}
     for name, value in values.items():  # one pass: this runs for every message of every in-process step
         sig = spec.signal_or_none(name)

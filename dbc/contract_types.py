@@ -14,6 +14,7 @@ from typing import Any
 
 from .errors import UnknownMessageError
 from .frame_packer import FramePacker, compile_packer
+from .quantizer import Quantizer, compile_quantizer
 
 __all__ = ["COUNTER_SIGNAL", "CRC_SIGNAL", "Contract", "MessageSpec", "SignalSpec"]
 
@@ -122,6 +123,9 @@ class MessageSpec:
     packer: FramePacker | None = field(init=False, repr=False, compare=False)
     """:attr:`bits` compiled into one pack and one unpack function (:mod:`dbc.frame_packer`), or None with
     :attr:`bits`."""
+    quantizer: Quantizer = field(init=False, repr=False, compare=False)
+    """:attr:`packing` compiled into one clamp and one quantize function over all signals (:mod:`dbc.quantizer`),
+    the in-process loop's path through :func:`dbc.codec.clamp` and :func:`dbc.codec.quantize`."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_by_name", MappingProxyType({s.name: s for s in self.signals}))
@@ -135,6 +139,7 @@ class MessageSpec:
             row + b for row, b in zip(self.packing, bits, strict=True)))
         object.__setattr__(self, "packer", None if bits is None else compile_packer(
             self, COUNTER_SIGNAL[1], COUNTER_SIGNAL[2]))
+        object.__setattr__(self, "quantizer", compile_quantizer(self.name, self.packing))
 
     @property
     def signal_names(self) -> tuple[str, ...]:
