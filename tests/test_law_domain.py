@@ -46,9 +46,10 @@ def test_a_setting_tuned_at_10_to_80_kmh_holds_from_8_4_to_85_1_kmh() -> None:
     d = domain_of_speeds([20.0, 10.0, 80.0, 50.0])
     assert (d.min_kmh, d.max_kmh) == pytest.approx((8.42, 85.08))
     assert domain_of_speeds([]) == LawSpeedDomain() and not LawSpeedDomain().bounded
-    params = load_tuned().params("mixed-sh-add", "comfort")
-    rest, dom = split_domain(params)
-    assert dom == d and "speed_min_kmh" not in rest and rest["d_min"] == 1000.0
+    tuned = load_tuned()
+    for law in tuned.laws:  # every shipped setting carries the domain of the tuning speeds, and nothing else changes
+        rest, dom = split_domain(tuned.params(law, "comfort"))
+        assert dom == d and rest == tuned.laws[law]["comfort"]["params"]
 
 
 def test_every_law_takes_the_domain_and_a_wrong_one_is_a_one_line_error(tmp_path) -> None:
@@ -90,13 +91,14 @@ def test_outside_its_speeds_the_tuned_law_is_the_passive_equivalent_car_and_the_
     active = [o for o in outs if o.state == EcuState.ACTIVE]
     assert len(active) > 700 and all(o.mode == CommandMode.PASSIVE_EQUIVALENT and not o.faults for o in active)
     assert core.law_speed is not None and core.law_speed.outside_cycles == len(active)
-    # without the domain the same law does run there, and on the true wheel velocities it is worse than the fixed
-    # damper (over the sweep's window, 10-20 s: RMS az 1.15 times): the law's own reason for the domain, whatever
-    # the sensor (the shipped one happens to do better there than the oracle)
+    # without the domain the same law does run there: a different car from the first cycles on. (Whether it is worse
+    # than the fixed damper there depends on the setting: the mixed law tuned with the earlier sensor made RMS az 1.15
+    # times passive-equivalent's on the true wheel velocities, the shipped linear skyhook 0.86 times. The domain is
+    # the rule that a setting is trusted only at the speeds it was tuned at, not a verdict on each law.)
     free = simulate(System(law, law, oracle=True, params=split_domain(tuned.params(law, "comfort"))[0]), CORRUGATIONS,
                     100.0, duration_s=20.0)
     pe20 = simulate(passive_equivalent(), CORRUGATIONS, 100.0, duration_s=20.0)
-    assert rms(free.window(10.0)["az_cog"]) > 1.05 * rms(pe20.window(10.0)["az_cog"])
+    assert abs(rms(free.window(10.0)["az_cog"]) / rms(pe20.window(10.0)["az_cog"]) - 1.0) > 0.05
 
 
 def test_inside_its_speeds_the_domain_changes_nothing_and_crossing_an_edge_switches_once() -> None:
