@@ -3,8 +3,11 @@
 An in-process run (plant and ECU in one process, ``rig/bench/closed_loop.py``) passes every value the
 frames would carry through :func:`dbc.codec.clamp` (the plant saturates a sensor at its full scale) and
 :func:`dbc.codec.quantize` (the receiver sees the DBC's grid): 8 messages a step, some 60 signals. The
-generic loops look up each signal's spec and call two of its methods per value; tuning, the comfort
-evaluation and the guard sweep spend about a fifth of their run there. As :mod:`dbc.frame_packer` does
+generic loops look up each signal's spec and call two of its methods per value: under cProfile a
+fifth of a 30 s closed-loop run (the runs of tuning, the comfort evaluation and the guard sweep). The
+functions below quantize a step's 9 plant messages in 44-85 us where the loops took 105-178 us (a
+loaded machine, tight loop); a whole 30 s run got about 7 % faster (two interleaved pairs, noisy).
+As :mod:`dbc.frame_packer` does
 for packing, this module writes each message's two functions once, with its numbers in the source
 (every float written with ``repr``, which reads back to the same double), and compiles them: the same
 operations in the same order as :meth:`SignalSpec.raw` and :meth:`SignalSpec.physical`, so the same
