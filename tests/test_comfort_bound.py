@@ -166,3 +166,13 @@ def test_every_system_gets_its_share_of_the_bounds_gain(one_scenario) -> None:
     assert "share of the bound's gain" in table
     assert f"| {round(100 * pro.aw_change_pe_pct / bound.aw_change_pe_pct):d} % |" in table.split("(proposed)")[1]
     assert "| bound | " in table and "| 100 % |" in table.split("| bound | ")[1]
+
+
+def test_a_law_drawn_on_an_earlier_laws_point_says_so_in_the_legend() -> None:
+    from rig.comfort.set_tables import legend_labels
+
+    pts = {"skyhook-linear": (0.982, 0.913), "skyhook-2state": (0.982, 0.913), "add": (0.999, 0.992),
+           "hybrid": (0.982 + 1e-12, 0.913), "groundhook": None, "mixed-sh-add": (0.982, 0.9131)}
+    assert legend_labels(pts) == {
+        "skyhook-linear": "skyhook-linear", "skyhook-2state": "skyhook-2state (= skyhook-linear)", "add": "add",
+        "hybrid": "hybrid (= skyhook-linear)", "groundhook": "groundhook", "mixed-sh-add": "mixed-sh-add"}

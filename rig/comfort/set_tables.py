@@ -78,6 +78,18 @@ def set_markdown(rows: Sequence[ComfortRow], proposed: dict[str, str]) -> str:
     return "\n".join(mode_table(rows, m, proposed[m]) + "\n" + scenario_table(rows, m, proposed[m]) for m in MODES)
 
 
+def legend_labels(points: dict[str, tuple[float, float] | None]) -> dict[str, str]:
+    """Each law's legend label; a law drawn exactly on an earlier law's point says so ("hybrid (= skyhook-linear)"),
+    since its marker is hidden under that one (laws that are the same law at their tuned settings)."""
+    first: dict[tuple[float, float], str] = {}
+    out = {}
+    for law, p in points.items():
+        key = None if p is None else (round(p[0], 9), round(p[1], 9))
+        same = first.setdefault(key, law) if key is not None else law
+        out[law] = law if same == law else f"{law} (= {same})"
+    return out
+
+
 def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path, title: str) -> Path:
     """a_w against tyre-load variation, both relative to passive-equivalent, mean over the set's scenarios."""
     import matplotlib
@@ -107,12 +119,13 @@ def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path
     laws = [n for n in dict.fromkeys(r.system for r in rows if r.mode in MODES)
             if n not in ("best-constant", "bound") and not n.startswith("oracle-")]
     colours = dict(zip(laws, plt.cm.tab10.colors, strict=False))
+    labels = legend_labels({law: point(law, "comfort") for law in laws})
     for mode, marker in (("comfort", "o"), ("balanced", "^")):
         for law in laws:
             p = point(law, mode)
             if p:
                 ax.plot(*p, marker, color=colours[law], mfc=colours[law] if mode == "comfort" else "none", ms=8,
-                        label=f"{law}" if mode == "comfort" else None)
+                        label=labels[law] if mode == "comfort" else None)
         p = point(proposed[mode], mode)
         if p:
             # comfort below right; balanced below left, clear of the constant-current labels near 1, 1
