@@ -23,7 +23,7 @@ from typing import Any, Protocol
 from .e2e_crc import check_profile2_crc, compute_profile2_crc
 from .errors import SignalRangeError
 
-__all__ = ["FramePacker", "compile_packer", "range_error"]
+__all__ = ["FramePacker", "compile_packer", "physical_source", "range_error", "raw_source"]
 
 RANGE_TOL = 1e-6
 """Range tolerance as a fraction of one raw step, absorbing decimal-scale float noise (the codec's, both paths)."""
@@ -44,12 +44,23 @@ class FramePacker:
     """The generated source, for reading and for tests."""
 
 
+def raw_source(shifted: str, steps: float | None, scale: float) -> str:
+    """Source of the nearest raw integer to ``shifted`` (the value less the offset), as :meth:`SignalSpec.raw`
+    computes it: times the whole steps per unit where the scale has them, else over the scale."""
+    return f"round(({shifted}) * {steps!r})" if steps is not None else f"round(({shifted}) / {scale!r})"
+
+
+def physical_source(raw: str, steps: float | None, scale: float) -> str:
+    """Source of the physical value of ``raw`` before the offset, as :meth:`SignalSpec.physical` computes it."""
+    return f"{raw} / {steps!r}" if steps is not None else f"{raw} * {scale!r}"
+
+
 def _pack_lines(bits: tuple, length: int, data_id_base: int, counter_start: int) -> list[str]:
     lines = ["def pack(values, counter, strict):", f"    word = counter << {counter_start}"]
     for name, lo, hi, offset, steps, scale, raw_lo, raw_hi, start, mask, _sign in bits:
         tol = scale * RANGE_TOL
         shifted = f"x - {offset!r}" if offset else "x"
-        scaled = f"round(({shifted}) * {steps!r})" if steps is not None else f"round(({shifted}) / {scale!r})"
+        scaled = raw_source(shifted, steps, scale)
         lines += [
             f"    x = float(values[{name!r}])",
             f"    if not {lo - tol!r} <= x <= {hi + tol!r}:",  # NaN fails too
@@ -79,7 +90,7 @@ def _unpack_lines(bits: tuple, data_id_base: int, counter_start: int, counter_ma
         if sign:
             lines += [f"    if r{k} & {sign}:", f"        r{k} -= {sign << 1}"]
         lines += [f"    if not {raw_lo} <= r{k} <= {raw_hi}:", "        in_range = False"]
-        physical = f"r{k} / {steps!r}" if steps is not None else f"r{k} * {scale!r}"
+        physical = physical_source(f"r{k}", steps, scale)
         items.append(f"{name!r}: {physical} + {offset!r}" if offset else f"{name!r}: {physical}")
     lines.append("    return {" + ", ".join(items) + f"}}, counter, in_range, CRC_OK(payload, ({data_id_base} "
                  "+ counter) & 255)")

@@ -24,6 +24,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .frame_packer import physical_source, raw_source
+
 __all__ = ["Quantizer", "compile_quantizer"]
 
 Row = tuple[str, float, float, float, float | None, float, int, int]
@@ -66,8 +68,7 @@ def _quantize_lines(rows: tuple[Row, ...]) -> list[str]:
     lines = ["def quantize(values):"]
     items = []
     for k, (name, lo, hi, offset, steps, scale, raw_lo, raw_hi) in enumerate(rows):
-        scaled = f"round(x * {steps!r})" if steps is not None else f"round(x / {scale!r})"
-        physical = f"r / {steps!r}" if steps is not None else f"r * {scale!r}"
+        scaled, physical = raw_source("x", steps, scale), physical_source("r", steps, scale)
         lines += [  # SignalSpec.raw, then SignalSpec.physical, with the codec's NaN -> 0
             f"    v = float(values[{name!r}])",
             "    if v != v:",
