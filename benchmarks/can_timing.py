@@ -97,7 +97,7 @@ def over_virtual(model: Path, duration_s: float) -> dict:
     t.join()
     a.shutdown()
     b.shutdown()
-    return node.summary()
+    return node.node_summary()
 
 
 def line(name: str, s: dict, simulated_s: float | None = None) -> str:
