@@ -146,6 +146,8 @@ class DomainGuard:
         self._ref = [(0.0, 0.0, 0.0, 0.0)] * n
         self._d2 = [0.0] * 4
         self._r2 = [0.0] * 4
+        self._lap_d2 = [0.0] * 4  # this lap of the window so far (indices 0..k % n), summed in order
+        self._lap_r2 = [0.0] * 4
         self._k = 0
         self._filled = 0
         self._out_run = 0
@@ -175,16 +177,22 @@ class DomainGuard:
             n = self.cfg.window_cycles
             i = self._k % n
             diff = tuple(e - r for e, r in zip(est, ref, strict=True))
-            # running sums of squares over the window: O(1) per cycle; recomputed exactly once per window
+            # running sums of squares over the window: O(1) per cycle. Their rounding drift is cut once per
+            # window by the window's own sums, accumulated a term a cycle in window order (so no cycle pays
+            # for a whole window's sum: that had been the guard's p99)
             old_d, old_r = self._diff[i], self._ref[i]
+            d2, r2, lap_d2, lap_r2 = self._d2, self._r2, self._lap_d2, self._lap_r2
             for c in range(4):
-                self._d2[c] += diff[c] * diff[c] - old_d[c] * old_d[c]
-                self._r2[c] += ref[c] * ref[c] - old_r[c] * old_r[c]
+                dd, rr = diff[c] * diff[c], ref[c] * ref[c]
+                d2[c] += dd - old_d[c] * old_d[c]
+                r2[c] += rr - old_r[c] * old_r[c]
+                lap_d2[c] += dd
+                lap_r2[c] += rr
             self._diff[i], self._ref[i] = diff, ref
             self._k += 1
-            if i == n - 1:
-                self._d2 = [sum(d[c] * d[c] for d in self._diff) for c in range(4)]
-                self._r2 = [sum(r[c] * r[c] for r in self._ref) for c in range(4)]
+            if i == n - 1:  # the lap's sums are now exactly the window's
+                self._d2, self._r2 = lap_d2, lap_r2
+                self._lap_d2, self._lap_r2 = [0.0] * 4, [0.0] * 4
             self._filled = min(self._filled + 1, n)
             if self._filled == n and not self.reason:
                 lim = self.abs_limit_mps

@@ -7,6 +7,8 @@ raise no flag on any scenario of the thesis and held-out sets (the false alarm c
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -154,6 +156,29 @@ def test_an_estimate_far_from_the_filter_trips_the_agreement_check() -> None:
     meta = {"training_domain": '{"speed_mps": [1.0, 30.0], "agreement_abs_limit_mps": 0.55}'}
     assert TrainingDomain.from_metadata(meta).agreement_abs_limit_mps == 0.55
     assert TrainingDomain.from_metadata(VirtualSensor.load(THESIS).metadata).agreement_abs_limit_mps is None
+
+
+def test_the_windowed_sums_are_the_window_s_exact_sums() -> None:
+    """The running sums of squares equal the last window's own sums (fsum) on every cycle, over several laps."""
+    from ecu.domain_guard import GuardConfig
+
+    cfg = GuardConfig()
+    n = cfg.window_cycles
+    rng = np.random.default_rng(3)
+    wheels = {f"wheel_speed_{c}": 10.0 for c in ("fl", "fr", "rl", "rr")}
+    g = DomainGuard(TrainingDomain(None, {}, 50.0), ("accel_z",), cfg)  # a limit never reached
+    diffs, refs = [], []
+    for k in range(int(3.5 * n)):
+        signals = {"accel_z": float(rng.normal()), "roll_rate": float(rng.normal(0, 0.1)),
+                   "pitch_rate": float(rng.normal(0, 0.1)), **wheels}
+        est = rng.normal(0, 0.3, 4)
+        assert g.check(signals, est)
+        refs.append(np.array(g._ref[k % n]))
+        diffs.append(est - refs[-1])
+        last_d, last_r = np.array(diffs[-n:]), np.array(refs[-n:])
+        for c in range(4):
+            assert g._d2[c] == pytest.approx(math.fsum(last_d[:, c] ** 2), rel=1e-12, abs=1e-15)
+            assert g._r2[c] == pytest.approx(math.fsum(last_r[:, c] ** 2), rel=1e-12, abs=1e-15)
 
 
 def test_the_limit_is_the_largest_windowed_excess_times_the_margin() -> None:
