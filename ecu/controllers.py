@@ -45,7 +45,8 @@ class ControlInputs:
     """Unsprung vertical acceleration [m/s^2] (difference of successive zu_dot)."""
 
 
-ControlLaw = Callable[[ControlInputs, Mapping[str, float]], np.ndarray]
+ControlLaw = Callable[[ControlInputs, Mapping[str, float]], "np.ndarray | list[float]"]
+"""A law: one cycle's inputs and its parameters -> the four desired coefficients [N s/m], FL FR RL RR."""
 _LAWS: dict[str, tuple[ControlLaw, dict[str, float], str]] = {}
 _DAMPING = {"d_min": 1000.0, "d_max": 6000.0, "rear_scale": 1.2}
 
@@ -137,11 +138,11 @@ def defaults(name: str) -> dict[str, float]:
     return dict(_LAWS[name][1])
 
 
-_AXLE_CACHE: dict[tuple[float, float], np.ndarray] = {}
+_AXLE_CACHE: dict[tuple[float, float], tuple[float, float, float, float]] = {}
 
 
-def _axle(p: Mapping[str, float], key: str) -> np.ndarray:
-    """``p[key]`` at the front corners, scaled by ``rear_scale`` at the rear: FL, FR, RL, RR (read-only).
+def _axle(p: Mapping[str, float], key: str) -> tuple[float, float, float, float]:
+    """``p[key]`` at the front corners, scaled by ``rear_scale`` at the rear: FL, FR, RL, RR.
 
     Cached by value: a law asks for the same two rows every cycle, and building them cost more than the law.
     """
@@ -150,10 +151,15 @@ def _axle(p: Mapping[str, float], key: str) -> np.ndarray:
     if row is None:
         if len(_AXLE_CACHE) > 256:  # a tuning sweep passes many settings through one process
             _AXLE_CACHE.clear()
-        row = k[0] * np.array([1.0, 1.0, k[1], k[1]])
-        row.flags.writeable = False
+        front, rear = float(k[0]), float(k[0] * k[1])
+        row = (front, front, rear, rear)
         _AXLE_CACHE[k] = row
     return row
+
+
+def _switched(on: list[bool], params: Mapping[str, float]) -> list[float]:
+    """d_max where ``on``, else d_min, per corner."""
+    return [hi if o else lo for o, hi, lo in zip(on, _axle(params, "d_max"), _axle(params, "d_min"), strict=True)]
 
 
 def make_controller(name: str, params: Mapping[str, float] | None = None, cal: EcuCalibration | None = None,
@@ -187,7 +193,8 @@ def make_controller(name: str, params: Mapping[str, float] | None = None, cal: E
     all_valid = (True, True, True, True)
 
     def controller(inputs: ControlInputs) -> np.ndarray:
-        coef = np.asarray(fn(inputs, merged), dtype=np.float64).tolist()
+        coef = fn(inputs, merged)
+        coef = coef.tolist() if isinstance(coef, np.ndarray) else [float(c) for c in coef]
         valid = inputs.zu_valid.tolist() if needs_zu else all_valid
         # four corners on Python floats (the damper map as np.interp computes it, then np.clip's numbers):
         # a third of the array version's cost, which was mostly call overhead on 4-element arrays
@@ -199,15 +206,21 @@ def make_controller(name: str, params: Mapping[str, float] | None = None, cal: E
 
 
 @register("passive", {}, "constant passive-equivalent current: the semi-active damper imitates Table 2.1")
-def passive(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
-    return np.full(4, np.nan)
+def passive(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    return [math.nan] * 4
 
+
+# The laws below work on the four corners as Python floats: the same IEEE operations, in the same order, as
+# the array formulas in their docstrings (tests/test_ecu_controllers.py checks them against those), at a
+# fraction of the cost of numpy calls on 4-element arrays. NaN compares false, as in the arrays: a corner
+# with a NaN input gets d_min.
 
 @register("skyhook-2state", _DAMPING, "two-state skyhook (thesis eq. 3.4): d_max when zs_dot (zs_dot - zu_dot) > 0, "
           "else d_min")
-def skyhook_two_state(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
-    on = inputs.zs_dot * (inputs.zs_dot - inputs.zu_dot) > 0.0
-    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+def skyhook_two_state(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    """``where(zs_dot (zs_dot - zu_dot) > 0, d_max, d_min)``."""
+    zs, zu = inputs.zs_dot.tolist(), inputs.zu_dot.tolist()
+    return _switched([s * (s - u) > 0.0 for s, u in zip(zs, zu, strict=True)], params)
 
 
 # The linear skyhook's defaults are the one setting `rig tune` found best over all twelve thesis scenarios
@@ -216,40 +229,56 @@ def skyhook_two_state(inputs: ControlInputs, params: Mapping[str, float]) -> np.
           "linear skyhook (thesis eq. 3.5): saturated "
           "[alpha d_max v_rel + (1 - alpha) d_max zs_dot] / v_rel when zs_dot v_rel > 0, else d_min; alpha = 1 is "
           "the two-state law")
-def skyhook_linear(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
-    v_rel = inputs.zs_dot - inputs.zu_dot
-    d_max, d_min, a = _axle(params, "d_max"), _axle(params, "d_min"), params["alpha"]
-    on = inputs.zs_dot * v_rel > 0.0
-    safe = np.where(np.abs(v_rel) > 1e-9, v_rel, 1e-9)
-    desired = (a * d_max * v_rel + (1.0 - a) * d_max * inputs.zs_dot) / safe
-    return np.where(on, np.minimum(np.maximum(desired, d_min), d_max), d_min)  # np.clip's numbers, cheaper
+def skyhook_linear(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    """``where(zs_dot v_rel > 0, clip((a d_max v_rel + (1 - a) d_max zs_dot) / v_rel, d_min, d_max), d_min)``,
+    v_rel = zs_dot - zu_dot (a |v_rel| below 1e-9 divides as 1e-9)."""
+    a = params["alpha"]
+    b = 1.0 - a
+    out = []
+    for s, u, hi, lo in zip(inputs.zs_dot.tolist(), inputs.zu_dot.tolist(), _axle(params, "d_max"),
+                            _axle(params, "d_min"), strict=True):
+        v = s - u
+        if s * v > 0.0:
+            d = (a * hi * v + b * hi * s) / (v if abs(v) > 1e-9 else 1e-9)
+            out.append(min(max(d, lo), hi))  # a NaN stays NaN, as np.minimum(np.maximum(...))
+        else:
+            out.append(lo)
+    return out
 
 
 @register("add", _DAMPING, "acceleration-driven damper (thesis eq. 3.6): d_max when zs_ddot (zs_ddot - zu_ddot) "
           "> 0, else d_min")
-def acceleration_driven(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
-    on = inputs.zs_ddot * (inputs.zs_ddot - inputs.zu_ddot) > 0.0
-    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+def acceleration_driven(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    """``where(zs_ddot (zs_ddot - zu_ddot) > 0, d_max, d_min)``."""
+    sa, ua = inputs.zs_ddot.tolist(), inputs.zu_ddot.tolist()
+    return _switched([s * (s - u) > 0.0 for s, u in zip(sa, ua, strict=True)], params)
 
 
 @register("groundhook", _DAMPING, "two-state groundhook: d_max when -zu_dot (zs_dot - zu_dot) > 0 (road holding)")
-def groundhook(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
-    on = -inputs.zu_dot * (inputs.zs_dot - inputs.zu_dot) > 0.0
-    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+def groundhook(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    """``where(-zu_dot (zs_dot - zu_dot) > 0, d_max, d_min)``."""
+    zs, zu = inputs.zs_dot.tolist(), inputs.zu_dot.tolist()
+    return _switched([-u * (s - u) > 0.0 for s, u in zip(zs, zu, strict=True)], params)
 
 
 @register("hybrid", {**_DAMPING, "alpha": 0.7}, "hybrid skyhook-groundhook: alpha x skyhook + (1 - alpha) x "
           "groundhook coefficient")
-def hybrid(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
+def hybrid(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    """``alpha skyhook_2state + (1 - alpha) groundhook``."""
     a = params["alpha"]
-    return a * skyhook_two_state(inputs, params) + (1.0 - a) * groundhook(inputs, params)
+    b = 1.0 - a
+    return [a * sh + b * gh for sh, gh in zip(skyhook_two_state(inputs, params), groundhook(inputs, params),
+                                             strict=True)]
 
 
 @register("mixed-sh-add", {**_DAMPING, "crossover_hz": 2.0}, "mixed skyhook-ADD (Savaresi & Spelta 2007): ADD "
           "switching where zs_dot^2 <= (zs_ddot / 2 pi f_c)^2, skyhook switching elsewhere")
-def mixed_sh_add(inputs: ControlInputs, params: Mapping[str, float]) -> np.ndarray:
-    alpha = 1.0 / (2.0 * np.pi * params["crossover_hz"])
-    v_rel = inputs.zs_dot - inputs.zu_dot
-    use_add = inputs.zs_dot**2 - (alpha * inputs.zs_ddot) ** 2 <= 0.0
-    on = np.where(use_add, inputs.zs_ddot * v_rel > 0.0, inputs.zs_dot * v_rel > 0.0)
-    return np.where(on, _axle(params, "d_max"), _axle(params, "d_min"))
+def mixed_sh_add(inputs: ControlInputs, params: Mapping[str, float]) -> list[float]:
+    """``where(zs_dot^2 - (zs_ddot / 2 pi f_c)^2 <= 0, zs_ddot v_rel > 0, zs_dot v_rel > 0)`` switches d_max/d_min."""
+    alpha = 1.0 / (2.0 * math.pi * params["crossover_hz"])
+    on = []
+    for s, u, sa in zip(inputs.zs_dot.tolist(), inputs.zu_dot.tolist(), inputs.zs_ddot.tolist(), strict=True):
+        v = s - u
+        x = alpha * sa
+        on.append(sa * v > 0.0 if s * s - x * x <= 0.0 else s * v > 0.0)
+    return _switched(on, params)

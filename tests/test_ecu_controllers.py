@@ -176,3 +176,56 @@ def test_the_scalar_damper_map_is_np_interp_to_the_bit() -> None:
     ref = np.clip(np.where([True, True, False, True], cal.current_for(coefs), CAL.failsafe_current_a),
                   CAL.current_min_a, CAL.current_max_a)
     np.testing.assert_array_equal(out, ref)
+
+
+def _array_laws() -> dict:
+    """The laws as array formulas (each law's docstring): the float versions must give the same doubles."""
+    def axle(p, key):
+        return p[key] * np.array([1.0, 1.0, p["rear_scale"], p["rear_scale"]])
+
+    def sh(i, p):
+        return np.where(i.zs_dot * (i.zs_dot - i.zu_dot) > 0.0, axle(p, "d_max"), axle(p, "d_min"))
+
+    def gh(i, p):
+        return np.where(-i.zu_dot * (i.zs_dot - i.zu_dot) > 0.0, axle(p, "d_max"), axle(p, "d_min"))
+
+    def linear(i, p):
+        v = i.zs_dot - i.zu_dot
+        safe = np.where(np.abs(v) > 1e-9, v, 1e-9)
+        d = (p["alpha"] * axle(p, "d_max") * v + (1.0 - p["alpha"]) * axle(p, "d_max") * i.zs_dot) / safe
+        return np.where(i.zs_dot * v > 0.0, np.clip(d, axle(p, "d_min"), axle(p, "d_max")), axle(p, "d_min"))
+
+    def add(i, p):
+        return np.where(i.zs_ddot * (i.zs_ddot - i.zu_ddot) > 0.0, axle(p, "d_max"), axle(p, "d_min"))
+
+    def mixed(i, p):
+        a = 1.0 / (2.0 * np.pi * p["crossover_hz"])
+        v = i.zs_dot - i.zu_dot
+        on = np.where(i.zs_dot**2 - (a * i.zs_ddot) ** 2 <= 0.0, i.zs_ddot * v > 0.0, i.zs_dot * v > 0.0)
+        return np.where(on, axle(p, "d_max"), axle(p, "d_min"))
+
+    return {"skyhook-2state": sh, "groundhook": gh, "skyhook-linear": linear, "add": add, "mixed-sh-add": mixed,
+            "hybrid": lambda i, p: p["alpha"] * sh(i, p) + (1.0 - p["alpha"]) * gh(i, p)}
+
+
+def test_every_law_gives_its_array_formula_s_doubles() -> None:
+    """Including NaN inputs, zero relative velocity and a law's own parameters other than the defaults."""
+    from ecu.controllers import _LAWS
+
+    rng = np.random.default_rng(11)
+    laws = _array_laws()
+    assert set(laws) == set(controller_names()) - {"passive"}
+    for k in range(400):
+        zs, zu, za, ua = (rng.normal(0, 0.3, 4) for _ in range(4))
+        if k % 5 == 0:
+            zu[rng.integers(4)] = np.nan
+        if k % 7 == 0:
+            zu[1] = zs[1]  # v_rel exactly 0
+        inputs = ControlInputs(zs, zu, np.ones(4, dtype=bool), za * 20, ua * 20)
+        for name, ref in laws.items():
+            fn, params, _ = _LAWS[name]
+            params = {**params, "d_min": float(rng.uniform(500, 2000)), "d_max": float(rng.uniform(2000, 7000))}
+            if "alpha" in params:
+                params["alpha"] = float(rng.uniform(0, 1))
+            got = np.asarray(fn(inputs, params), dtype=np.float64)
+            np.testing.assert_array_equal(got, ref(inputs, params), err_msg=name)
