@@ -15,6 +15,8 @@ goes back into the plant. Nothing else runs, so the figures are the ECU's own co
 - ``whole cycle``: ``decode`` + the sync frame's handling + all three output frames.
 
 A stage's time includes the timer's own overhead (about 0.1 us per call, measured and printed).
+Garbage collection runs as in ``ecu run``: automatic collection off, each collection that is due run
+once the cycle's outputs are sent (``EcuNode.collector``, common/idle_gc.py).
 
 With ``--sleep-ms`` the benchmark sleeps before each cycle's frames, as the ECU process does between
 cycles in real time, so every cycle starts with cold caches; ``--warm-lead-ms`` then runs the node's
@@ -24,7 +26,6 @@ warm-up (``EcuNode.warm``, ecu/cycle_warmup.py) that long before the frames, as 
 from __future__ import annotations
 
 import argparse
-import gc
 import sys
 import time
 from collections import defaultdict
@@ -107,8 +108,7 @@ def run(steps: int, model: str, controller: str, sleep_s: float = 0.0,
             command_at[0] = _now()
     ecu_bus.send = send_marking
     sync_id = contract.by_name(SYNC_MESSAGE).frame_id
-    gc.collect()
-    gc.freeze()
+    ecu.collector.start()  # as EcuNode.serve: collections after the cycle's outputs, not inside it
     for k in range(steps):
         for name in stages:
             times[name].append(0)
@@ -129,6 +129,7 @@ def run(steps: int, model: str, controller: str, sleep_s: float = 0.0,
             if msg.arbitration_id == sync_id:
                 times["sync -> command"][-1] = command_at[0] - t0
                 times["whole cycle"][-1] = times["decode"][-1] + (t1 - t0)
+                ecu.collector.idle()
             else:
                 times["decode"][-1] += t1 - t0
         for msg in ecu_bus.sent:
@@ -136,6 +137,7 @@ def run(steps: int, model: str, controller: str, sleep_s: float = 0.0,
             if cmd is not None:
                 plant._apply(cmd[0], cmd[1])
         ecu_bus.sent.clear()
+    ecu.collector.stop()
     plant_bus.shutdown()
     ecu_bus.shutdown()
     overhead = _timer_overhead_ns()

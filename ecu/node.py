@@ -20,13 +20,13 @@ own echo) is another node imitating it: counted and flagged, never used.
 
 from __future__ import annotations
 
-import gc
 import time
 from collections import deque
 from dataclasses import dataclass, field
 
 import can
 
+from common.idle_gc import IdleCollector
 from dbc.bus.contract_frame import contract_frame
 from dbc.codec import Receiver, Transmitter, Validity, decode, encode
 from dbc.contract import Contract, MessageSpec
@@ -41,6 +41,9 @@ SYNC_MESSAGE = "RIG_STEP_SYNC"
 SYNC_SIGNAL = "step"
 SETS_BEFORE_SELF_PACING = 2
 SENT_PAYLOADS_KEPT = 4
+GC_FRAMES_WITHOUT_CYCLE = 200
+"""Frames received without a cycle after which the due garbage collection runs anyway (a bus that carries
+frames but no complete input set must not grow the heap)."""
 
 
 @dataclass
@@ -107,6 +110,9 @@ class EcuNode:
         self._last_tx: list[tuple[MessageSpec, dict[str, float]]] = []  # the last cycle's outputs
         self._last_cycle_at: float | None = None
         self._cycle_interval: float | None = None
+        self.collector = IdleCollector()
+        """Garbage collection after each cycle's outputs instead of inside a cycle (common/idle_gc.py); active while
+        :meth:`serve` runs."""
         self.report_compute_time = True
         """Put the cycle's measured compute time into ECU_STATUS.cycle_time_max (False: 0, for runs that must
         repeat to the bit, as the lock-step campaign's)."""
@@ -162,7 +168,7 @@ class EcuNode:
         """What ``--summary-json`` writes: the node's counters and latencies, and the cycles the core held the
         damper's own setting because the speed was outside the law's (``law_speed_held_cycles``, ecu/law_domain.py)."""
         held = self.core.law_speed.outside_cycles if self.core.law_speed is not None else 0
-        return {**self.stats.summary(), "law_speed_held_cycles": held}
+        return {**self.stats.summary(), "law_speed_held_cycles": held, **self.collector.summary()}
 
     def run_cycle(self, step: int) -> CycleOutput:
         t0 = time.perf_counter()
@@ -227,10 +233,13 @@ class EcuNode:
         Between periodic cycles (real time), the node wakes :attr:`warm_lead_s` before the next one is due
         and warms its path (:meth:`warm`), then waits for the frames again.
         """
-        gc.collect()
-        gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
+        with self.collector:  # no collection inside a cycle: each one due runs once the cycle's outputs are sent
+            self._serve(should_stop, poll_s)
+
+    def _serve(self, should_stop, poll_s: float) -> None:
         period = self._cycle_budget_s
         warm_at = None
+        frames_at_gc = 0
         while not should_stop():
             timeout = poll_s
             if warm_at is not None:
@@ -242,8 +251,12 @@ class EcuNode:
                 timeout = min(poll_s, wait)
             msg = self.bus.recv(timeout=timeout)
             if msg is None:
+                self.collector.idle()  # nothing to do: a good time
                 continue
             cycles = self.stats.cycles
             self.handle(msg)
+            if self.stats.cycles != cycles or self.stats.frames_received - frames_at_gc > GC_FRAMES_WITHOUT_CYCLE:
+                self.collector.idle()  # the command is out: the plant steps meanwhile
+                frames_at_gc = self.stats.frames_received
             if self.stats.cycles != cycles and self._last_cycle_at is not None:  # a cycle ran: when is the next?
                 warm_at = next_warm_at(self._last_cycle_at, self._cycle_interval, period, self.warm_lead_s)

@@ -25,13 +25,13 @@ and the frame contents are the pure functions of :mod:`plant.can_frames`.
 
 from __future__ import annotations
 
-import gc
 import time
 from collections.abc import Callable
 
 import can
 import numpy as np
 
+from common.idle_gc import IdleCollector
 from dbc.bus.batch import send_all
 from dbc.bus.contract_frame import contract_frame
 from dbc.codec import Receiver, Transmitter, usable
@@ -101,6 +101,7 @@ class PlantNode:
         self.keep_rows = keep_rows  # an endless run without a record must not grow in memory
         self.spin_s = spin_s  # real time: busy-poll this long before each deadline (plant.pacer)
         self.answer_spin = answer_spin  # lock-step: poll for the answer? (None: never; see plant.answer_spin)
+        self.collector = IdleCollector()  # garbage collection in the wait for the ECU (common/idle_gc.py)
         self._last_send_t = 0.0
         self.on_first_step: Callable[[], None] | None = None
         """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
@@ -166,6 +167,10 @@ class PlantNode:
     # ---------------------------------------------------------------- modes
     def run_lockstep(self, n_steps: int | None, should_stop=lambda: False) -> None:
         """Step, publish, wait for the command that echoes this step; repeat (``n_steps`` rows in all)."""
+        with self.collector as collector:  # collections while the ECU computes its answer
+            self._run_lockstep(n_steps, should_stop, collector)
+
+    def _run_lockstep(self, n_steps: int | None, should_stop, collector: IdleCollector) -> None:
         t_start = time.perf_counter()
         row = self._step()
         k = 0
@@ -174,6 +179,7 @@ class PlantNode:
             if spin is not None:
                 spin.step(time.perf_counter())
             self._publish(row, k)
+            collector.idle()
             deadline = time.perf_counter() + self.answer_timeout_s
             poll_until = time.perf_counter() + spin.spin_s if spin is not None and spin.spin_s else 0.0
             generation = getattr(self.bus, "generation", 0)
@@ -218,8 +224,11 @@ class PlantNode:
         (the lock-step fault campaign).
         """
         pacer = pacer or Pacer(self.sim.config.dt_output_s, self.spin_s, self.stats.wake_late)
-        gc.collect()
-        gc.freeze()  # start-up objects leave the collector's view: no long full collections mid-run
+        with self.collector as collector:  # collections while the ECU computes, not before a deadline
+            self._run_realtime(n_steps, should_stop, pacer, collector)
+
+    def _run_realtime(self, n_steps: int | None, should_stop, pacer: Pacer | SteppedPacer,
+                      collector: IdleCollector) -> None:
         t_start = time.perf_counter()
         pacer.start()
         missing = 0
@@ -240,6 +249,7 @@ class PlantNode:
         while (n_steps is None or k < n_steps) and not should_stop():
             row = self._step()
             self._publish(row, k)
+            collector.idle()
             got[0] = None
             pacer.wait(poll)
             cmd = got[0]
