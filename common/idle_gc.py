@@ -64,6 +64,10 @@ class IdleCollector:
 
         As CPython's own rule: the oldest generation whose count has passed its threshold, once the
         youngest's has (a generation's count is the collections of the one below it since its own).
+        CPython also puts a full collection off until the objects new to the oldest generation are a
+        quarter of it; that count cannot be read from Python, and after the freeze a full collection
+        is short anyway (28 us at the end of a 30000-step plant run that kept its record, against 81 ms
+        for the same heap unfrozen).
         """
         counts, thresholds = gc.get_count(), gc.get_threshold()
         if thresholds[0] == 0 or counts[0] <= thresholds[0]:
