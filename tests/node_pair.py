@@ -35,6 +35,18 @@ def _core(model: Path, controller: str, rate_hz: float) -> EcuCore:
     return EcuCore(VirtualSensor.load(model), controller, cal=replace(EcuCalibration(), cycle_s=1.0 / rate_hz))
 
 
+def run_lockstep_pair(plant: PlantNode, ecu: EcuNode, steps: int) -> None:
+    """The ECU serving in a thread while the plant runs ``steps`` lock-step steps; the ECU stopped after."""
+    stop = threading.Event()
+    thread = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.02})
+    thread.start()
+    try:
+        plant.run_lockstep(steps)
+    finally:
+        stop.set()
+        thread.join()
+
+
 def lockstep_difference(plant_bus: can.BusABC, ecu_bus: can.BusABC, model: Path,
                         controller: str = "skyhook-2state", dbc: Path | None = None,
                         answer_spin: AnswerSpin | None = None) -> float:
@@ -43,15 +55,8 @@ def lockstep_difference(plant_bus: can.BusABC, ecu_bus: can.BusABC, model: Path,
     contract = load_contract(dbc) if dbc else load_contract()
     rate = contract.cycle_rate_hz
     ecu = EcuNode(_core(model, controller, rate), ecu_bus, contract)
-    stop = threading.Event()
-    thread = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.02})
-    thread.start()
-    try:
-        plant = PlantNode(_sim(rate), plant_bus, contract, answer_timeout_s=10.0, answer_spin=answer_spin)
-        plant.run_lockstep(STEPS)
-    finally:
-        stop.set()
-        thread.join()
+    plant = PlantNode(_sim(rate), plant_bus, contract, answer_timeout_s=10.0, answer_spin=answer_spin)
+    run_lockstep_pair(plant, ecu, STEPS)
     ref = run_closed_loop(_sim(rate), _core(model, controller, rate), contract, STEPS)
     return float(np.max(np.abs(plant.record()["az_cog"] - ref["az_cog"])))
 

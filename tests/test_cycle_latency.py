@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
 import can
@@ -17,6 +16,7 @@ from plant.can_node import PlantNode
 from plant.roads.registry import make_road
 from plant.scenario import Scenario
 from plant.simulator import Simulator
+from tests.node_pair import run_lockstep_pair
 from tests.onnx_factory import wheel_speed_model
 
 
@@ -52,16 +52,11 @@ def test_a_lockstep_node_reports_one_latency_per_cycle(tmp_path: Path) -> None:
     plant_bus, ecu_bus = can.Bus(interface="virtual", channel="lat"), can.Bus(interface="virtual", channel="lat")
     ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"),
                   ecu_bus, contract)
-    stop = threading.Event()
-    t = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.01})
-    t.start()
     sim = Simulator(make_road("parallel", length_m=80.0), Scenario(speed_kmh=20.0, duration_s=2.0,
                                                                    damper_mode="semi-active"))
     try:
-        PlantNode(sim, plant_bus, contract).run_lockstep(150)
+        run_lockstep_pair(PlantNode(sim, plant_bus, contract), ecu, 150)
     finally:
-        stop.set()
-        t.join()
         plant_bus.shutdown()
         ecu_bus.shutdown()
     s = ecu.stats.summary()

@@ -78,8 +78,6 @@ def test_garbage_made_in_cycles_is_freed_at_idle_only() -> None:
 def test_the_nodes_collect_in_their_idle_time_and_leave_the_collector_on(tmp_path) -> None:
     """A lock-step pair over ``virtual`` (two threads): collections ran from the nodes' loops, and the
     automatic collector is back on afterwards."""
-    import threading
-
     import can
 
     from dbc.contract import load_contract
@@ -90,6 +88,7 @@ def test_the_nodes_collect_in_their_idle_time_and_leave_the_collector_on(tmp_pat
     from plant.roads.registry import make_road
     from plant.scenario import Scenario
     from plant.simulator import Simulator
+    from tests.node_pair import run_lockstep_pair
     from tests.onnx_factory import wheel_speed_model
 
     contract = load_contract()
@@ -97,17 +96,12 @@ def test_the_nodes_collect_in_their_idle_time_and_leave_the_collector_on(tmp_pat
                                                                                  channel="idle-gc")
     ecu = EcuNode(EcuCore(VirtualSensor.load(wheel_speed_model(tmp_path / "m.onnx")), "skyhook-2state"),
                   ecu_bus, contract)
-    stop = threading.Event()
-    t = threading.Thread(target=ecu.serve, kwargs={"should_stop": stop.is_set, "poll_s": 0.01})
-    t.start()
     sim = Simulator(make_road("parallel", length_m=120.0), Scenario(speed_kmh=20.0, duration_s=4.0,
                                                                     damper_mode="semi-active"))
     plant = PlantNode(sim, plant_bus, contract, keep_rows=False)
     try:
-        plant.run_lockstep(300)
+        run_lockstep_pair(plant, ecu, 300)
     finally:
-        stop.set()
-        t.join()
         plant_bus.shutdown()
         ecu_bus.shutdown()
     idle = sum(ecu.collector.collections) + sum(plant.collector.collections)
