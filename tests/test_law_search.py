@@ -55,6 +55,17 @@ def test_search_finds_an_interior_optimum_away_from_every_grid_edge() -> None:
                                                          + ((res.params["d_max"] - 4100) / 5000) ** 2 - 1))
 
 
+def test_a_finer_search_goes_on_from_where_the_default_one_stops() -> None:
+    """--min-step and --max-iterations: more points, nearer the bowl's minimum, never worse."""
+    coarse = search("skyhook-linear", "comfort", SCEN, AnalyticRuns())
+    fine = search("skyhook-linear", "comfort", SCEN, AnalyticRuns(), min_step=1.0 / 64.0, max_iterations=24)
+    assert fine.points_evaluated > coarse.points_evaluated
+    assert fine.aw_change_pct_mean <= coarse.aw_change_pct_mean
+    assert fine.params["alpha"] == pytest.approx(0.3, abs=0.02)
+    assert fine.params["d_min"] == pytest.approx(2300, abs=100)
+    assert fine.params["d_max"] == pytest.approx(4100, abs=100)
+
+
 def test_the_modes_limits_are_constraints_not_penalties_on_comfort() -> None:
     # balanced: tyre load no higher than the reference's, so d_min >= 3000 although comfort wants 2300
     res = search("skyhook-linear", "balanced", SCEN, AnalyticRuns())
@@ -110,3 +121,19 @@ def test_a_run_cut_off_mid_line_is_dropped_and_the_rest_kept(tmp_path: Path) -> 
     assert len(cache.rows) == 1
     assert cache.get("groundhook", {"d_min": 1000.0, "d_max": 6000.0}, "cleats", 20.0).tyre_liftoffs == 3
     assert path.read_text().endswith(good)  # the fragment is gone, so the next run starts on its own line
+
+
+def test_the_tuned_file_records_how_fine_each_search_was(tmp_path: Path, monkeypatch) -> None:
+    """tuned_laws.json says which --min-step and --max-iterations found each setting."""
+    import contextlib
+
+    import rig.comfort.law_search as ls
+    import rig.dist.cluster as cluster
+
+    monkeypatch.setattr(cluster, "dask_client", lambda *a, **k: contextlib.nullcontext(None))
+    monkeypatch.setattr(ls, "RunCache", lambda *a, **k: AnalyticRuns())
+    doc = ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", tmp_path, min_step=1.0 / 32.0,
+                       max_iterations=12)
+    entry = json.loads((tmp_path / "tuned_laws.json").read_text())["laws"]["skyhook-linear"]["comfort"]
+    assert entry["search"] == {"min_step": 1.0 / 32.0, "max_iterations": 12}
+    assert entry == doc["laws"]["skyhook-linear"]["comfort"]

@@ -9,9 +9,30 @@ from pathlib import Path
 from common.atomic_io import atomic_path
 from common.cli import positive_float
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
-from rig.comfort.law_search import TUNABLE_LAWS
+from rig.comfort.law_search import MAX_ITERATIONS, MIN_STEP, TUNABLE_LAWS
 from rig.comfort.limits import MODES
 from rig.comfort.sets import SET_NAMES
+
+
+def _fraction(text: str) -> float:
+    """A step as a fraction of a range: 0 < F <= 0.25 (the search starts at a quarter)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 < value <= 0.25:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a fraction of the range in (0, 0.25], e.g. 0.03125")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number of steps >= 1")
+    return value
 
 
 def _floats(text: str) -> tuple[float, ...]:
@@ -71,7 +92,8 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
             print(f"rig tune: {n}/{total} runs of this batch", file=sys.stderr, flush=True)
 
     try:
-        doc = tune_laws(laws, args.mode, scenarios, args.set, out, args.scheduler, args.workers, progress)
+        doc = tune_laws(laws, args.mode, scenarios, args.set, out, args.scheduler, args.workers, progress,
+                        args.min_step, args.max_iterations)
     finally:
         bar.close()
     print(f"tuned on the {args.set} set ({len(scenarios)} scenarios), a_w change against passive-equivalent:")
@@ -177,6 +199,12 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
                     f"{', '.join(TUNABLE_LAWS)}, or all, each by the same compass search over the damper's range "
                     "under the mode's limits (tune_runs.csv, tuned_laws.json); or constant (the best constant "
                     "current per mode, the best-constant reference: constant_sweep.csv, best_constant.json)")
+    tu.add_argument("--min-step", type=_fraction, default=MIN_STEP, metavar="F",
+                    help="the law search's smallest step, as a fraction of each parameter's range (default "
+                    f"{MIN_STEP:g}: an eighth); every law searched in one command gets the same")
+    tu.add_argument("--max-iterations", type=_count, default=MAX_ITERATIONS, metavar="N",
+                    help=f"the law search's compass steps after its start grid, moves and halvings (default "
+                    f"{MAX_ITERATIONS}); a smaller --min-step needs more")
     tu.add_argument("--mode", nargs="+", choices=MODES, default=list(MODES),
                     help="operating modes whose limits the tuning respects (default both): "
                     "comfort (tyre-load variation +25 %%, lift-offs +50 %%, compression within 80 mm of bump "

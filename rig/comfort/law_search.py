@@ -7,11 +7,12 @@ valve, 1000-6000 N s/m; alpha within 0-1; the mixed law's crossover within 0.5-8
 starts from the box's corners and centre and then runs a compass search (Kolda, Lewis & Torczon
 2003): step along each parameter both ways (a quarter of its range at first), move to the best
 point that improves, halve the step when none does, stop below an eighth of the range or after
-six steps. A point's score on a set is the mean ISO 2631 a_w change against
-passive-equivalent; a point that breaks the mode's limits on any scenario is ranked below every
-point that meets them (by how many scenarios it breaks, then by its score). So the search can
-leave any edge of a start grid. The d_max coordinate runs from d_min (0: a constant-coefficient
-law) to the damper's hard end (1), so every point is a valid setting and none is another's twin.
+six steps (``rig tune --min-step F --max-iterations N`` searches finer; each result records both).
+A point's score on a set is the mean ISO 2631 a_w change against passive-equivalent; a point that
+breaks the mode's limits on any scenario is ranked below every point that meets them (by how many
+scenarios it breaks, then by its score). So the search can leave any edge of a start grid. The d_max
+coordinate runs from d_min (0: a constant-coefficient law) to the damper's hard end (1), so every point
+is a valid setting and none is another's twin.
 
 Each (law, setting, scenario) run is one task on dask.distributed; every finished run is
 appended to ``tune_runs.csv`` at once. The search is deterministic, so rerunning the same command
@@ -47,6 +48,10 @@ TUNABLE_LAWS = tuple(SPACES)
 FIELDS = ("law", "params", "road", "speed_kmh", "a_w", "az_rms", "tyre_load_rms_rel", "tyre_liftoffs",
           "peak_compression_m")
 REFERENCE = "passive-equivalent"
+MIN_STEP = 1.0 / 8.0
+"""The default smallest step of the search, as a fraction of each parameter's range."""
+MAX_ITERATIONS = 6
+"""The default number of compass steps (moves and halvings) after the start grid."""
 
 
 class TuningError(RigError, ValueError):
@@ -171,7 +176,7 @@ def rank(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario
 
 
 def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCache,
-           min_step: float = 1.0 / 8.0, max_iterations: int = 6) -> SearchResult:
+           min_step: float = MIN_STEP, max_iterations: int = MAX_ITERATIONS) -> SearchResult:
     """Corners and centre of the box, then a compass search from the best of them."""
     if law not in SPACES:
         raise ValueError(f"law '{law}' cannot be tuned: use one of {', '.join(SPACES)}")
@@ -207,7 +212,8 @@ def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCac
 
 def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[EvalScenario], set_name: str,
               out_dir: Path, scheduler: str | None = None, workers: int = 2,
-              progress: Callable[[int, int], None] | None = None) -> dict:
+              progress: Callable[[int, int], None] | None = None, min_step: float = MIN_STEP,
+              max_iterations: int = MAX_ITERATIONS) -> dict:
     """Search every law in every mode; merge the results into ``out_dir/tuned_laws.json`` and return it."""
     from common.atomic_io import atomic_path
     from rig.dist.cluster import dask_client
@@ -223,12 +229,13 @@ def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[Eva
         cache = RunCache(out_dir / "tune_runs.csv", client, progress)
         for law in laws:
             for mode in modes:
-                res = search(law, mode, scenarios, cache)
+                res = search(law, mode, scenarios, cache, min_step, max_iterations)
                 doc.setdefault("laws", {}).setdefault(law, {})[mode] = {
                     "params": res.params, "aw_change_pct_mean": res.aw_change_pct_mean,
                     "aw_change_pct_worst": res.aw_change_pct_worst, "meets_limits": res.meets_limits,
                     "scenarios_breaking": res.scenarios_breaking, "points_evaluated": res.points_evaluated,
-                    "at_box_edge": list(res.at_box_edge)}
+                    "at_box_edge": list(res.at_box_edge),
+                    "search": {"min_step": min_step, "max_iterations": max_iterations}}
                 with atomic_path(path) as tmp:  # after each law and mode: nothing lost on an interrupt
                     tmp.write_text(json.dumps(doc, indent=1) + "\n")
     return doc
