@@ -52,7 +52,7 @@ def test_thesis_set_is_the_twelve_thesis_scenarios():
     (["tune", "--out", "{d}", "--set", "thesis", "--road", "cleats"], "the law search runs on a road set"),
     (["tune", "--out", "{d}", "--law", "passive"], "invalid choice: 'passive'"),
     (["tune", "--out", "{d}", "--min-step", "0.5"], "not a fraction of the range in (0, 0.25]"),
-    (["tune", "--out", "{d}", "--max-iterations", "0"], "not a whole number of steps >= 1"),
+    (["tune", "--out", "{d}", "--max-iterations", "0"], "must be a whole number >= 1"),
     (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--systems", "add"], "applies to --set thesis only"),
     (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--tuned", "{d}/none"], "tuned_laws.json: not found"),
     (["evaluate-comfort", "--out", "{d}", "--tuned", "{d}"], "--tuned applies to --set tuning|held-out"),

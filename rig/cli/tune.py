@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from common.atomic_io import atomic_path
-from common.cli import positive_float
+from common.cli import positive_float, whole_number
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
 from rig.comfort.law_search import MAX_ITERATIONS, MIN_STEP, TUNABLE_LAWS
 from rig.comfort.limits import MODES
@@ -22,16 +22,6 @@ def _fraction(text: str) -> float:
         value = float("nan")
     if not 0.0 < value <= 0.25:
         raise argparse.ArgumentTypeError(f"'{text}' is not a fraction of the range in (0, 0.25], e.g. 0.03125")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number of steps >= 1")
     return value
 
 
@@ -202,7 +192,7 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
     tu.add_argument("--min-step", type=_fraction, default=MIN_STEP, metavar="F",
                     help="the law search's smallest step, as a fraction of each parameter's range (default "
                     f"{MIN_STEP:g}: an eighth); every law searched in one command gets the same")
-    tu.add_argument("--max-iterations", type=_count, default=MAX_ITERATIONS, metavar="N",
+    tu.add_argument("--max-iterations", type=whole_number(1), default=MAX_ITERATIONS, metavar="N",
                     help=f"the law search's compass steps after its start grid, moves and halvings (default "
                     f"{MAX_ITERATIONS}); a smaller --min-step needs more")
     tu.add_argument("--mode", nargs="+", choices=MODES, default=list(MODES),
