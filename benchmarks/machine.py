@@ -27,5 +27,6 @@ def steal_share(before: tuple[int, int], after: tuple[int, int]) -> float:
 
 
 def calibration_us() -> float:
-    """The machine's speed now: best of 5 x 2000 runs of sum(range(1000)) [us] (15-16 us when it is quiet)."""
+    """The machine's speed now: best of 5 x 2000 runs of sum(range(1000)) [us] (8-9 us in the quietest hours
+    measured, 11-15 us in other quiet ones, 20 and more when it is busy)."""
     return min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6

@@ -102,6 +102,7 @@ class PlantNode:
         self.spin_s = spin_s  # real time: busy-poll this long before each deadline (plant.pacer)
         self.answer_spin = answer_spin  # lock-step: poll for the answer? (None: never; see plant.answer_spin)
         self.collector = IdleCollector()  # garbage collection in the wait for the ECU (common/idle_gc.py)
+        self._prefetch_road = getattr(sim, "prefetch_road", None)  # a Simulator's (an FMU plant has none)
         self._last_send_t = 0.0
         self.on_first_step: Callable[[], None] | None = None
         """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
@@ -229,6 +230,9 @@ class PlantNode:
 
     def _run_realtime(self, n_steps: int | None, should_stop, pacer: Pacer | SteppedPacer,
                       collector: IdleCollector) -> None:
+        warm_up = getattr(self.sim, "warm_up", None)
+        if warm_up is not None:  # the kernel's first call before the clock starts, not in cycle 0
+            warm_up()
         t_start = time.perf_counter()
         pacer.start()
         missing = 0
@@ -250,6 +254,8 @@ class PlantNode:
             row = self._step()
             self._publish(row, k)
             collector.idle()
+            if self._prefetch_road is not None:  # road ahead in idle time, not in a step (plant/road_window.py)
+                self._prefetch_road(pacer.time_left_s())
             got[0] = None
             pacer.wait(poll)
             cmd = got[0]
@@ -271,6 +277,10 @@ class PlantNode:
         out = self.stats.summary()
         if "az_cog" not in self.channels:
             out.pop("az_cog_rms_mps2", None)
+        window = getattr(self.sim, "road_window", None)
+        if window is not None:  # road computed in idle time, and in the steps that found it not ready
+            out["road_tiles_prefetched"] = window.tiles_prefetched
+            out["road_tiles_in_step"] = window.tiles_computed - window.tiles_prefetched
         return out
 
     def record(self) -> SimResult:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -60,6 +61,10 @@ class Pacer:
     def start(self) -> None:
         """The first cycle starts now."""
         self.deadline = time.perf_counter()
+
+    def time_left_s(self) -> float:
+        """Time until the next wait starts spinning [s] (negative when late): what idle work may use."""
+        return self.deadline + self.period_s - self.spin_s - time.perf_counter()
 
     def wait(self, poll: Callable[[float], bool]) -> None:
         """Until the next deadline, calling ``poll(timeout_s)`` (it may return early: ``True`` = it got
@@ -108,6 +113,10 @@ class SteppedPacer:
 
     def start(self) -> None:
         """Nothing to wait for: simulated time starts with the first step."""
+
+    def time_left_s(self) -> float:
+        """No wall-clock deadline: idle work always has time."""
+        return math.inf
 
     def wait(self, poll: Callable[[float], bool]) -> None:
         """Take every frame already there; return when the bus has none left."""

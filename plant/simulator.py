@@ -144,6 +144,20 @@ class Simulator:
             self._zg, self._sg, self._geo[6] = w.height, w.slope, float(w.start)
             check_drivable(w.road, w.height, w.slope, self.vehicle.track_front_m, row0=w.start)
 
+    def warm_up(self) -> None:
+        """Run the kernel once on copies (nothing kept): a real-time plant's first step then does not pay for
+        numba loading the kernel from its cache (8.6 ms, four 500 Hz cycles; a later step takes 0.1 ms)."""
+        n_sub = self.config.substeps
+        steer, rate, posts = self._inputs(self._step_index, n_sub)
+        integrate(self.state.copy(), self._P.copy(), self._C, self._zg, self._sg, self._geo.copy(), self._road_mode,
+                  posts, steer, rate, self._icmd.copy(), self.config.dt_internal_s, n_sub,
+                  np.empty((1, L.N_CHANNEL)), self.contact_losses.copy())
+
+    def prefetch_road(self, budget_s: float = math.inf) -> bool:
+        """The next tile of a lazy road's window ahead of the car, if ``budget_s`` [s] allows (RoadWindow.prefetch):
+        the real-time plant's idle work, so that no step computes road. False if nothing was done."""
+        return self.road_window is not None and self.road_window.prefetch(budget_s)
+
     def _periods_per_window(self) -> int:
         """How many output periods one kernel call may cover so that the car stays inside the window."""
         w = self.road_window

@@ -121,3 +121,18 @@ def test_histogram_matches_numpy_to_the_microsecond_and_keeps_the_overflow_exact
     h.add(-1e-6)
     assert h.percentile_us(0) == 0.0
     assert DurationHistogram().percentile_us(50) != DurationHistogram().percentile_us(50)  # NaN when empty
+
+
+def test_time_left_is_what_idle_work_may_use_before_the_next_wait_spins(clock: _Clock) -> None:
+    p = Pacer(0.002, spin_s=0.0003)
+    p.start()
+    clock.t += 0.0005  # the cycle's step and frames
+    assert p.time_left_s() == pytest.approx(0.0012)  # 2 ms - 0.5 ms of work - 0.3 ms of spin
+    clock.t += 0.002
+    assert p.time_left_s() < 0  # already late: no idle work fits
+
+
+def test_the_stepped_pacer_has_no_deadline_to_keep() -> None:
+    from plant.pacer import SteppedPacer
+
+    assert SteppedPacer().time_left_s() == math.inf
