@@ -147,8 +147,8 @@ class Simulator:
     def warm_up(self) -> None:
         """Run the kernel once on copies (nothing kept): a real-time plant's first step then does not pay for
         numba loading the kernel from its cache (8.6 ms, four 500 Hz cycles; a later step takes 0.1 ms)."""
-        n_sub = self.config.substeps
-        steer, rate, posts = self._inputs(self._step_index, n_sub)
+        self._cover(self.state, 1)  # the road the first step covers (it would move the window the same way)
+        steer, rate, posts = self._inputs(self._step_index, n_sub := self.config.substeps)
         integrate(self.state.copy(), self._P.copy(), self._C, self._zg, self._sg, self._geo.copy(), self._road_mode,
                   posts, steer, rate, self._icmd.copy(), self.config.dt_internal_s, n_sub,
                   np.empty((1, L.N_CHANNEL)), self.contact_losses.copy())
