@@ -62,9 +62,9 @@ class RoadWindow:
         self.ring = self.rows_n + max(0, int(ahead_tiles)) * self.tile
         """Rows the buffer holds: the window and the tiles computed ahead of it."""
         # every row twice (at row mod ring and row mod ring + ring): any ring consecutive rows are one view;
-        # written once here so that no page is first touched (a page fault) in the middle of a run
-        self._buf_h = np.zeros((2 * self.ring, road.ny))
-        self._buf_s = np.zeros((2 * self.ring, road.ny))
+        # written once here (np.zeros maps its pages lazily) so that no page is first touched in the middle of a run
+        self._buf_h = np.empty((2 * self.ring, road.ny))
+        self._buf_s = np.empty((2 * self.ring, road.ny))
         self._buf_h.fill(0.0)
         self._buf_s.fill(0.0)
         self.height = self._buf_h[:self.rows_n]
