@@ -11,10 +11,17 @@ unsprung velocity 1.3 m/s and 0.84 m/s per cycle), so that a fault-free run neve
 
 Stuck signals cannot be seen in one value. ``accel_z`` and ``pitch_rate`` are both excited by any
 road input the car drives over (front and rear wheels meet it at different times), so one of them
-bit-for-bit constant for ``stuck_cycles`` while the other moves means the constant one is stuck. The
-same holds for the two wheel speeds of one axle (front and rear wheels are not partners: at 10 km/h
-the rear wheels meet a bump almost a second after the front ones). Roll rate has no such partner:
-on a road with equal left and right profiles it is legitimately constant.
+bit-for-bit constant for ``stuck_cycles`` while the other moves means the constant one is stuck. On
+the bus "constant" means constant to the DBC's resolution (pitch rate 1e-4 rad/s, wheel speed 0.005
+rad/s), and a signal that legitimately sits on one raw value does so until the road reaches it: at a
+bump's onset ``accel_z`` moves a few cycles before ``pitch_rate`` leaves zero. So the partner's motion
+counts only once it is ``onset_cycles`` old and the constant signal has not followed. A wheel speed
+has two partners, the other wheel of its axle and the other wheel of its side, and both must have
+moved: a one-sided pothole moves the right wheels and leaves the left ones on their raw value, and at
+low speed the rear wheel meets a bump seconds after the front one (each of these tripped the check on
+fault-free bench drives with the axle partner alone). A wheel stuck on a rough road or while the car
+changes speed still has both partners moving. Roll rate has no partner: on a road with equal left and
+right profiles it is legitimately constant.
 """
 
 from __future__ import annotations
@@ -46,9 +53,10 @@ MAX_STEP_PER_CYCLE: dict[str, float] = {
 
 STUCK_PARTNERS: dict[str, tuple[str, ...]] = {
     "accel_z": ("pitch_rate",), "pitch_rate": ("accel_z",),
-    "wheel_speed_fl": ("wheel_speed_fr",), "wheel_speed_fr": ("wheel_speed_fl",),
-    "wheel_speed_rl": ("wheel_speed_rr",), "wheel_speed_rr": ("wheel_speed_rl",),
+    "wheel_speed_fl": ("wheel_speed_fr", "wheel_speed_rl"), "wheel_speed_fr": ("wheel_speed_fl", "wheel_speed_rr"),
+    "wheel_speed_rl": ("wheel_speed_rr", "wheel_speed_fl"), "wheel_speed_rr": ("wheel_speed_rl", "wheel_speed_fr"),
 }
+"""Who must have moved (every one of them) while a signal stayed constant for it to count as stuck."""
 MOVING_SPAN: dict[str, float] = {"accel_z": 0.05, "pitch_rate": 0.005, **{f"wheel_speed_{c}": 0.05
                                                                          for c in CORNERS}}
 """How far a partner must move within the window for a constant signal to count as stuck."""
@@ -59,6 +67,10 @@ class PlausibilityConfig:
     stuck_cycles: int = 100
     """Window of the stuck-signal check (1 s at 100 Hz): long enough that the onset of a road input,
     which reaches the two partners a few cycles apart, never looks like a stuck signal."""
+    onset_cycles: int = 20
+    """How old a partner's motion must be before it counts against a constant signal (0.2 s at 100 Hz):
+    long enough for a road input to reach both partners (measured: pitch rate leaves its raw zero 1-4
+    cycles after accel_z at a bump's onset), short against the 1 s window."""
     vs_limit_mps: float = 3.0
     """Largest plausible unsprung vertical velocity."""
     vs_step_mps: float = 2.0
@@ -81,8 +93,12 @@ class SignalPlausibility:
         self.stuck: set[str] = set()
 
     def _span(self, name: str) -> float:
+        """How far ``name`` moved over the window but its newest ``onset_cycles`` values (-1 if any is missing)."""
         h = self._hist[name]
-        return max(h) - min(h) if len(h) == h.maxlen and all(v is not None for v in h) else -1.0
+        if len(h) < h.maxlen:
+            return -1.0
+        older = list(h)[:max(len(h) - self.cfg.onset_cycles, 1)]
+        return max(older) - min(older) if all(v is not None for v in older) else -1.0
 
     def check(self, signals: Mapping[str, float | None]) -> set[str]:
         """The names among ``self.names`` whose present value is implausible this cycle."""
@@ -104,7 +120,7 @@ class SignalPlausibility:
             h.append(v)
         # a window's spans are only needed for a signal constant over the whole window (rare)
         self.stuck = {n for n, run in self._run.items() if run >= self.cfg.stuck_cycles
-                      and any(self._span(p) >= MOVING_SPAN.get(p, 0.0) for p in STUCK_PARTNERS[n])}
+                      and all(self._span(p) >= MOVING_SPAN.get(p, 0.0) for p in STUCK_PARTNERS[n])}
         return bad | self.stuck
 
 
