@@ -1,0 +1,188 @@
+"""Several corpus-trained sensors as one ONNX graph that outputs the mean of their estimates.
+
+    python -m rig.sensor.ensemble A.onnx B.onnx [...] --out C.onnx [--corpus DIR --seed S]
+
+Why: two networks of the same family trained on different corpora (different roads, speeds and
+damper states) make partly different errors, and their mean is closer to the truth than either
+(docs/virtual-sensor.md has the figures). One graph, because the ECU runs one session per cycle and
+feeds it one input row: the members share the input (the same names, window and cycle), each runs on
+it, and an ONNX ``Mean`` node averages their four outputs. What the ECU feeds back (the wheelbase
+preview) is then the mean too, as it must be.
+
+The metadata is what the ECU's guard and the evaluation's ``in_sample`` column need of the whole:
+the training scenarios are the union of the members' (a scenario any member saw is in-sample), the
+training domain the intersection (the mean is trusted only where every member is: the speed range
+and each input's quantile range narrowed to what all share, the damper policies all saw). The
+members' agreement limits do not carry over: ``--corpus`` measures the ensemble's own on validation
+scenarios of a member (rig/sensor/guard_limit.py), which the other members never saw when each was
+trained on its own corpus. Without ``--corpus`` the file has no limit and the guard uses its default.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from rig.errors import RigError
+
+SHARED_KEYS = ("input_names", "input_units", "output_names", "window", "cycle_s", "residual_of")
+"""Metadata every member must have alike: otherwise they do not read the same inputs or mean the same outputs."""
+MEMBERS_KEY = "ensemble_members"
+
+
+def _load(path: Path):  # -> onnx.ModelProto
+    import onnx
+
+    if not path.is_file():
+        raise RigError(f"{path}: model file not found")
+    try:
+        return onnx.load(str(path))
+    except Exception as exc:  # onnx raises protobuf's DecodeError and others for a file that is not a model
+        raise RigError(f"{path}: not an ONNX model ({type(exc).__name__})") from None
+
+
+def _meta(model) -> dict[str, str]:
+    return {p.key: p.value for p in model.metadata_props}
+
+
+def _check_members(paths: Sequence[Path], models: list, metas: list[dict[str, str]]) -> None:
+    if len(models) < 2:
+        raise RigError("an ensemble needs at least two models")
+    for path, model, meta in zip(paths, models, metas, strict=True):
+        ins = [i.name for i in model.graph.input]
+        outs = [o.name for o in model.graph.output]
+        if ins != ["features"] or outs != ["zu_dot"]:
+            raise RigError(f"{path}: only stateless models (input 'features', output 'zu_dot') can be averaged; "
+                           f"it has inputs {ins} and outputs {outs}")
+        if "training_domain" not in meta:
+            raise RigError(f"{path}: no training_domain in its metadata; average corpus-trained models (rig train "
+                           "--corpus)")
+    for key in SHARED_KEYS:
+        values = {m.get(key) for m in metas}
+        if len(values) > 1:
+            raise RigError(f"the models differ in their metadata '{key}' ({' / '.join(sorted(map(str, values)))}); "
+                           "average models of one family trained with the same inputs and window")
+    noise = {json.loads(m["training_domain"]).get("noise_profile") for m in metas}
+    if len(noise) > 1:
+        raise RigError(f"the models were trained with different sensor errors ({', '.join(sorted(map(str, noise)))})")
+
+
+def intersect_domains(domains: Sequence[dict]) -> dict:
+    """The training domain all members share: ranges narrowed to their overlap, policies all of them saw."""
+    out = {k: v for k, v in domains[0].items() if k != "agreement_abs_limit_mps"}
+    speeds = [d.get("speed_mps") for d in domains]
+    if all(s is not None for s in speeds):
+        out["speed_mps"] = [max(s[0] for s in speeds), min(s[1] for s in speeds)]
+    names = set.intersection(*(set(d.get("input_quantiles", {})) for d in domains))
+    out["input_quantiles"] = {n: [max(d["input_quantiles"][n][0] for d in domains),
+                                  min(d["input_quantiles"][n][1] for d in domains)]
+                              for n in domains[0].get("input_quantiles", {}) if n in names}
+    out["policies"] = sorted(set.intersection(*(set(d.get("policies", [])) for d in domains)))
+    return out
+
+
+def merge_metadata(paths: Sequence[Path], metas: Sequence[dict[str, str]]) -> dict[str, str]:
+    """The ensemble's metadata: the shared keys as they are, the provenance united, the domain intersected."""
+    out = {k: metas[0][k] for k in SHARED_KEYS if k in metas[0]}
+    seen, scenarios = set(), []
+    for m in metas:
+        for s in json.loads(m.get("training_scenarios", "[]")):
+            key = (s["road"], float(s["speed_kmh"]))
+            if key not in seen:
+                seen.add(key)
+                scenarios.append(s)
+    out["training_scenarios"] = json.dumps(scenarios)
+    out["training_families"] = json.dumps(sorted(set().union(*(json.loads(m.get("training_families", "[]"))
+                                                               for m in metas))))
+    out["training_policies"] = json.dumps(sorted(set().union(*(json.loads(m.get("training_policies", "[]"))
+                                                               for m in metas))))
+    out["training_domain"] = json.dumps(intersect_domains([json.loads(m["training_domain"]) for m in metas]))
+    for key in ("model", "training_source", "validation", "loss", "training_preview_noise", "training_stride"):
+        if len({m.get(key) for m in metas}) == 1 and key in metas[0]:
+            out[key] = metas[0][key]
+    out["architecture"] = json.dumps({"mean_of": [json.loads(m.get("architecture", "null")) for m in metas]})
+    out[MEMBERS_KEY] = json.dumps([{"file": p.name, "sha256": hashlib.sha256(p.read_bytes()).hexdigest(),
+                                    "val_rmse_mps": float(m["val_rmse_mps"]) if "val_rmse_mps" in m else None,
+                                    "training_scenarios": len(json.loads(m.get("training_scenarios", "[]")))}
+                                   for p, m in zip(paths, metas, strict=True)])
+    return out
+
+
+def ensemble_model(paths: Sequence[str | Path]):  # -> onnx.ModelProto
+    """One graph: every member on the shared input ``features``, the mean of their ``zu_dot`` as ``zu_dot``."""
+    import onnx
+    from onnx import compose, helper
+
+    files = [Path(p) for p in paths]
+    models = [_load(f) for f in files]
+    metas = [_meta(m) for m in models]
+    _check_members(files, models, metas)
+    opset = max(o.version for m in models for o in m.opset_import if o.domain in ("", "ai.onnx"))
+    nodes, inits, outs = [], [], []
+    for i, m in enumerate(models):
+        g = compose.add_prefix(m, f"m{i}_").graph
+        nodes.append(helper.make_node("Identity", ["features"], [g.input[0].name]))
+        nodes.extend(g.node)
+        inits.extend(g.initializer)
+        outs.append(g.output[0].name)
+    nodes.append(helper.make_node("Mean", outs, ["zu_dot"]))
+    feature_info = onnx.ValueInfoProto()
+    feature_info.CopyFrom(models[0].graph.input[0])
+    out_info = onnx.ValueInfoProto()
+    out_info.CopyFrom(models[0].graph.output[0])
+    graph = helper.make_graph(nodes, "virtual_sensor_ensemble", [feature_info], [out_info], inits)
+    merged = helper.make_model(graph, opset_imports=[helper.make_opsetid("", opset)],
+                               producer_name=models[0].producer_name or "suspension-vecu")
+    merged.ir_version = max(m.ir_version for m in models)
+    helper.set_model_props(merged, merge_metadata(files, metas))
+    onnx.checker.check_model(merged)
+    return merged
+
+
+def write_ensemble(paths: Sequence[str | Path], out: str | Path, corpus: str | Path | None = None,
+                   seed: int = 0) -> float | None:
+    """Write the ensemble to ``out`` (atomically); with ``corpus``, measure and write its agreement limit on
+    that corpus's validation scenarios for training ``seed`` and return it [m/s]."""
+    from rig.sensor.export import save_onnx
+
+    dest = save_onnx(ensemble_model(paths), out)
+    if corpus is None:
+        return None
+    import numpy as np
+
+    from rig.sensor.corpus_data import split_by_scenario
+    from rig.sensor.guard_limit import corpus_ids, limit_from_excess, validation_excess, write_limit
+
+    sid = corpus_ids(corpus)
+    val = np.unique(sid[split_by_scenario(sid, seed)])
+    limit = limit_from_excess(validation_excess(dest, corpus, val.tolist()))
+    write_limit(dest, limit)
+    return limit
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m rig.sensor.ensemble", description=__doc__.split("\n")[0])
+    ap.add_argument("models", nargs="+", help="corpus-trained ONNX models of one family (two or more)")
+    ap.add_argument("--out", required=True, help="the ensemble's ONNX file to write")
+    ap.add_argument("--corpus", help="measure the guard's agreement limit on this corpus's validation scenarios "
+                                     "(one a member was trained on; the others must not have seen it)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="the training seed of the member trained on --corpus (picks its validation scenarios)")
+    args = ap.parse_args(argv)
+    try:
+        limit = write_ensemble(args.models, args.out, args.corpus, args.seed)
+    except (RigError, OSError) as exc:
+        print(f"ensemble: {exc}", file=sys.stderr)
+        return 2
+    print(f"{args.out}: the mean of {len(args.models)} models"
+          + (f"; agreement limit {limit:.3f} m/s written to its training_domain" if limit is not None else
+             "; no agreement limit (give --corpus to measure one)"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
