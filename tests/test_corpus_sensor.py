@@ -182,3 +182,20 @@ def test_a_recurrent_sensor_carries_its_state_through_the_graph(corpus: Path, tm
     np.testing.assert_allclose(np.array([sensor.estimate(row).zu_dot for row in x[:20]]), got[:20], atol=1e-7)
     first = sensor.estimate(x[0]).zu_dot  # without a reset the state carries on: another answer
     assert not np.allclose(first, got[0], atol=1e-7)
+
+
+def test_an_ensemble_measures_its_own_agreement_limit_on_the_corpus(corpus: Path, tmp_path: Path) -> None:
+    """The mean of a model with itself is that model, so the limit measured on the same validation scenarios
+    must be the member's own; the output file appears only with its limit in it."""
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.corpus_train import train_corpus_model
+    from rig.sensor.ensemble import write_ensemble
+    from rig.sensor.train import TrainConfig
+
+    done = train_corpus_model(corpus, "hybrid-preview", tmp_path / "m", TrainConfig(epochs=1, batch_size=256))
+    out = tmp_path / "ens.onnx"
+    limit = write_ensemble([done.path, done.path], out, corpus=corpus, seed=0)
+    own = json.loads(VirtualSensor.load(done.path).metadata["training_domain"])["agreement_abs_limit_mps"]
+    dom = json.loads(VirtualSensor.load(out).metadata["training_domain"])
+    assert limit == pytest.approx(own, abs=1e-4) and dom["agreement_abs_limit_mps"] == pytest.approx(own, abs=1e-4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ens.onnx", "m"]  # no temporary file left beside it

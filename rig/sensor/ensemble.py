@@ -145,22 +145,27 @@ def ensemble_model(paths: Sequence[str | Path]):  # -> onnx.ModelProto
 
 def write_ensemble(paths: Sequence[str | Path], out: str | Path, corpus: str | Path | None = None,
                    seed: int = 0) -> float | None:
-    """Write the ensemble to ``out`` (atomically); with ``corpus``, measure and write its agreement limit on
-    that corpus's validation scenarios for training ``seed`` and return it [m/s]."""
-    from rig.sensor.export import save_onnx
+    """Write the ensemble to ``out``; with ``corpus``, measure and write its agreement limit on that corpus's
+    validation scenarios for training ``seed`` and return it [m/s]. ``out`` appears only when both are done
+    (a temporary file beside it until then), so an interrupted run leaves no file without its limit."""
+    import onnx
 
-    dest = save_onnx(ensemble_model(paths), out)
-    if corpus is None:
-        return None
-    import numpy as np
+    from common.atomic_io import atomic_path
 
-    from rig.sensor.corpus_data import split_by_scenario
-    from rig.sensor.guard_limit import corpus_ids, limit_from_excess, validation_excess, write_limit
+    model = ensemble_model(paths)
+    with atomic_path(out) as tmp:
+        onnx.save(model, tmp)
+        if corpus is None:
+            return None
+        import numpy as np
 
-    sid = corpus_ids(corpus)
-    val = np.unique(sid[split_by_scenario(sid, seed)])
-    limit = limit_from_excess(validation_excess(dest, corpus, val.tolist()))
-    write_limit(dest, limit)
+        from rig.sensor.corpus_data import split_by_scenario
+        from rig.sensor.guard_limit import corpus_ids, limit_from_excess, validation_excess, write_limit
+
+        sid = corpus_ids(corpus)
+        val = np.unique(sid[split_by_scenario(sid, seed)])
+        limit = limit_from_excess(validation_excess(tmp, corpus, val.tolist()))
+        write_limit(tmp, limit)
     return limit
 
 
