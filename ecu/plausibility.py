@@ -17,11 +17,11 @@ rad/s), and a signal that legitimately sits on one raw value does so until the r
 bump's onset ``accel_z`` moves a few cycles before ``pitch_rate`` leaves zero. So the partner's motion
 counts only once it is ``onset_cycles`` old and the constant signal has not followed. A wheel speed
 has two partners, the other wheel of its axle and the other wheel of its side, and both must have
-moved: a one-sided pothole moves the right wheels and leaves the left ones on their raw value, and at
-low speed the rear wheel meets a bump seconds after the front one (each of these tripped the check on
-fault-free bench drives with the axle partner alone). A wheel stuck on a rough road or while the car
-changes speed still has both partners moving. Roll rate has no partner: on a road with equal left and
-right profiles it is legitimately constant.
+moved: a one-sided pothole moves the right wheels and leaves the left ones on their raw value (it
+tripped the check on fault-free drives when the axle partner alone was asked), and at low speed the
+rear wheel meets a bump seconds after the front one (so the side partner alone would not do either).
+A wheel stuck on a rough road or while the car changes speed still has both partners moving. Roll
+rate has no partner: on a road with equal left and right profiles it is legitimately constant.
 """
 
 from __future__ import annotations
