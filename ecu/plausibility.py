@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dbc.vocabulary import CORNERS
+from ecu.errors import ControllerError
 
 PLAUSIBLE_RANGE: dict[str, tuple[float, float]] = {
     "accel_z": (-20.0, 20.0), "accel_x": (-15.0, 15.0), "accel_y": (-15.0, 15.0),
@@ -77,6 +78,11 @@ class PlausibilityConfig:
     """Largest plausible change of an estimate between two cycles."""
     ranges: Mapping[str, tuple[float, float]] = field(default_factory=lambda: dict(PLAUSIBLE_RANGE))
     steps: Mapping[str, float] = field(default_factory=lambda: dict(MAX_STEP_PER_CYCLE))
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.onset_cycles < self.stuck_cycles:
+            raise ControllerError(f"plausibility: need 0 <= onset_cycles < stuck_cycles, got {self.onset_cycles} "
+                                  f"and {self.stuck_cycles} (an allowance as long as the window finds nothing stuck)")
 
 
 class SignalPlausibility:

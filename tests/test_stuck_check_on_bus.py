@@ -82,3 +82,11 @@ def test_a_signal_stuck_on_a_rough_road_is_found_after_the_window(fatigue, name:
     while fatigue[start - 1][name] == fatigue[freeze][name]:
         start -= 1
     assert start + 99 <= first <= start + 99 + 20  # the 100-cycle window, at most the onset allowance after it
+
+
+def test_an_onset_allowance_as_long_as_the_window_is_refused() -> None:
+    from ecu.errors import ControllerError
+    from ecu.plausibility import PlausibilityConfig
+
+    with pytest.raises(ControllerError, match="onset_cycles < stuck_cycles"):
+        PlausibilityConfig(stuck_cycles=50, onset_cycles=50)
