@@ -73,28 +73,38 @@ def merged_session(files: list[Path]):
     try:
         import onnx
         import onnxruntime as ort
-        from onnx import compose, helper
+        from onnx import helper
 
-        models = [compose.add_prefix(onnx.load(str(f)), f"c{i}_") for i, f in enumerate(files)]
-        input_info = onnx.ValueInfoProto()
-        input_info.CopyFrom(models[0].graph.input[0])
-        input_info.name = "features"
-        nodes, inits, outs = [], [], []
-        for m in models:
-            g = m.graph
-            nodes.append(helper.make_node("Identity", ["features"], [g.input[0].name]))
-            nodes.extend(g.node)
-            inits.extend(g.initializer)
-            outs.append(g.output[0].name)
-        nodes.append(helper.make_node("Concat", outs, ["zu_dot"], axis=1))
+        models = [onnx.load(str(f)) for f in files]
         out_info = helper.make_tensor_value_info("zu_dot", onnx.TensorProto.FLOAT, ["N", 4])
-        merged = helper.make_model(helper.make_graph(nodes, "virtual_sensor_4", [input_info], [out_info], inits),
+        merged = helper.make_model(side_by_side(models, "c", "Concat", "virtual_sensor_4", out_info, axis=1),
                                    opset_imports=models[0].opset_import)
         merged.ir_version = models[0].ir_version
         return ort.InferenceSession(merged.SerializeToString(), sess_options=session_options(),
                                     providers=["CPUExecutionProvider"])
     except Exception:  # any model the merge does not understand still runs, four calls a cycle
         return None
+
+
+def side_by_side(models: list, prefix: str, combine: str, name: str, output, **attrs):  # -> onnx.GraphProto
+    """One graph that feeds its input ``features`` to every model (names prefixed ``{prefix}{i}_``) and joins
+    their outputs with one ``combine`` node (``Concat`` of four corners, ``Mean`` of an ensemble) into
+    ``zu_dot``, described by the ValueInfo ``output``."""
+    import onnx
+    from onnx import compose, helper
+
+    nodes, inits, outs = [], [], []
+    for i, m in enumerate(models):
+        g = compose.add_prefix(m, f"{prefix}{i}_").graph
+        nodes.append(helper.make_node("Identity", ["features"], [g.input[0].name]))
+        nodes.extend(g.node)
+        inits.extend(g.initializer)
+        outs.append(g.output[0].name)
+    nodes.append(helper.make_node(combine, outs, ["zu_dot"], **attrs))
+    input_info = onnx.ValueInfoProto()
+    input_info.CopyFrom(models[0].graph.input[0])
+    input_info.name = "features"
+    return helper.make_graph(nodes, name, [input_info], [output], inits)
 
 
 def model_state_size(session, path: Path) -> int:

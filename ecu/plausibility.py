@@ -30,6 +30,7 @@ import math
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from itertools import islice
 
 import numpy as np
 
@@ -103,8 +104,10 @@ class SignalPlausibility:
         h = self._hist[name]
         if len(h) < h.maxlen:
             return -1.0
-        older = list(h)[:max(len(h) - self.cfg.onset_cycles, 1)]
-        return max(older) - min(older) if all(v is not None for v in older) else -1.0
+        stop = max(len(h) - self.cfg.onset_cycles, 1)  # islice: no copy of the window in the ECU's cycle
+        if any(v is None for v in islice(h, stop)):
+            return -1.0
+        return max(islice(h, stop)) - min(islice(h, stop))
 
     def check(self, signals: Mapping[str, float | None]) -> set[str]:
         """The names among ``self.names`` whose present value is implausible this cycle."""

@@ -115,26 +115,16 @@ def merge_metadata(paths: Sequence[Path], metas: Sequence[dict[str, str]]) -> di
 def ensemble_model(paths: Sequence[str | Path]):  # -> onnx.ModelProto
     """One graph: every member on the shared input ``features``, the mean of their ``zu_dot`` as ``zu_dot``."""
     import onnx
-    from onnx import compose, helper
+    from onnx import helper
+
+    from ecu.model_file import side_by_side
 
     files = [Path(p) for p in paths]
     models = [_load(f) for f in files]
     metas = [_meta(m) for m in models]
     _check_members(files, models, metas)
     opset = max(o.version for m in models for o in m.opset_import if o.domain in ("", "ai.onnx"))
-    nodes, inits, outs = [], [], []
-    for i, m in enumerate(models):
-        g = compose.add_prefix(m, f"m{i}_").graph
-        nodes.append(helper.make_node("Identity", ["features"], [g.input[0].name]))
-        nodes.extend(g.node)
-        inits.extend(g.initializer)
-        outs.append(g.output[0].name)
-    nodes.append(helper.make_node("Mean", outs, ["zu_dot"]))
-    feature_info = onnx.ValueInfoProto()
-    feature_info.CopyFrom(models[0].graph.input[0])
-    out_info = onnx.ValueInfoProto()
-    out_info.CopyFrom(models[0].graph.output[0])
-    graph = helper.make_graph(nodes, "virtual_sensor_ensemble", [feature_info], [out_info], inits)
+    graph = side_by_side(models, "m", "Mean", "virtual_sensor_ensemble", models[0].graph.output[0])
     merged = helper.make_model(graph, opset_imports=[helper.make_opsetid("", opset)],
                                producer_name=models[0].producer_name or "suspension-vecu")
     merged.ir_version = max(m.ir_version for m in models)
