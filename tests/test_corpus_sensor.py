@@ -86,27 +86,31 @@ def test_rig_train_corpus_takes_the_history_and_layer_sizes_it_is_given(corpus: 
     assert len(gru.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
 
 
-def test_rig_train_corpus_takes_the_loss_and_stride_it_is_given_and_refuses_them_where_they_mean_nothing(
+def test_rig_train_corpus_takes_the_loss_stride_and_schedule_it_is_given_and_refuses_them_where_they_mean_nothing(
         corpus: Path, tmp_path: Path) -> None:
     from ecu.virtual_sensor import VirtualSensor
 
     out, full = tmp_path / "m", tmp_path / "full"
+    given = ["--stride", "3", "--lr-drop-every", "2"]
     runs = [subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--model", "hybrid",
                             "--epochs", "1", "--loss", "relative", *extra, "--out", str(o)],
-                           capture_output=True, text=True, timeout=600) for o, extra in ((out, ["--stride", "3"]),
-                                                                                          (full, []))]
+                           capture_output=True, text=True, timeout=600) for o, extra in ((out, given), (full, []))]
     assert all(r.returncode == 0 for r in runs), runs[0].stderr + runs[1].stderr
     done = runs[0]
     assert "validation loss" in done.stderr and "(relative)" in done.stderr  # not an RMSE in m/s
     assert "rig train: loading " in done.stderr and "measuring the guard's agreement limit" in done.stderr  # no silence
     meta = VirtualSensor.load(out / "hybrid.onnx").metadata
     assert meta["loss"].startswith("relative") and meta["training_stride"] == "3"
-    assert VirtualSensor.load(full / "hybrid.onnx").metadata["training_stride"] == "1"
+    full_meta = VirtualSensor.load(full / "hybrid.onnx").metadata
+    assert full_meta["training_stride"] == "1"
+    assert "every 2 epochs, 1 epochs" in meta["training_schedule"]
+    assert "every 3 epochs" in full_meta["training_schedule"]  # the shipped file's schedule by default
     card, card_full = ((o / "MODEL_CARD.md").read_text() for o in (out, full))
     assert "Loss: relative" in card and "one in 3 of each scenario" in card and "one in" not in card_full
     windows = [int(re.search(r"\((\d+) windows", c).group(1)) for c in (card, card_full)]
     assert abs(windows[0] * 3 - windows[1]) <= 3 * 2 * len(json.loads(meta["training_scenarios"]))  # a third
-    for flag, value in (("--loss", "mse"), ("--stride", "2")):
+    assert "Schedule: Adam 0.003 x0.5 every 2 epochs" in card
+    for flag, value in (("--loss", "mse"), ("--stride", "2"), ("--lr-drop-every", "2")):
         for extra in (["--corpus", str(corpus), "--model", "gru"], ["--data", str(tmp_path / "none")]):
             bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, flag, value,
                                   "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)

@@ -47,13 +47,17 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "is: scaled (default, as the shipped sensor: the fed-back estimate's fitted error for that "
                         "scenario's wheel motion, less on smooth roads; rig/sensor/corpus_data.py) or fixed "
                         "(0.08 m/s, as the version before it)")
+    parser.add_argument("--lr-drop-every", type=int, default=None, metavar="N",
+                        help="with --corpus: halve Adam's learning rate (0.003 at the start) every N epochs "
+                        "(default 3, as the shipped hybrid-preview: its 16 epochs end at 1/32 of it); not for gru")
 
 
 def refuse_corpus_options(args: argparse.Namespace) -> bool:
     """True (and one line on stderr) if a ``--data`` training was given options only a corpus family takes."""
     given = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
                             ("--stride", args.stride), ("--no-noise", args.no_noise or None),
-                            ("--preview-noise", args.preview_noise)) if v is not None]
+                            ("--preview-noise", args.preview_noise),
+                            ("--lr-drop-every", args.lr_drop_every)) if v is not None]
     if given:
         print(f"rig train: error: {', '.join(given)}: only with --corpus (the thesis network of --data trains as "
               "Table 2.3 says)", file=sys.stderr)
@@ -89,7 +93,13 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         print(f"rig train: error: --preview-noise: {args.model} has no wheelbase preview; only "
               f"{' and '.join(with_preview)} take it", file=sys.stderr)
         return 2
-    cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed)
+    if args.lr_drop_every is not None and (args.lr_drop_every < 1 or args.model == "gru"):
+        what = ("the gru trains with its own schedule (rig/sensor/recurrent.py)" if args.model == "gru"
+                else f"{args.lr_drop_every} is not a positive count of epochs")
+        print(f"rig train: error: --lr-drop-every: {what} (see 'rig train --help')", file=sys.stderr)
+        return 2
+    cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed,
+                  lr_drop_every=args.lr_drop_every or CORPUS_TRAIN.lr_drop_every)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
     relative = args.model != "gru" and (args.loss or CORPUS_MODELS[args.model].loss) == "relative"
 

@@ -153,7 +153,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
                   w_train=weights[0], w_val=weights[1])
     pred = predict_weights(w, x_val, res_idx)
     val_rmse = rms(pred - y[val])
-    path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse, stride)
+    path = export_corpus_model(w, spec, data, Path(out_dir), val_rmse, stride, schedule=describe_schedule(cfg))
     from rig.sensor.guard_limit import limit_from_excess, validation_excess, write_limit
 
     val_ids = np.unique(data.columns["scenario"][ends][val]).tolist()
@@ -171,14 +171,20 @@ def predict_weights(w: MlpWeights, x: np.ndarray, residual_of: Sequence[int] | N
     return out + x[:, list(residual_of)] if residual_of is not None else out
 
 
+def describe_schedule(cfg: TrainConfig) -> str:
+    """The optimiser's schedule in words, for the metadata and the card (a longer one is a training choice)."""
+    return (f"Adam {cfg.learning_rate:g} x{cfg.lr_drop_factor:g} every {cfg.lr_drop_every} epochs, "
+            f"{cfg.epochs} epochs, batch {cfg.batch_size}")
+
+
 def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, best_epoch: int,
-                    stride: int = 1) -> dict[str, str]:
+                    stride: int = 1, schedule: str | None = None) -> dict[str, str]:
     """The ONNX metadata every corpus-trained family carries: provenance, domain, validation."""
     return {**metadata_entries(data.scenarios), "window": str(spec.window), "model": spec.name,
             "training_source": "corpus", "training_policies": json.dumps(sorted({s["policy"] for s in data.scenarios})),
             "training_domain": json.dumps(training_domain(data, spec)), "validation": "by scenario",
             "val_rmse_mps": f"{val_rmse:.6g}", "best_epoch": str(best_epoch),
-            "training_stride": str(stride),
+            "training_stride": str(stride), **({"training_schedule": schedule} if schedule else {}),
             "cycle_s": f"{float(np.median(np.diff(data.columns['time'][:200]))):.6g}",
             "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]",
@@ -186,9 +192,9 @@ def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, be
 
 
 def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float,
-                        stride: int = 1) -> Path:
+                        stride: int = 1, schedule: str | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
-    meta = corpus_metadata(data, spec, val_rmse, w.best_epoch, stride)
+    meta = corpus_metadata(data, spec, val_rmse, w.best_epoch, stride, schedule)
     model = mlp_to_onnx(w, spec.inputs, list(VIRTUAL_SENSOR_TARGETS), meta, residual_of=_residual_columns(spec))
     return save_onnx(model, out / f"{spec.name}.onnx")
 
@@ -215,6 +221,7 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
              f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}; the thesis, tuning and held-out "
              "roads excluded by construction.",
              f"Loss: {meta.get('loss', 'mse')}.",
+             *([f"Schedule: {meta['training_schedule']}."] if "training_schedule" in meta else []),
              *([f"Preview training noise: {meta['training_preview_noise']} (rig/sensor/corpus_data.py)."]
                if "training_preview_noise" in meta else []),
              f"Speed domain {dom['speed_mps'][0]:.1f}-{dom['speed_mps'][1]:.1f} m/s (from the wheel speeds).", ""]
