@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pyarrow.parquet as pq
+import pytest
 
 from tests.onnx_factory import wheel_speed_model
 
@@ -211,3 +212,29 @@ def test_rig_run_tuned_refuses_a_law_without_a_setting_or_a_second_parameter_sou
         assert proc.returncode == 2 and says in proc.stderr, proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
         assert not (tmp_path / "run.log").exists()
+
+
+def test_rig_run_tuned_says_when_the_setting_broke_its_modes_limits_on_the_tuning_set(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """A law's best tuning-set setting may still break the mode's limits (no setting of it met them): the run
+    goes ahead, and the user is told so and which law the mode proposes; a setting within them says nothing."""
+    import argparse
+
+    from rig.cli.bench_checks import tuned_setting
+    from rig.comfort.tuned import load_tuned
+
+    tuned, seen = load_tuned(), set()
+    for law, modes in tuned.laws.items():
+        for mode, record in modes.items():
+            args = argparse.Namespace(tuned=mode, params=None, controller=law, parser=None, quiet=False)
+            assert tuned_setting(args) == tuned.params(law, mode)
+            err = capsys.readouterr().err
+            seen.add(record["meets_limits"])
+            if record["meets_limits"]:
+                assert err == ""
+            else:
+                assert len(err.strip().splitlines()) == 1 and "breaks the mode's limits" in err
+                assert f"proposed law is {tuned.proposed_law(mode)}" in err
+            tuned_setting(argparse.Namespace(tuned=mode, params=None, controller=law, parser=None, quiet=True))
+            assert capsys.readouterr().err == ""  # --quiet: nothing on success
+    assert seen == {True, False}  # the shipped file has both kinds
