@@ -10,7 +10,11 @@ late it woke for its deadlines (p50, p99, p99.9, max), and the spacing of a
 CPU time the hypervisor gave to other machines (steal), and the first line a
 speed calibration: this shared machine's speed varies by up to 2x within minutes.
 
-    python benchmarks/can_timing.py [--realtime-s 300] [--fast-s 60] [--lockstep-s 30]
+    python benchmarks/can_timing.py [--realtime-s 300] [--fast-s 60] [--lockstep-s 30] [--model shipped|test|PATH]
+
+The ECU runs the shipped virtual sensor by default (what a user's bench runs: the network, its
+quarter-car filter, the preview and the guard each cycle); ``--model test`` is the crude 12-input
+linear model of the test suite, which every figure before 2026-12-24 (late) was measured with.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from benchmarks.machine import calibration_us, steal_share, steal_ticks
 from dbc.contract import load_contract
 from ecu.core import EcuCore
 from ecu.node import EcuNode
-from ecu.virtual_sensor import VirtualSensor
+from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 from plant.can_node import PlantNode
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
@@ -140,17 +144,24 @@ def main() -> None:
     ap.add_argument("--lockstep-s", type=float, default=30.0, help="lock-step runs [s] (default 30)")
     ap.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the bench processes")
     ap.add_argument("--observer-nice", type=int, default=10, help="niceness of the logger (rig run --observer-nice)")
+    ap.add_argument("--model", default="shipped",
+                    help="the ECU's virtual sensor: shipped (default, the ECU's default model), test (the test "
+                    "suite's crude linear model, as the figures before 2026-12-24) or a model file or folder")
     ap.add_argument("--skip-lockstep", action="store_true", help="only the real-time runs")
     ap.add_argument("--fd-only", action="store_true",
                     help="only the CAN FD rows (dbc/suspension_fd.dbc at 500 Hz: lock-step and --fast-s real time)")
     args = ap.parse_args()
+    if args.model not in ("shipped", "test") and not Path(args.model).exists():
+        ap.error(f"--model {args.model}: no such file or folder (or give shipped or test)")
     global RT_PRIORITY, OBSERVER_NICE
     RT_PRIORITY, OBSERVER_NICE = args.rt_priority, args.observer_nice
     print("scheduling: " + (f"SCHED_FIFO priority {args.rt_priority}" if args.rt_priority else "normal")
-          + f"; logger attached, nice {args.observer_nice}; machine: sum(range(1000)) {calibration_us():.1f} us")
+          + f"; logger attached, nice {args.observer_nice}; machine: sum(range(1000)) {calibration_us():.1f} us"
+          + f"; sensor: {args.model if args.model in ('shipped', 'test') else Path(args.model).name}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        model = wheel_speed_model(tmp / "vs.onnx")
+        model = {"shipped": Path(SHIPPED_MODEL), "test": None}.get(args.model, Path(args.model))
+        model = model or wheel_speed_model(tmp / "vs.onnx")
         results = {}
         if args.fd_only:
             if not args.skip_lockstep:
