@@ -160,8 +160,10 @@ def main() -> None:
           + f"; sensor: {args.model if args.model in ('shipped', 'test') else Path(args.model).name}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        model = {"shipped": Path(SHIPPED_MODEL), "test": None}.get(args.model, Path(args.model))
-        model = model or wheel_speed_model(tmp / "vs.onnx")
+        if args.model == "test":
+            model = wheel_speed_model(tmp / "vs.onnx")
+        else:
+            model = Path(SHIPPED_MODEL) if args.model == "shipped" else Path(args.model)
         results = {}
         if args.fd_only:
             if not args.skip_lockstep:

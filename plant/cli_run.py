@@ -18,7 +18,6 @@ after SIGINT or SIGTERM, which stop the run cleanly with exit code 0.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -158,22 +157,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         if args.fmu:
             sim.close()
-    if args.fmu:
-        _end_without_teardown(rc)
+    if args.fmu:  # its record, summary and log lines are out; the FMU wrapper's teardown can abort
+        from plant.fmu.teardown import end_without_teardown
+
+        end_without_teardown(rc)
     return rc
-
-
-def _end_without_teardown(code: int) -> None:
-    """End the process without the interpreter's teardown, every output written and flushed.
-
-    The teardown of a process that hosted PythonFMU 0.7.0's wrapper can find a corrupt heap and abort
-    (SIGABRT) after a complete run, most often with a cold numba cache, as on a fresh install
-    (docs/fmi.md); the bench then saw a plant that died. The record, the summary and the log lines are
-    out by now, so nothing is lost by skipping the teardown.
-    """
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
 
 
 def _run_node(args: argparse.Namespace, sim, contract, duration: float | None, stop: StopFlag) -> int:

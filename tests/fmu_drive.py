@@ -8,7 +8,6 @@ communication step and parameters; the rows go to the job's ``out`` as .npy. tes
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import sys
 from pathlib import Path
@@ -48,22 +47,10 @@ def run(job: dict) -> np.ndarray:
         shutil.rmtree(unzipped, ignore_errors=True)
 
 
-def _exit(code: int) -> None:
-    """End without the interpreter's teardown, once every result is written and flushed.
-
-    The teardown of a process that hosted PythonFMU 0.7.0's wrapper can find a corrupt heap and abort
-    ("corrupted double-linked list", SIGABRT): measured on 2026-12-18 in each of seven pytest runs of
-    tests/test_fmu_export.py (one to four drives each), in 8 of 8 standalone drives with a cold numba cache,
-    in 0 of 16 with a warm one; always after the last FMI call had returned and the rows were saved. These
-    tests check what the FMU computes; the crash at exit is the wrapper's (docs/fmi.md).
-    """
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
-
-
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from plant.fmu.teardown import end_without_teardown as _exit  # the wrapper's teardown can abort (docs/fmi.md)
+
     spec = json.loads(Path(sys.argv[1]).read_text())
     try:
         rows = run(spec)
