@@ -53,6 +53,8 @@ def test_thesis_set_is_the_twelve_thesis_scenarios():
     (["tune", "--out", "{d}", "--law", "passive"], "invalid choice: 'passive'"),
     (["tune", "--out", "{d}", "--min-step", "0.5"], "not a fraction of the range in (0, 0.25]"),
     (["tune", "--out", "{d}", "--max-iterations", "0"], "must be a whole number >= 1"),
+    (["tune", "--out", "{d}", "--law", "constant", "--max-oracle-gap", "5"], "a constraint of the law search"),
+    (["tune", "--out", "{d}", "--max-oracle-gap", "-1"], "must be a positive number, got -1"),
     (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--systems", "add"], "applies to --set thesis only"),
     (["evaluate-comfort", "--out", "{d}", "--set", "held-out", "--tuned", "{d}/none"], "tuned_laws.json: not found"),
     (["evaluate-comfort", "--out", "{d}", "--tuned", "{d}"], "--tuned applies to --set tuning|held-out"),

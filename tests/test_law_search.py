@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from rig.comfort.law_search import REFERENCE, RunCache, TuningError, _key, rank, search
+from rig.comfort.law_search import ORACLE_PREFIX, REFERENCE, RunCache, TuningError, _key, oracle_gaps, rank, search
 from rig.comfort.sets import EvalScenario
 
 SCEN = (EvalScenario("iso8608-C:seed=1", 30.0, "tuning"), EvalScenario("waves", 50.0, "tuning"))
@@ -39,8 +39,15 @@ class AnalyticRuns:
             return _M(1.0, 0.10, 10, 0.02)
         a_w = 0.5 + (params["alpha"] - 0.3) ** 2 + ((params["d_min"] - 2300) / 5000) ** 2 \
             + ((params["d_max"] - 4100) / 5000) ** 2
+        if law.startswith(ORACLE_PREFIX):  # the true velocities: better, the more so the softer the floor
+            a_w /= 1.0 + self.oracle_gap_pct(params) / 100.0
         load = 0.10 * (1.0 + (3000.0 - params["d_min"]) / 4000.0)
         return _M(a_w, load, 10, 0.02)
+
+    @staticmethod
+    def oracle_gap_pct(params) -> float:
+        """The sensor's cost: 10 % at d_min 1000 N s/m, none from 2500 up."""
+        return 10.0 * max(0.0, 2500.0 - params["d_min"]) / 1500.0
 
 
 def test_search_finds_an_interior_optimum_away_from_every_grid_edge() -> None:
@@ -76,6 +83,24 @@ def test_the_modes_limits_are_constraints_not_penalties_on_comfort() -> None:
     assert breaking == len(SCEN)  # the comfort optimum breaks the balanced limits on every scenario
 
 
+def test_the_gap_to_the_oracle_twin_is_a_constraint_when_asked_for() -> None:
+    """--max-oracle-gap: the comfort optimum (d_min 2300, gap 1.3 %) breaks a 0.5 % cap, so the search moves
+    to a stiffer floor (d_min >= 2425) and records the gap; without the cap no twin is run at all."""
+    free_runs, capped_runs = AnalyticRuns(), AnalyticRuns()
+    free = search("skyhook-linear", "comfort", SCEN, free_runs)
+    capped = search("skyhook-linear", "comfort", SCEN, capped_runs, max_oracle_gap_pct=0.5)
+    assert free.oracle_gap_pct_max is None and not any(k[0].startswith(ORACLE_PREFIX) for k in free_runs.asked)
+    assert AnalyticRuns.oracle_gap_pct(free.params) > 0.5
+    assert capped.meets_limits and capped.params["d_min"] >= 2425 - 1e-6
+    assert capped.oracle_gap_pct_max == pytest.approx(AnalyticRuns.oracle_gap_pct(capped.params))
+    assert capped.oracle_gap_pct_max <= 0.5
+    assert capped.aw_change_pct_mean > free.aw_change_pct_mean  # the constraint costs comfort, as it should
+    assert oracle_gaps("skyhook-linear", free.params, SCEN, AnalyticRuns()) == pytest.approx(
+        [AnalyticRuns.oracle_gap_pct(free.params)] * len(SCEN))
+    breaking, _, _ = rank("skyhook-linear", free.params, SCEN, AnalyticRuns(), "comfort", max_oracle_gap_pct=0.5)
+    assert breaking == len(SCEN)
+
+
 def test_an_unknown_law_is_refused() -> None:
     with pytest.raises(ValueError, match="cannot be tuned"):
         search("passive", "comfort", SCEN, AnalyticRuns())
@@ -85,13 +110,16 @@ def test_run_file_is_written_per_run_and_a_rerun_resumes(tmp_path: Path) -> None
     pytest.importorskip("distributed")
     from rig.dist.cluster import dask_client
 
-    jobs = [(REFERENCE, {}, "cleats", 20.0), ("groundhook", {"d_min": 1000.0, "d_max": 6000.0}, "cleats", 20.0)]
+    soft = {"d_min": 1000.0, "d_max": 6000.0}
+    jobs = [(REFERENCE, {}, "cleats", 20.0), ("groundhook", soft, "cleats", 20.0),
+            (ORACLE_PREFIX + "groundhook", soft, "cleats", 20.0)]
     path = tmp_path / "tune_runs.csv"
     with dask_client(None, 1) as client:
         RunCache(path, client).ensure(jobs)
         with path.open(newline="") as fh:
             first = list(csv.DictReader(fh))
-        assert [r["law"] for r in sorted(first, key=lambda r: r["law"])] == ["groundhook", REFERENCE]
+        assert [r["law"] for r in sorted(first, key=lambda r: r["law"])] == ["groundhook", "oracle-groundhook",
+                                                                              REFERENCE]
         calls = []
         again = RunCache(path, client, progress=lambda n, total: calls.append(total))
         again.ensure(jobs)
@@ -99,6 +127,8 @@ def test_run_file_is_written_per_run_and_a_rerun_resumes(tmp_path: Path) -> None
         g = again.get("groundhook", {"d_max": 6000.0, "d_min": 1000.0}, "cleats", 20.0)
         pe = again.get(REFERENCE, {}, "cleats", 20.0)
         assert g.a_w > 0 and pe.a_w > 0 and g.a_w != pe.a_w
+        twin = again.get(ORACLE_PREFIX + "groundhook", soft, "cleats", 20.0)
+        assert twin.a_w > 0 and twin.a_w != g.a_w  # the twin ran on the true velocities, not the estimate
     path.write_text("alpha,d_min,d_max,road,speed_kmh,az_rms,rms_change_pct\n")
     with pytest.raises(TuningError, match="holds other runs"):
         RunCache(path, None)
@@ -136,4 +166,7 @@ def test_the_tuned_file_records_how_fine_each_search_was(tmp_path: Path, monkeyp
                        max_iterations=12)
     entry = json.loads((tmp_path / "tuned_laws.json").read_text())["laws"]["skyhook-linear"]["comfort"]
     assert entry["search"] == {"min_step": 1.0 / 32.0, "max_iterations": 12}
-    assert entry == doc["laws"]["skyhook-linear"]["comfort"]
+    assert entry == doc["laws"]["skyhook-linear"]["comfort"] and "oracle_gap_pct_max" not in entry
+    doc = ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", tmp_path, max_oracle_gap_pct=0.5)
+    entry = doc["laws"]["skyhook-linear"]["comfort"]
+    assert entry["search"]["max_oracle_gap_pct"] == 0.5 and 0.0 <= entry["oracle_gap_pct_max"] <= 0.5

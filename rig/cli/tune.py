@@ -83,7 +83,7 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
 
     try:
         doc = tune_laws(laws, args.mode, scenarios, args.set, out, args.scheduler, args.workers, progress,
-                        args.min_step, args.max_iterations)
+                        args.min_step, args.max_iterations, args.max_oracle_gap)
     finally:
         bar.close()
     print(f"tuned on the {args.set} set ({len(scenarios)} scenarios), a_w change against passive-equivalent:")
@@ -93,6 +93,8 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
             setting = ", ".join(f"{k} {v:g}" for k, v in r["params"].items())
             limits = "limits met" if r["meets_limits"] else f"limits broken on {r['scenarios_breaking']} scenarios"
             edge = f"; at an end of its range: {', '.join(r['at_box_edge'])}" if r["at_box_edge"] else ""
+            if "oracle_gap_pct_max" in r:
+                edge += f"; gap to its oracle twin at most {r['oracle_gap_pct_max']:+.1f} %"
             print(f"  {law:15s} {mode:9s} {setting}: mean {r['aw_change_pct_mean']:+.1f} %, worst "
                   f"{r['aw_change_pct_worst']:+.1f} %, {limits} ({r['points_evaluated']} settings{edge})")
     print(f"wrote {out / 'tune_runs.csv'} and {out / 'tuned_laws.json'} "
@@ -120,6 +122,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         pairs = [(s.road, s.speed_kmh) for s in scenarios(args.set)]
     from rig.comfort.sets import scenarios as set_scenarios
 
+    if args.max_oracle_gap is not None and ("constant" in args.law or args.alpha or args.d_min or args.d_max):
+        args.parser.error("--max-oracle-gap is a constraint of the law search: not with --law constant or the "
+                          "--alpha/--d-min/--d-max grid")
     if "constant" in args.law:
         if len(args.law) > 1:
             args.parser.error("--law constant is its own sweep: tune it alone")
@@ -195,6 +200,10 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
     tu.add_argument("--max-iterations", type=whole_number(1), default=MAX_ITERATIONS, metavar="N",
                     help=f"the law search's compass steps after its start grid, moves and halvings (default "
                     f"{MAX_ITERATIONS}); a smaller --min-step needs more")
+    tu.add_argument("--max-oracle-gap", type=positive_float, default=None, metavar="PCT",
+                    help="the law search only: a setting whose a_w with the virtual sensor is more than PCT %% above "
+                    "its oracle twin's (the same law and setting fed the true wheel velocities) on a scenario "
+                    "breaks there, as a limit would (each setting then runs twice; default: no such constraint)")
     tu.add_argument("--mode", nargs="+", choices=MODES, default=list(MODES),
                     help="operating modes whose limits the tuning respects (default both): "
                     "comfort (tyre-load variation +25 %%, lift-offs +50 %%, compression within 80 mm of bump "

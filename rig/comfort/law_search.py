@@ -14,6 +14,13 @@ scenarios it breaks, then by its score). So the search can leave any edge of a s
 coordinate runs from d_min (0: a constant-coefficient law) to the damper's hard end (1), so every point
 is a valid setting and none is another's twin.
 
+``--max-oracle-gap PCT`` adds one constraint of the same kind: a point whose a_w with the virtual
+sensor is more than PCT % above its oracle twin's (the same law and setting fed the true wheel
+velocities) on a scenario breaks there, as a limit would. Why: a law that is best only while its
+velocities are exact leans on the sensor's errors where they are largest (the cleats at low speed);
+with the constraint the search prefers a setting whose gain survives the estimate. The twin's runs go
+to the same run file as ``oracle-<law>``.
+
 Each (law, setting, scenario) run is one task on dask.distributed; every finished run is
 appended to ``tune_runs.csv`` at once. The search is deterministic, so rerunning the same command
 asks for the same points again and finds them on disk: an interrupted search resumes.
@@ -52,6 +59,8 @@ MIN_STEP = 1.0 / 8.0
 """The default smallest step of the search, as a fraction of each parameter's range."""
 MAX_ITERATIONS = 6
 """The default number of compass steps (moves and halvings) after the start grid."""
+ORACLE_PREFIX = "oracle-"
+"""A run file's law ``oracle-<law>``: the law's oracle twin, fed the true wheel velocities."""
 
 
 class TuningError(RigError, ValueError):
@@ -73,6 +82,8 @@ class SearchResult:
     at_box_edge: tuple[str, ...]
     """Parameters whose final value is an end of their box: for d_min and d_max an end of the damper's
     range, for alpha an end of its definition, for the crossover an end of the 0.5-8 Hz searched."""
+    oracle_gap_pct_max: float | None = None
+    """With ``max_oracle_gap_pct``: the setting's largest a_w gap to its oracle twin over the set [%]."""
 
 
 def _params(law: str, u: Sequence[float]) -> dict[str, float]:
@@ -94,7 +105,9 @@ def run_point(law: str, params: Mapping[str, float], road: str, speed: float) ->
     from rig.comfort.evaluate import score
     from rig.comfort.runs import System, passive_equivalent, simulate
 
-    system = passive_equivalent() if law == REFERENCE else System(law, law, params=dict(params))
+    base = law.removeprefix(ORACLE_PREFIX)
+    system = (passive_equivalent() if law == REFERENCE
+              else System(law, base, oracle=base != law, params=dict(params)))
     row = score(simulate(system, road, speed), road, speed, law, None)
     return {"law": law, "params": _key(law, params, road, speed)[1], "road": road, "speed_kmh": speed,
             "a_w": row.a_w, "az_rms": row.az_rms, "tyre_load_rms_rel": row.tyre_load_rms_rel,
@@ -163,21 +176,32 @@ class RunCache:
         return self.rows[_key(law, params, road, speed)]
 
 
+def oracle_gaps(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario], cache) -> list[float]:
+    """Per scenario, how much higher the setting's a_w is with the sensor than with the true velocities [%]."""
+    return [100.0 * (cache.get(law, params, s.road, s.speed_kmh).a_w
+                     / cache.get(ORACLE_PREFIX + law, params, s.road, s.speed_kmh).a_w - 1.0) for s in scenarios]
+
+
 def rank(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario], cache: RunCache,
-         mode: str) -> tuple[int, float, float]:
-    """(scenarios breaking the limits, mean a_w change %, worst change %) of one setting; lower is better."""
+         mode: str, max_oracle_gap_pct: float | None = None) -> tuple[int, float, float]:
+    """(scenarios breaking the limits, mean a_w change %, worst change %) of one setting; lower is better.
+    With ``max_oracle_gap_pct`` a scenario whose gap to the oracle twin is larger breaks too."""
     changes, breaking = [], 0
-    for sc in scenarios:
+    too_far = ([g > max_oracle_gap_pct for g in oracle_gaps(law, params, scenarios, cache)]
+               if max_oracle_gap_pct is not None else [False] * len(scenarios))
+    for sc, far in zip(scenarios, too_far, strict=True):
         ref = cache.get(REFERENCE, {}, sc.road, sc.speed_kmh)
         got = cache.get(law, params, sc.road, sc.speed_kmh)
         changes.append(100.0 * (got.a_w / ref.a_w - 1.0))
-        breaking += bool(violations(got, ref, mode))
+        breaking += bool(violations(got, ref, mode)) or far
     return breaking, float(np.mean(changes)), float(np.max(changes))
 
 
 def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCache,
-           min_step: float = MIN_STEP, max_iterations: int = MAX_ITERATIONS) -> SearchResult:
-    """Corners and centre of the box, then a compass search from the best of them."""
+           min_step: float = MIN_STEP, max_iterations: int = MAX_ITERATIONS,
+           max_oracle_gap_pct: float | None = None) -> SearchResult:
+    """Corners and centre of the box, then a compass search from the best of them (``max_oracle_gap_pct``:
+    the gap to the oracle twin as one more constraint, see the module's docstring)."""
     if law not in SPACES:
         raise ValueError(f"law '{law}' cannot be tuned: use one of {', '.join(SPACES)}")
     n = len(SPACES[law])
@@ -185,10 +209,12 @@ def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCac
 
     def evaluate(points: Sequence[tuple[float, ...]]) -> None:
         fresh = [u for u in points if u not in evaluated]
+        twins = (law,) if max_oracle_gap_pct is None else (law, ORACLE_PREFIX + law)
         cache.ensure([(REFERENCE, {}, s.road, s.speed_kmh) for s in scenarios]
-                     + [(law, _params(law, u), s.road, s.speed_kmh) for u in fresh for s in scenarios])
+                     + [(name, _params(law, u), s.road, s.speed_kmh) for u in fresh for name in twins
+                        for s in scenarios])
         for u in fresh:
-            evaluated[u] = rank(law, _params(law, u), scenarios, cache, mode)
+            evaluated[u] = rank(law, _params(law, u), scenarios, cache, mode, max_oracle_gap_pct)
 
     start = [tuple(c) for c in itertools.product((0.0, 1.0), repeat=n)] + [tuple([0.5] * n)]
     evaluate(start)
@@ -207,13 +233,14 @@ def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCac
     breaking, mean, worst = evaluated[best]
     params = _params(law, best)
     edges = tuple(k for k, (lo, hi) in SPACES[law].items() if params[k] in (lo, hi))
-    return SearchResult(law, mode, params, mean, worst, breaking == 0, breaking, len(evaluated), edges)
+    gap = None if max_oracle_gap_pct is None else max(oracle_gaps(law, params, scenarios, cache))
+    return SearchResult(law, mode, params, mean, worst, breaking == 0, breaking, len(evaluated), edges, gap)
 
 
 def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[EvalScenario], set_name: str,
               out_dir: Path, scheduler: str | None = None, workers: int = 2,
               progress: Callable[[int, int], None] | None = None, min_step: float = MIN_STEP,
-              max_iterations: int = MAX_ITERATIONS) -> dict:
+              max_iterations: int = MAX_ITERATIONS, max_oracle_gap_pct: float | None = None) -> dict:
     """Search every law in every mode; merge the results into ``out_dir/tuned_laws.json`` and return it."""
     from common.atomic_io import atomic_path
     from rig.dist.cluster import dask_client
@@ -229,13 +256,16 @@ def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[Eva
         cache = RunCache(out_dir / "tune_runs.csv", client, progress)
         for law in laws:
             for mode in modes:
-                res = search(law, mode, scenarios, cache, min_step, max_iterations)
+                res = search(law, mode, scenarios, cache, min_step, max_iterations, max_oracle_gap_pct)
+                search_record = {"min_step": min_step, "max_iterations": max_iterations}
+                if max_oracle_gap_pct is not None:
+                    search_record["max_oracle_gap_pct"] = max_oracle_gap_pct
                 doc.setdefault("laws", {}).setdefault(law, {})[mode] = {
                     "params": res.params, "aw_change_pct_mean": res.aw_change_pct_mean,
                     "aw_change_pct_worst": res.aw_change_pct_worst, "meets_limits": res.meets_limits,
                     "scenarios_breaking": res.scenarios_breaking, "points_evaluated": res.points_evaluated,
-                    "at_box_edge": list(res.at_box_edge),
-                    "search": {"min_step": min_step, "max_iterations": max_iterations}}
+                    "at_box_edge": list(res.at_box_edge), "search": search_record,
+                    **({} if res.oracle_gap_pct_max is None else {"oracle_gap_pct_max": res.oracle_gap_pct_max})}
                 with atomic_path(path) as tmp:  # after each law and mode: nothing lost on an interrupt
                     tmp.write_text(json.dumps(doc, indent=1) + "\n")
     return doc
