@@ -170,3 +170,16 @@ def test_the_tuned_file_records_how_fine_each_search_was(tmp_path: Path, monkeyp
     doc = ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", tmp_path, max_oracle_gap_pct=0.5)
     entry = doc["laws"]["skyhook-linear"]["comfort"]
     assert entry["search"]["max_oracle_gap_pct"] == 0.5 and 0.0 <= entry["oracle_gap_pct_max"] <= 0.5
+
+
+def test_the_shipped_settings_were_tuned_with_the_gap_to_the_oracle_capped() -> None:
+    """rig/comfort/tuned/: every law's setting in each mode records the cap it was searched under, and one
+    that meets the mode is within it on every tuning scenario (the held-out goal taken as a tuning constraint)."""
+    from rig.comfort.tuned import load_tuned
+
+    for law, modes in load_tuned().laws.items():
+        for mode, entry in modes.items():
+            cap = entry["search"]["max_oracle_gap_pct"]
+            assert cap == 5.0, (law, mode)
+            if entry["meets_limits"]:
+                assert entry["oracle_gap_pct_max"] <= cap, (law, mode)

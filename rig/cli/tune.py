@@ -91,7 +91,8 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
         for mode in args.mode:
             r = doc["laws"][law][mode]
             setting = ", ".join(f"{k} {v:g}" for k, v in r["params"].items())
-            limits = "limits met" if r["meets_limits"] else f"limits broken on {r['scenarios_breaking']} scenarios"
+            n = r["scenarios_breaking"]
+            limits = "limits met" if r["meets_limits"] else f"limits broken on {n} scenario{'s' * (n != 1)}"
             edge = f"; at an end of its range: {', '.join(r['at_box_edge'])}" if r["at_box_edge"] else ""
             if "oracle_gap_pct_max" in r:
                 edge += f"; gap to its oracle twin at most {r['oracle_gap_pct_max']:+.1f} %"
