@@ -234,6 +234,7 @@ def test_rig_run_tuned_says_when_the_setting_broke_its_modes_limits_on_the_tunin
                 assert err == ""
             else:
                 assert len(err.strip().splitlines()) == 1 and "breaks the mode's limits" in err
+                assert ("% cap on the gap to its oracle twin" in err) == ("max_oracle_gap_pct" in record["search"])
                 assert f"proposed law is {tuned.proposed_law(mode)}" in err
             tuned_setting(argparse.Namespace(tuned=mode, params=None, controller=law, parser=None, quiet=True))
             assert capsys.readouterr().err == ""  # --quiet: nothing on success

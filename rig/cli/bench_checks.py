@@ -102,7 +102,10 @@ def tuned_setting(args: argparse.Namespace) -> dict[str, float] | None:
     record = tuned.laws[args.controller][args.tuned]
     if not record["meets_limits"] and not getattr(args, "quiet", False):  # runs, but the user should know
         breaking, n = record.get("scenarios_breaking", 1), len(tuned.tuned_on)
+        cap = record.get("search", {}).get("max_oracle_gap_pct")
+        what = ("the mode's limits" if cap is None
+                else f"the mode's limits or its {cap:g} % cap on the gap to its oracle twin")
         print(f"rig run: note: {args.controller}'s {args.tuned} setting is its best on the tuning set but breaks "
-              f"the mode's limits on {breaking} of its {n} scenarios (no setting of it met them); the {args.tuned} "
+              f"{what} on {breaking} of its {n} scenarios (no setting of it met them); the {args.tuned} "
               f"mode's proposed law is {tuned.proposed_law(args.tuned)}", file=sys.stderr)
     return tuned.params(args.controller, args.tuned)
