@@ -216,8 +216,9 @@ def test_rig_run_tuned_refuses_a_law_without_a_setting_or_a_second_parameter_sou
 
 def test_rig_run_tuned_says_when_the_setting_broke_its_modes_limits_on_the_tuning_set(
         capsys: pytest.CaptureFixture[str]) -> None:
-    """A law's best tuning-set setting may still break the mode's limits (no setting of it met them): the run
-    goes ahead, and the user is told so and which law the mode proposes; a setting within them says nothing."""
+    """A law's best tuning-set setting may still break the mode's limits (no setting its search visited met
+    them): the run goes ahead, and the user is told so and which law the mode proposes; a setting within them
+    says nothing."""
     import argparse
 
     from rig.cli.bench_checks import tuned_setting

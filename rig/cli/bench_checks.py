@@ -106,6 +106,6 @@ def tuned_setting(args: argparse.Namespace) -> dict[str, float] | None:
         what = ("the mode's limits" if cap is None
                 else f"the mode's limits or its {cap:g} % cap on the gap to its oracle twin")
         print(f"rig run: note: {args.controller}'s {args.tuned} setting is its best on the tuning set but breaks "
-              f"{what} on {breaking} of its {n} scenarios (no setting of it met them); the {args.tuned} "
+              f"{what} on {breaking} of its {n} scenarios (no setting its search visited met them); the {args.tuned} "
               f"mode's proposed law is {tuned.proposed_law(args.tuned)}", file=sys.stderr)
     return tuned.params(args.controller, args.tuned)
