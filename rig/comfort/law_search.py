@@ -176,10 +176,15 @@ class RunCache:
         return self.rows[_key(law, params, road, speed)]
 
 
+def _oracle_gap_pct(law: str, params: Mapping[str, float], sc: EvalScenario, cache) -> float:
+    """How much higher the setting's a_w is with the sensor than with the true velocities on ``sc`` [%]."""
+    return 100.0 * (cache.get(law, params, sc.road, sc.speed_kmh).a_w
+                    / cache.get(ORACLE_PREFIX + law, params, sc.road, sc.speed_kmh).a_w - 1.0)
+
+
 def oracle_gaps(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario], cache) -> list[float]:
-    """Per scenario, how much higher the setting's a_w is with the sensor than with the true velocities [%]."""
-    return [100.0 * (cache.get(law, params, s.road, s.speed_kmh).a_w
-                     / cache.get(ORACLE_PREFIX + law, params, s.road, s.speed_kmh).a_w - 1.0) for s in scenarios]
+    """:func:`_oracle_gap_pct` per scenario."""
+    return [_oracle_gap_pct(law, params, sc, cache) for sc in scenarios]
 
 
 def rank(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario], cache: RunCache,
@@ -187,12 +192,11 @@ def rank(law: str, params: Mapping[str, float], scenarios: Sequence[EvalScenario
     """(scenarios breaking the limits, mean a_w change %, worst change %) of one setting; lower is better.
     With ``max_oracle_gap_pct`` a scenario whose gap to the oracle twin is larger breaks too."""
     changes, breaking = [], 0
-    too_far = ([g > max_oracle_gap_pct for g in oracle_gaps(law, params, scenarios, cache)]
-               if max_oracle_gap_pct is not None else [False] * len(scenarios))
-    for sc, far in zip(scenarios, too_far, strict=True):
+    for sc in scenarios:
         ref = cache.get(REFERENCE, {}, sc.road, sc.speed_kmh)
         got = cache.get(law, params, sc.road, sc.speed_kmh)
         changes.append(100.0 * (got.a_w / ref.a_w - 1.0))
+        far = max_oracle_gap_pct is not None and _oracle_gap_pct(law, params, sc, cache) > max_oracle_gap_pct
         breaking += bool(violations(got, ref, mode)) or far
     return breaking, float(np.mean(changes)), float(np.max(changes))
 
