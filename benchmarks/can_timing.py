@@ -11,6 +11,10 @@ CPU time the hypervisor gave to other machines (steal), and the first line a
 speed calibration: this shared machine's speed varies by up to 2x within minutes.
 
     python benchmarks/can_timing.py [--realtime-s 300] [--fast-s 60] [--lockstep-s 30] [--model shipped|test|PATH]
+                                    [--busy N] [--rt-priority N] [--lockstep-only | --fd-only]
+
+``--busy N`` runs N processes that spin on the CPU beside the bench for the whole run (the machine
+"loaded", reproducibly: on 2 cores, 2 of them leave the bench no idle core).
 
 The ECU runs the shipped virtual sensor by default (what a user's bench runs: the network, its
 quarter-car filter, the preview and the guard each cycle); ``--model test`` is the crude 12-input
@@ -31,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks.machine import calibration_us, steal_share, steal_ticks
+from benchmarks.machine import BusyLoops, calibration_us, steal_share, steal_ticks
 from dbc.contract import load_contract
 from ecu.core import EcuCore
 from ecu.node import EcuNode
@@ -148,17 +152,25 @@ def main() -> None:
                     help="the ECU's virtual sensor: shipped (default, the ECU's default model), test (the test "
                     "suite's crude linear model, as the figures before 2026-12-24) or a model file or folder")
     ap.add_argument("--skip-lockstep", action="store_true", help="only the real-time runs")
+    ap.add_argument("--lockstep-only", action="store_true", help="only the two lock-step rows at 100 Hz")
+    ap.add_argument("--busy", type=int, default=0, metavar="N",
+                    help="N processes spinning on the CPU beside the bench for the whole run (default 0)")
     ap.add_argument("--fd-only", action="store_true",
                     help="only the CAN FD rows (dbc/suspension_fd.dbc at 500 Hz: lock-step and --fast-s real time)")
     args = ap.parse_args()
+    if args.busy < 0:
+        ap.error(f"--busy {args.busy}: give a number of busy processes, 0 or more")
+    if args.lockstep_only and (args.fd_only or args.skip_lockstep):
+        ap.error("--lockstep-only runs only the lock-step rows: drop --fd-only and --skip-lockstep")
     if args.model not in ("shipped", "test") and not Path(args.model).exists():
         ap.error(f"--model {args.model}: no such file or folder (or give shipped or test)")
     global RT_PRIORITY, OBSERVER_NICE
     RT_PRIORITY, OBSERVER_NICE = args.rt_priority, args.observer_nice
     print("scheduling: " + (f"SCHED_FIFO priority {args.rt_priority}" if args.rt_priority else "normal")
           + f"; logger attached, nice {args.observer_nice}; machine: sum(range(1000)) {calibration_us():.1f} us"
-          + f"; sensor: {args.model if args.model in ('shipped', 'test') else Path(args.model).name}")
-    with tempfile.TemporaryDirectory() as d:
+          + f"; sensor: {args.model if args.model in ('shipped', 'test') else Path(args.model).name}"
+          + f"; {args.busy} busy process(es) beside the bench")
+    with tempfile.TemporaryDirectory() as d, BusyLoops(args.busy):
         tmp = Path(d)
         if args.model == "test":
             model = wheel_speed_model(tmp / "vs.onnx")
@@ -180,6 +192,9 @@ def main() -> None:
             s = over_virtual(model, args.lockstep_s)
             results["lockstep_virtual"] = s
             print(line("lock-step, virtual, one process, 100 Hz", s, args.lockstep_s), flush=True)
+        if args.lockstep_only:
+            print(json.dumps({k: {kk: round(vv, 1) for kk, vv in v.items()} for k, v in results.items()}))
+            return
         s = over_hub(model, "realtime", args.realtime_s, 100.0, tmp)
         results["realtime_100"] = s
         print(line(f"real time, hub, 100 Hz, {args.realtime_s:g} s", s), flush=True)

@@ -30,3 +30,29 @@ def calibration_us() -> float:
     """The machine's speed now: best of 5 x 2000 runs of sum(range(1000)) [us] (8-9 us in the quietest hours
     measured, 11-15 us in other quiet ones, 20 and more when it is busy)."""
     return min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
+
+
+class BusyLoops:
+    """``count`` processes that spin on the CPU for as long as the ``with`` block runs: other work on the
+    machine, made reproducible (a bench that users run beside their builds must hold its timing then).
+
+    They run at normal priority, as a user's other work would; ``count`` 0 starts nothing.
+    """
+
+    def __init__(self, count: int) -> None:
+        self.count = count
+        self._procs: list = []
+
+    def __enter__(self) -> BusyLoops:
+        import subprocess
+        import sys
+
+        self._procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(self.count)]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for p in self._procs:
+            p.kill()
+        for p in self._procs:
+            p.wait()
+        self._procs = []
