@@ -114,28 +114,46 @@ def _load(model: str | Path):
     return VirtualSensor.load(model), training_set(model)
 
 
-def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
-                    progress: Callable[[str], None] | None = None,
-                    variants: tuple[str, ...] = ("nominal",)) -> list[SetSensorRow]:
-    """Every scenario of ``set_name`` driven passive, the sensor fed the plant's sensor channels."""
+@dataclass(frozen=True)
+class SetDrive:
+    """One scored drive of a set: the true and estimated wheel velocities (n, 4) [m/s], FL FR RL RR."""
+
+    label: str
+    truth: np.ndarray
+    est: np.ndarray
+    in_sample: bool
+
+
+def set_drives(model: str | Path, set_name: str, duration_s: float = 30.0, variant: str = "nominal"):
+    """Yield each scenario of ``set_name`` as a :class:`SetDrive`: a passive drive, the sensor fed the plant's
+    sensor channels, the lead and the rows without an estimate dropped. Every figure of a set is built on it."""
     from rig.comfort.sets import scenarios
 
     check_duration(duration_s)
     sensor, seen = _load(model)
+    for k, sc in enumerate(scenarios(set_name)):
+        road = make_road(sc.road, length_m=road_length_for(sc.speed_kmh, duration_s))
+        sim = variant_simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s), variant, k)
+        res = sim.run().window(LEAD_S)
+        sensor.reset()
+        est = predict(sensor, {n: res[n] for n in res.names})
+        label = f"{sc.road}@{sc.speed_kmh:g}"
+        ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
+        truth = np.column_stack([res[f"zu_dot_{c}"] for c in CORNERS])
+        yield SetDrive(label, truth[ok], est[ok], seen.covers(sc.road))
+
+
+def evaluate_on_set(model: str | Path, set_name: str, duration_s: float = 30.0,
+                    progress: Callable[[str], None] | None = None,
+                    variants: tuple[str, ...] = ("nominal",)) -> list[SetSensorRow]:
+    """Every scenario of ``set_name`` driven passive, the sensor fed the plant's sensor channels."""
+    check_duration(duration_s)
     rows = []
     for variant in variants:
-        for k, sc in enumerate(scenarios(set_name)):
-            road = make_road(sc.road, length_m=road_length_for(sc.speed_kmh, duration_s))
-            sim = variant_simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s), variant, k)
-            res = sim.run().window(LEAD_S)
-            sensor.reset()
-            est = predict(sensor, {n: res[n] for n in res.names})
-            label = f"{sc.road}@{sc.speed_kmh:g}"
-            ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
-            truth = np.column_stack([res[f"zu_dot_{c}"] for c in CORNERS])
-            rows += corner_rows(model, set_name, label, truth[ok], est[ok], seen.covers(sc.road), variant)
+        for drive in set_drives(model, set_name, duration_s, variant):
+            rows += corner_rows(model, set_name, drive.label, drive.truth, drive.est, drive.in_sample, variant)
             if progress:
-                progress(f"{label} ({variant})")
+                progress(f"{drive.label} ({variant})")
     return rows
 
 
