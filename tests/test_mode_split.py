@@ -33,6 +33,7 @@ def test_a_pure_warp_error_is_all_warp_and_removing_it_leaves_a_perfect_estimate
     assert s.error_share == pytest.approx((0.0, 0.0, 0.0, 1.0), abs=1e-12)
     assert s.mode_r2[:3] == pytest.approx((1.0, 1.0, 1.0), abs=1e-12)
     assert s.corner_r2_without_warp == pytest.approx((1.0,) * 4, abs=1e-12)
+    assert s.corner_r2_warp_only == pytest.approx(s.corner_r2, rel=1e-12)
     # the corners' R^2 is what the warp error costs each: 1 - mean(e^2) / var(y), e = +-warp
     expected = 1.0 - np.mean(warp[:, 0] ** 2) / np.var(truth, axis=0)
     assert s.corner_r2 == pytest.approx(tuple(expected), rel=1e-12)
@@ -56,6 +57,7 @@ def test_a_heave_error_is_not_touched_by_removing_warp():
     s = split("x", truth, truth + 0.03)
     assert s.error_share[0] == pytest.approx(1.0, abs=1e-12)
     assert s.corner_r2_without_warp == pytest.approx(s.corner_r2, rel=1e-12)
+    assert s.corner_r2_warp_only == pytest.approx((1.0,) * 4, abs=1e-12)
 
 
 def test_a_mode_the_road_does_not_excite_has_no_r2():
@@ -88,7 +90,7 @@ def test_the_command_line(tmp_path, capsys):
     out = tmp_path / "modes.csv"
     assert main(["--set", "thesis", "--duration", "15", "--csv", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "| fatigue@10 |" in printed and "without the warp error" in printed
+    assert "| fatigue@10 |" in printed and "without the warp error" in printed and "with only the warp" in printed
     lines = out.read_text().splitlines()
     assert lines[0].startswith("scenario,error_share_heave") and len(lines) == 13
     with pytest.raises(SystemExit) as stop:

@@ -7,14 +7,14 @@ suspension forces of the first three; a warp pattern's forces cancel on it (exac
 rear springs and dampers are alike, nearly so on the reference car), so a body IMU hardly sees it, and
 what the ECU knows of it comes through the wheelbase preview (ecu/wheelbase_preview.py). The split
 says how much of a sensor's shortfall is that mode, and what each corner's R^2 would be if the warp
-error alone were gone and the other three stayed as they are: the figure an estimate of everything
-the body does see could reach without any new knowledge of warp.
+error alone were gone and the other three stayed as they are, and the other way round, with only the
+warp error left: the two halves of the shortfall, the mode the body hardly sees and the three it does.
 
     python -m rig.sensor.mode_split [--model ecu/models/hybrid-preview] [--set thesis] [--variant nominal]
                                     [--csv FILE]
 
 prints one row per scenario (the corners' R^2 mean, each mode's share of the squared error, each mode's
-R^2, the R^2 mean without the warp error) and the set's mean and worst corner, with and without it.
+R^2, the R^2 mean without the warp error and with only it) and the set's mean and worst corner each way.
 """
 
 from __future__ import annotations
@@ -48,6 +48,8 @@ class ModeSplit:
     mode_r2: tuple[float, float, float, float]
     corner_r2: tuple[float, float, float, float]
     corner_r2_without_warp: tuple[float, float, float, float]
+    corner_r2_warp_only: tuple[float, float, float, float] = (np.nan,) * 4  # type: ignore[assignment]
+    """Each corner's R^2 with only the warp error left (heave, roll and pitch estimated exactly)."""
     corner_truth_rms: tuple[float, float, float, float] = (np.inf,) * 4  # type: ignore[assignment]
     """Each corner's true RMS velocity [m/s]: the summary's mean over moving corners leaves the still ones out."""
 
@@ -73,9 +75,11 @@ def split(scenario: str, truth: np.ndarray, est: np.ndarray) -> ModeSplit:
     total = float(np.sum(err**2))
     share = np.sum(err_modes**2, axis=0) / total if total > 0 else np.zeros(4)
     err_without_warp = (err_modes * np.array([1.0, 1.0, 1.0, 0.0])) @ MODE_MATRIX
+    err_warp_only = err - err_without_warp
     mode_r2 = _r2(truth_modes, err_modes, MOVING_RMS_MPS)
     return ModeSplit(scenario, _four(share), _four(mode_r2), _four(_r2(truth, err)),
-                     _four(_r2(truth, err_without_warp)), _four(np.array([rms(truth[:, i]) for i in range(4)])))
+                     _four(_r2(truth, err_without_warp)), _four(_r2(truth, err_warp_only)),
+                     _four(np.array([rms(truth[:, i]) for i in range(4)])))
 
 
 def _four(a: np.ndarray) -> tuple[float, float, float, float]:
@@ -92,20 +96,23 @@ def split_set(model: str | Path, set_name: str, variant: str = "nominal", durati
 def table(rows: Sequence[ModeSplit]) -> str:
     """A Markdown table of the rows and one line for the whole set."""
     lines = ["| scenario | R^2 mean | error share heave / roll / pitch / warp | R^2 of each mode "
-             "| R^2 mean without the warp error |", "|---|---|---|---|---|"]
+             "| R^2 mean without the warp error | with only the warp error |", "|---|---|---|---|---|---|"]
     # '-': a mode the road does not excite (true RMS below MOVING_RMS_MPS)
     for r in rows:
         shares = " / ".join(f"{x:.2f}" for x in r.error_share)
         mode_r2 = " / ".join("-" if np.isnan(x) else f"{x:.2f}" for x in r.mode_r2)
         lines.append(f"| {r.scenario} | {np.mean(r.corner_r2):.3f} | {shares} | {mode_r2} "
-                     f"| {np.mean(r.corner_r2_without_warp):.3f} |")
+                     f"| {np.mean(r.corner_r2_without_warp):.3f} | {np.mean(r.corner_r2_warp_only):.3f} |")
     every = np.array([r.corner_r2 for r in rows])
     without = np.array([r.corner_r2_without_warp for r in rows])
+    only = np.array([r.corner_r2_warp_only for r in rows])
     moving = np.array([r.corner_truth_rms for r in rows]) >= MOVING_RMS_MPS
     warp_share = np.mean([r.error_share[3] for r in rows])
     lines += ["", f"Over the set ({len(rows)} scenarios): R^2 mean {every.mean():.3f}, worst corner {every.min():.3f}; "
               f"without the warp error {without.mean():.3f}, worst corner {without.min():.3f}; over the "
               f"{int(moving.sum())} corners that move: {every[moving].mean():.3f} and {without[moving].mean():.3f}; "
+              f"with only the warp error {only.mean():.3f}, worst corner {only.min():.3f} (moving: "
+              f"{only[moving].mean():.3f}); "
               f"the warp mode's share of the squared error {warp_share:.2f} on average."]
     return "\n".join(lines)
 
@@ -114,14 +121,16 @@ def write_csv(rows: Sequence[ModeSplit], dest: Path) -> None:
     """One row per scenario: the fields of :class:`ModeSplit`, one column per mode or corner."""
     buf = io.StringIO()
     names = [f"{field}_{part}" for field, parts in (("error_share", MODES), ("mode_r2", MODES),
-                                                    ("corner_r2", CORNERS), ("corner_r2_without_warp", CORNERS))
+                                                    ("corner_r2", CORNERS), ("corner_r2_without_warp", CORNERS),
+                                                    ("corner_r2_warp_only", CORNERS))
              for part in parts]
     w = csv.writer(buf)
     w.writerow(["scenario", *names, *(f"corner_truth_rms_{c}" for c in CORNERS)])
     for r in rows:
         d = asdict(r)
         w.writerow([r.scenario, *(f"{x:.6g}" for key in ("error_share", "mode_r2", "corner_r2",
-                                                          "corner_r2_without_warp", "corner_truth_rms")
+                                                          "corner_r2_without_warp", "corner_r2_warp_only",
+                                                          "corner_truth_rms")
                                      for x in d[key])])
     with atomic_path(dest) as tmp:
         tmp.write_text(buf.getvalue())
