@@ -100,3 +100,15 @@ def test_the_command_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "no such file" in err
     assert main(["--duration", "5"]) == 2
     assert "too short" in capsys.readouterr().err
+
+
+def test_the_true_preview_is_a_bound_on_the_rear_wheels_and_is_refused_without_a_preview(capsys):
+    own = split_set(SHIPPED_MODEL, "thesis", duration_s=15.0)
+    bound = split_set(SHIPPED_MODEL, "thesis", duration_s=15.0, true_preview=True)
+    rear = lambda rows: np.mean([r.corner_r2[2:] for r in rows])  # noqa: E731
+    front = lambda rows: np.mean([r.corner_r2[:2] for r in rows])  # noqa: E731
+    assert rear(bound) > rear(own) + 0.02
+    assert abs(front(bound) - front(own)) < 0.02  # the fronts read no preview of their own
+    hybrid = SHIPPED_MODEL.parent / "hybrid"
+    assert main(["--model", str(hybrid), "--true-preview", "--duration", "15"]) == 2
+    assert "reads no wheelbase preview" in capsys.readouterr().err

@@ -11,7 +11,7 @@ error alone were gone and the other three stayed as they are, and the other way 
 warp error left: the two halves of the shortfall, the mode the body hardly sees and the three it does.
 
     python -m rig.sensor.mode_split [--model ecu/models/hybrid-preview] [--set thesis] [--variant nominal]
-                                    [--csv FILE]
+                                    [--true-preview] [--csv FILE]
 
 prints one row per scenario (the corners' R^2 mean, each mode's share of the squared error, each mode's
 R^2, the R^2 mean without the warp error and with only it) and the set's mean and worst corner each way.
@@ -86,11 +86,13 @@ def _four(a: np.ndarray) -> tuple[float, float, float, float]:
     return tuple(float(x) for x in a)  # type: ignore[return-value]
 
 
-def split_set(model: str | Path, set_name: str, variant: str = "nominal", duration_s: float = 30.0) -> list[ModeSplit]:
-    """Every scenario of a road set driven as ``rig evaluate-sensor --set`` drives it, split by mode."""
+def split_set(model: str | Path, set_name: str, variant: str = "nominal", duration_s: float = 30.0,
+              true_preview: bool = False) -> list[ModeSplit]:
+    """Every scenario of a road set driven as ``rig evaluate-sensor --set`` drives it, split by mode
+    (``true_preview``: the preview fed the truth, a bound: :func:`rig.sensor.set_eval.set_drives`)."""
     from rig.sensor.set_eval import set_drives
 
-    return [split(d.label, d.truth, d.est) for d in set_drives(model, set_name, duration_s, variant)]
+    return [split(d.label, d.truth, d.est) for d in set_drives(model, set_name, duration_s, variant, true_preview)]
 
 
 def table(rows: Sequence[ModeSplit]) -> str:
@@ -149,12 +151,16 @@ def _main(argv: Sequence[str] | None) -> int:
     ap.add_argument("--variant", choices=VARIANTS, default="nominal", help="car and sensors (default nominal: exact)")
     ap.add_argument("--duration", type=positive_float, default=30.0,
                     help="drive length [s] (default 30; the first 10 s are the lead-in, not scored)")
+    ap.add_argument("--true-preview", action="store_true",
+                    help="a bound, not a sensor: feed the wheelbase preview the true front velocities one wheelbase "
+                    "back instead of the model's own estimates (what a perfect front estimate would give the rear)")
     ap.add_argument("--csv", type=Path, default=None, help="also write the rows to this CSV file")
     args = ap.parse_args(argv)
     if args.model != "kalman" and not Path(args.model).exists():
         ap.error(f"--model {args.model}: no such file or folder")
-    rows = split_set(args.model, args.set, args.variant, args.duration)
-    print(f"{Path(args.model).name} on the {args.set} set, {args.variant}:\n")
+    rows = split_set(args.model, args.set, args.variant, args.duration, args.true_preview)
+    bound = ", the preview fed the truth (a bound, not a sensor)" if args.true_preview else ""
+    print(f"{Path(args.model).name} on the {args.set} set, {args.variant}{bound}:\n")
     print(table(rows))
     if args.csv:
         write_csv(rows, args.csv)

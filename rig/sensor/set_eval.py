@@ -31,7 +31,7 @@ from ecu.virtual_sensor import VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
-from rig.sensor.evaluate import LEAD_S, check_duration, predict, scored
+from rig.sensor.evaluate import LEAD_S, check_duration, predict, predict_with_true_preview, scored
 from rig.sensor.metrics import r2, rmse
 from rig.sensor.provenance import training_set
 
@@ -124,9 +124,14 @@ class SetDrive:
     in_sample: bool
 
 
-def set_drives(model: str | Path, set_name: str, duration_s: float = 30.0, variant: str = "nominal"):
+def set_drives(model: str | Path, set_name: str, duration_s: float = 30.0, variant: str = "nominal",
+               true_preview: bool = False):
     """Yield each scenario of ``set_name`` as a :class:`SetDrive`: a passive drive, the sensor fed the plant's
-    sensor channels, the lead and the rows without an estimate dropped. Every figure of a set is built on it."""
+    sensor channels, the lead and the rows without an estimate dropped. Every figure of a set is built on it.
+
+    ``true_preview``: the wheelbase preview fed the true front velocities instead of the model's own
+    estimates (:func:`rig.sensor.evaluate.predict_with_true_preview`: a bound, not a sensor).
+    """
     from rig.comfort.sets import scenarios
 
     check_duration(duration_s)
@@ -136,10 +141,11 @@ def set_drives(model: str | Path, set_name: str, duration_s: float = 30.0, varia
         sim = variant_simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s), variant, k)
         res = sim.run().window(LEAD_S)
         sensor.reset()
-        est = predict(sensor, {n: res[n] for n in res.names})
+        columns = {n: res[n] for n in res.names}
+        truth = np.column_stack([res[f"zu_dot_{c}"] for c in CORNERS])
+        est = predict_with_true_preview(sensor, columns, truth[:, :2]) if true_preview else predict(sensor, columns)
         label = f"{sc.road}@{sc.speed_kmh:g}"
         ok = scored(est, label)  # a temporal model's first cycles have no estimate yet
-        truth = np.column_stack([res[f"zu_dot_{c}"] for c in CORNERS])
         yield SetDrive(label, truth[ok], est[ok], seen.covers(sc.road))
 
 
