@@ -25,6 +25,7 @@ from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import DEFAULT_CONTROLLER, controller_names, describe, load_controller_params
 from ecu.core import EcuCore
+from ecu.cycle_trace import CycleTrace
 from ecu.cycle_warmup import WARM_LEAD_S
 from ecu.domain_guard import policy_warning
 from ecu.errors import EcuError
@@ -47,12 +48,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     bus_cfg = bus_config_from_args(args)
     bus = open_bus(bus_cfg, reconnect=bus_cfg.interface == "remote")  # the hub may restart mid-run
     node = EcuNode(core, bus, contract, warm_lead_s=args.warm_lead_ms / 1000.0)
+    if args.trace:
+        node.trace = CycleTrace()
     try:
         print("READY", flush=True)
         node.serve(should_stop=stop)
     finally:
         stop.ignore_further()
         bus.shutdown()
+        if node.trace is not None:
+            node.trace.write_csv(args.trace)
         stats = node.summary()
         write_summary(args.summary_json, stats)
         print("ecu " + json.dumps(stats), file=sys.stderr, flush=True)
@@ -128,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
                      "caches (ecu/cycle_warmup.py). Default 0 = never: on a 2-core machine a 1 ms lead cut the "
                      "ECU's latency by a fifth but delayed the plant's own wake-ups. Cycles less than half a period "
                      "apart, as in lock-step, are never warmed")
+    run.add_argument("--trace", metavar="FILE.csv",
+                     help="write, per step sync, the hub's stamp on it, when the ECU had it and when its command "
+                     "was written [s, wall clock] to this CSV at the end; with 'plant run --trace' "
+                     "benchmarks/step_breakdown.py says where a lock-step step's time goes")
     add_summary_argument(run)
     add_dbc_argument(run)
     add_bus_arguments(run)

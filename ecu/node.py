@@ -32,6 +32,7 @@ from dbc.codec import Receiver, Transmitter, Validity, decode, encode
 from dbc.contract import Contract, MessageSpec
 from ecu.core import NO_FAULT, CycleOutput, EcuCore, Fault
 from ecu.cycle_latency import LatencyHistogram
+from ecu.cycle_trace import CycleTrace
 from ecu.cycle_warmup import WARM_LEAD_S, next_warm_at
 from ecu.frames import OutputLayout
 from ecu.input_monitor import InputMonitors, MonitorConfig, frame_faults
@@ -113,6 +114,9 @@ class EcuNode:
         self.collector = IdleCollector()
         """Garbage collection after each cycle's outputs instead of inside a cycle (common/idle_gc.py); active while
         :meth:`serve` runs."""
+        self.trace: CycleTrace | None = None
+        """Per step sync: the hub's stamp, its receipt, the command encoded [s, wall clock] (``ecu run --trace``)."""
+        self._rx_wall_s = 0.0
         self.report_compute_time = True
         """Put the cycle's measured compute time into ECU_STATUS.cycle_time_max (False: 0, for runs that must
         repeat to the bit, as the lock-step campaign's)."""
@@ -120,6 +124,8 @@ class EcuNode:
     def handle(self, msg: can.Message) -> CycleOutput | None:
         """Process one received frame; run and send a cycle when it completes one."""
         self._frame_at_ns = time.perf_counter_ns()
+        if self.trace is not None:
+            self._rx_wall_s = time.time()
         if msg.is_error_frame or msg.is_remote_frame:
             return None
         data = bytes(msg.data)
@@ -152,6 +158,8 @@ class EcuNode:
         self.signals.update(decoded.values)
         if decoded.name == self.sync_message:
             self.sync_seen = True
+            if self.trace is not None:  # msg.timestamp: the hub's stamp, taken when it relayed the sync
+                self.trace.synced(int(decoded.values[SYNC_SIGNAL]), msg.timestamp, self._rx_wall_s)
             return self.run_cycle(int(decoded.values[SYNC_SIGNAL]))
         if decoded.name in self.input_messages:
             self.fresh.add(decoded.name)
@@ -207,6 +215,8 @@ class EcuNode:
                 self._last_tx.append((spec, payload))
             if first:
                 self.stats.input_to_command.add(time.perf_counter_ns() - self._frame_at_ns)
+                if self.trace is not None:
+                    self.trace.command_encoded()
                 first = False
             self._sent[frame_id].append(data)
             self.bus.send(contract_frame(spec, data))

@@ -40,7 +40,6 @@ from plant import layout as L
 from plant.answer_spin import AnswerSpin, receive_polling
 from plant.can_frames import (
     COMMAND_MESSAGE,
-    CURRENT_SIGNALS,
     FAILSAFE_MODE,
     FAILSAFE_MODES,
     NodeFlags,
@@ -54,13 +53,12 @@ from plant.node_stats import NodeStats
 from plant.pacer import DEFAULT_SPIN_S, Pacer, SteppedPacer
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
+from plant.step_trace import StepTrace
 
 MISSING_CYCLES_TO_FAILSAFE = 3
 _AZ_COG = L.CH["az_cog"]
 RESEND_S = 0.5
 """Lock-step after a reconnect: publish the waiting step again this often until the ECU answers."""
-APPLIED_CURRENT_SIGNALS = CURRENT_SIGNALS
-"""The record's ``applied_current_fl`` ... columns: the currents [A] each step ran with."""
 
 
 class NodeFailure(PlantError):
@@ -104,6 +102,8 @@ class PlantNode:
         self.collector = IdleCollector()  # garbage collection in the wait for the ECU (common/idle_gc.py)
         self._prefetch_road = getattr(sim, "prefetch_road", None)  # a Simulator's (an FMU plant has none)
         self._last_send_t = 0.0
+        self.trace: StepTrace | None = None
+        """Lock-step: wall-clock marks of each step's way (``plant run --trace``); None: not kept."""
         self.on_first_step: Callable[[], None] | None = None
         """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
 
@@ -117,6 +117,8 @@ class PlantNode:
             self.stats.saturated_values += n_sat
             _frame_id, data = self.tx.frame(spec.name, values)
             frames.append(contract_frame(spec, data))
+        if self.trace is not None:
+            self.trace.encoded()
         send_all(self.bus, frames)  # one write on the hub; the step sync is last
         self.stats.frames_sent += len(frames)
         self._last_send_t = time.perf_counter()
@@ -154,7 +156,11 @@ class PlantNode:
         self.stats.commands_applied += 1
 
     def _step(self) -> np.ndarray:
+        if self.trace is not None:  # a lock-step trace's row begins with the step (its index: steps so far)
+            self.trace.stepping(self.stats.steps)
         row = self.sim.step(self.applied)
+        if self.trace is not None:
+            self.trace.stepped()
         self.stats.az_cog_sq_sum += float(row[_AZ_COG]) ** 2
         if self.keep_rows:
             self.rows.append(row)
@@ -173,6 +179,7 @@ class PlantNode:
 
     def _run_lockstep(self, n_steps: int | None, should_stop, collector: IdleCollector) -> None:
         t_start = time.perf_counter()
+        trace = self.trace
         row = self._step()
         k = 0
         spin = self.answer_spin
@@ -202,9 +209,12 @@ class PlantNode:
                     raise NodeFailure(f"no valid damper command for step {k} within {self.answer_timeout_s:g} s: "
                                       "is the ECU running on the same bus?")
                 msg = receive_polling(self.bus, remaining, poll_until)
+                t_rx = time.time() if trace is not None else 0.0
                 cmd = self._command(msg) if msg is not None else None
                 if cmd is not None and cmd[2] == k % self.echo_span:
                     self.stats.latency.add(time.perf_counter() - self._last_send_t)
+                    if trace is not None:  # the hub's stamp, taken when it relayed the command
+                        trace.answered(msg.timestamp, t_rx)
                     self._apply(cmd[0], cmd[1])
                     break
                 if should_stop():
@@ -284,13 +294,7 @@ class PlantNode:
         return out
 
     def record(self) -> SimResult:
-        """The truth of everything simulated so far (full precision, not CAN-quantized)."""
-        data = np.array(self.rows) if self.rows else np.empty((0, L.N_CHANNEL))
-        time_s = np.arange(1, len(self.rows) + 1) * self.sim.config.dt_output_s
-        cols = {"time": time_s, **{name: data[:, L.CH[name]] for name in self.channels}}
-        flags = np.array(self.failsafe_rows, dtype=np.float64).reshape(-1, 4)
-        cols["damper_failsafe"], cols["failsafe_timeout"], cols["failsafe_events"], cols["command_fresh"] = flags.T
-        applied = np.array(self.applied_rows, dtype=np.float64).reshape(-1, 4)
-        cols.update({f"applied_{name}": applied[:, i] for i, name in enumerate(APPLIED_CURRENT_SIGNALS)})
-        meta = {**self.sim.describe(), "node": self.node_summary()}
-        return SimResult(cols, meta)
+        """The truth of everything simulated so far (full precision, not CAN-quantized; plant/node_record.py)."""
+        from plant.node_record import node_record
+
+        return node_record(self)

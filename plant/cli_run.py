@@ -38,10 +38,12 @@ from plant.cli_driving import (
     steering_from_args,
     vehicle_from_args,
 )
+from plant.errors import PlantError
 from plant.roads.cli_args import add_road_repeat_argument
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario, SimConfig
 from plant.simulator import Simulator
+from plant.step_trace import StepTrace
 
 ENDLESS_LAP_S = 60.0
 """An endless (real-time, no --duration) run drives a road this long at its speed, lap after lap."""
@@ -75,6 +77,10 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
                           f"{default_contract().cycle_rate_hz:g} for suspension.dbc; with --fmu, the rate of the "
                           "FMU's fixed communication step if it has one)")
     run.add_argument("--record", help="write the truth of every step to this Parquet file at the end")
+    run.add_argument("--trace", metavar="FILE.csv",
+                     help="lock-step: write each step's wall-clock marks (step start, physics done, frames sent, the "
+                          "hub's stamp on the answer, answer received) to this CSV at the end; with 'ecu run --trace' "
+                          "benchmarks/step_breakdown.py says where a step's time goes")
     run.add_argument("--vehicle", "--params", dest="params", metavar="FILE",
                      help="vehicle parameter TOML file (see 'plant params'; --params is the old name)")
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
@@ -142,6 +148,8 @@ def _fmu_plant(args: argparse.Namespace, contract):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if args.trace and args.mode != "lockstep":
+        raise PlantError("--trace marks lock-step steps only: give --mode lockstep, or drop --trace")
     stop = StopFlag().install()  # first: a stop during start-up is graceful too
     request_short_slice()  # wake-ups preempt a busy core sooner (common.sched_slice)
     duration = args.duration if args.duration is not None else (30.0 if args.mode == "lockstep" else None)
@@ -171,6 +179,8 @@ def _run_node(args: argparse.Namespace, sim, contract, duration: float | None, s
     node = PlantNode(sim, bus, contract, answer_timeout_s=args.answer_timeout, keep_rows=bool(args.record),
                      answer_spin=spin)
     node.on_first_step = lambda: print("STEPPING", flush=True)  # for launchers: the run has really begun
+    if args.trace:
+        node.trace = StepTrace()
     try:
         print("READY", flush=True)
         n = None if duration is None else round(duration * args.rate)
@@ -183,6 +193,8 @@ def _run_node(args: argparse.Namespace, sim, contract, duration: float | None, s
         bus.shutdown()
         if args.record:
             node.record().to_parquet(args.record)
+        if node.trace is not None:
+            node.trace.write_csv(args.trace)
         summary = node.node_summary()
         write_summary(args.summary_json, summary)
         print(summary_line("plant", summary), file=sys.stderr, flush=True)

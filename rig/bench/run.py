@@ -58,6 +58,9 @@ class BenchOptions:
     """Start ``rig dashboard`` on this port (0 = any free port); None: no dashboard."""
     road_repeat: str | int = "auto"
     """How a road file shorter than the run is repeated (``plant run --road-repeat``)."""
+    trace_dir: str | None = None
+    """Lock-step: the plant and the ECU write their per-step hop traces here (``plant_trace.csv``,
+    ``ecu_trace.csv``: ``--trace``; ``benchmarks/step_breakdown.py`` joins them)."""
     fmu: str | None = None
     """Run this co-simulation FMU as the plant (``plant run --fmu``); road, speed and vehicle are then its own."""
     fmu_map: str | None = None
@@ -150,6 +153,9 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False,
             ecu_args += ["--model", opt.model]
         if opt.oracle:
             ecu_args.append("--oracle")
+        if opt.trace_dir:
+            Path(opt.trace_dir).mkdir(parents=True, exist_ok=True)
+            ecu_args += ["--trace", str(Path(opt.trace_dir) / "ecu_trace.csv")]
         if not opt.guard:
             ecu_args.append("--no-guard")
         if opt.params:
@@ -167,6 +173,8 @@ def run_bench(opt: BenchOptions, should_stop=lambda: False,
             plant_args += ["--duration", str(opt.duration_s)]
         if record:
             plant_args += ["--record", record]
+        if opt.trace_dir and opt.mode == "lockstep":
+            plant_args += ["--trace", str(Path(opt.trace_dir) / "plant_trace.csv")]
         plant = bench.start("plant", plant_args) if not should_stop() else None  # Ctrl-C in start-up: no run
         if plant is not None and plant.wait_ready("READY", READY_TIMEOUT_S, should_stop) is not None \
                 and on_running is not None and plant.wait_ready("STEPPING", READY_TIMEOUT_S, should_stop) is not None:
