@@ -7,6 +7,9 @@ figure can be read against the conditions it was measured in.
 
 from __future__ import annotations
 
+import contextlib
+import subprocess
+import sys
 import timeit
 from pathlib import Path
 
@@ -32,27 +35,40 @@ def calibration_us() -> float:
     return min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
 
 
+def _die_with_parent() -> None:
+    """In a child before it runs: the kernel kills it when its parent dies (Linux prctl PR_SET_PDEATHSIG)."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # 1: PR_SET_PDEATHSIG
+
+
 class BusyLoops:
     """``count`` processes that spin on the CPU for as long as the ``with`` block runs: other work on the
     machine, made reproducible (a bench that users run beside their builds must hold its timing then).
 
-    They run at normal priority, as a user's other work would; ``count`` 0 starts nothing.
+    They run at normal priority, as a user's other work would; ``count`` 0 starts nothing. They end with
+    the block, and with the benchmark if it is killed (the kernel kills them when their parent dies).
     """
 
     def __init__(self, count: int) -> None:
         self.count = count
-        self._procs: list = []
+        self.procs: list[subprocess.Popen] = []
 
     def __enter__(self) -> BusyLoops:
-        import subprocess
-        import sys
-
-        self._procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(self.count)]
+        try:
+            for _ in range(self.count):
+                self.procs.append(subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                                                   preexec_fn=_die_with_parent))
+        except BaseException:
+            self.__exit__()
+            raise
         return self
 
-    def __exit__(self, *exc) -> None:
-        for p in self._procs:
+    def __exit__(self, *exc: object) -> None:
+        for p in self.procs:
             p.kill()
-        for p in self._procs:
+        for p in self.procs:
             p.wait()
-        self._procs = []
+        self.procs = []

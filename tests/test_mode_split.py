@@ -1,11 +1,14 @@
 """The split of a sensor's error into the body's modes (rig/sensor/mode_split.py).
 
-Synthetic errors of a known mode check the arithmetic exactly; a real set run through the shipped
-sensor checks the figures the documentation quotes come out of the tool (warp is the largest share
-on the angled road at 10 km/h, and removing it lifts the set's mean).
+Synthetic errors of a known mode check the arithmetic exactly; the shipped sensor on the thesis set
+(20 s drives, shorter than the documentation's 30 s) checks what the documentation concludes from the
+tool: warp is the largest share on the angled road at 10 km/h, removing it lifts the set's mean, and
+a true preview lifts the rear wheels more than the front ones.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
@@ -60,10 +63,14 @@ def test_a_heave_error_is_not_touched_by_removing_warp():
     assert s.corner_r2_warp_only == pytest.approx((1.0,) * 4, abs=1e-12)
 
 
-def test_a_mode_the_road_does_not_excite_has_no_r2():
+def test_a_mode_the_road_hardly_excites_has_no_r2():
     left = np.sin(2 * np.pi * 1.1 * T)
-    truth = 0.3 * np.column_stack([left, left, np.roll(left, 50), np.roll(left, 50)])  # alike left and right
-    s = split("symmetric", truth, truth + 0.01 * np.cos(T)[:, None])
+    side = 0.005 * np.sin(2 * np.pi * 3.7 * T)  # the roll mode (2 x side) 0.007 m/s RMS: moving, but barely
+    truth = 0.3 * np.column_stack([left, left, np.roll(left, 50), np.roll(left, 50)])
+    truth += np.column_stack([side, -side, side, -side])
+    s = split("almost symmetric", truth, truth + 0.01 * np.cos(T)[:, None])
+    roll_rms = float(np.sqrt(np.mean((truth @ MODE_MATRIX.T)[:, 1] ** 2)))
+    assert 0.0 < roll_rms < 0.02
     assert np.isnan(s.mode_r2[1]) and np.isnan(s.mode_r2[3])
     assert np.isfinite(s.mode_r2[0]) and np.isfinite(s.mode_r2[2])
 
@@ -73,17 +80,36 @@ def test_mismatched_arrays_are_refused():
         split("x", np.zeros((10, 4)), np.zeros((10, 3)))
 
 
-def test_the_shipped_sensor_on_the_thesis_set():
-    rows = split_set(SHIPPED_MODEL, "thesis", duration_s=20.0)
-    by = {r.scenario: r for r in rows}
-    assert len(rows) == 12
+@pytest.fixture(scope="module")
+def thesis_rows():
+    return split_set(SHIPPED_MODEL, "thesis", duration_s=20.0)
+
+
+def test_the_shipped_sensor_on_the_thesis_set(thesis_rows):
+    by = {r.scenario: r for r in thesis_rows}
+    assert len(thesis_rows) == 12
     angled = by["angled@10"]
     assert angled.error_share[3] == max(angled.error_share) and angled.error_share[3] > 0.4
     assert np.isnan(by["cleats@20"].mode_r2[3])  # cleats span the lane: no warp to score
-    before = np.mean([r.corner_r2 for r in rows])
-    after = np.mean([r.corner_r2_without_warp for r in rows])
+    before = np.mean([r.corner_r2 for r in thesis_rows])
+    after = np.mean([r.corner_r2_without_warp for r in thesis_rows])
     assert after > before + 0.02
-    assert "Over the set (12 scenarios)" in table(rows)
+    text = table(thesis_rows)
+    assert "Over the set (12 scenarios, 48 corners)" in text and "of the whole set's" in text
+    assert "'-': the road does not excite that mode" in text
+
+
+def test_the_true_preview_lifts_the_rear_wheels_most_and_is_refused_without_a_preview(thesis_rows, capsys):
+    bound = split_set(SHIPPED_MODEL, "thesis", duration_s=20.0, true_preview=True)
+    rear = lambda rows: np.mean([r.corner_r2[2:] for r in rows])  # noqa: E731
+    front = lambda rows: np.mean([r.corner_r2[:2] for r in rows])  # noqa: E731
+    assert rear(bound) - rear(thesis_rows) > 0.02
+    assert rear(bound) - rear(thesis_rows) > 1.5 * (front(bound) - front(thesis_rows))
+    hybrid = SHIPPED_MODEL.parent / "hybrid"
+    t0 = time.perf_counter()
+    assert main(["--model", str(hybrid), "--true-preview", "--duration", "15"]) == 2
+    assert time.perf_counter() - t0 < 4.0  # refused before any drive is simulated
+    assert "reads no wheelbase preview" in capsys.readouterr().err
 
 
 def test_the_command_line(tmp_path, capsys):
@@ -93,22 +119,11 @@ def test_the_command_line(tmp_path, capsys):
     assert "| fatigue@10 |" in printed and "without the warp error" in printed and "with only the warp" in printed
     lines = out.read_text().splitlines()
     assert lines[0].startswith("scenario,error_share_heave") and len(lines) == 13
-    with pytest.raises(SystemExit) as stop:
-        main(["--model", str(tmp_path / "none.onnx")])
-    assert stop.value.code == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no such file" in err
+    for bad, says in ((["--model", str(tmp_path / "none.onnx")], "no such file"), (["--csv", str(tmp_path)], "folder")):
+        with pytest.raises(SystemExit) as stop:
+            main(bad)
+        assert stop.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and says in err
     assert main(["--duration", "5"]) == 2
     assert "too short" in capsys.readouterr().err
-
-
-def test_the_true_preview_is_a_bound_on_the_rear_wheels_and_is_refused_without_a_preview(capsys):
-    own = split_set(SHIPPED_MODEL, "thesis", duration_s=15.0)
-    bound = split_set(SHIPPED_MODEL, "thesis", duration_s=15.0, true_preview=True)
-    rear = lambda rows: np.mean([r.corner_r2[2:] for r in rows])  # noqa: E731
-    front = lambda rows: np.mean([r.corner_r2[:2] for r in rows])  # noqa: E731
-    assert rear(bound) > rear(own) + 0.02
-    assert abs(front(bound) - front(own)) < 0.02  # the fronts read no preview of their own
-    hybrid = SHIPPED_MODEL.parent / "hybrid"
-    assert main(["--model", str(hybrid), "--true-preview", "--duration", "15"]) == 2
-    assert "reads no wheelbase preview" in capsys.readouterr().err

@@ -107,18 +107,17 @@ def predict_with_true_preview(sensor: VirtualSensor, columns: dict[str, np.ndarr
                               front_truth: np.ndarray) -> np.ndarray:
     """Estimates (n, 4) with the wheelbase preview fed the true front velocities (n, 2: FL, FR) [m/s].
 
-    A bound, not a sensor: no ECU knows the truth. It says what the model would give if its own front
-    estimates, which the ECU feeds back one wheelbase later, were exact (training feeds it the truth plus
-    noise). ``columns`` is one time-ordered run; a model without preview inputs is refused.
+    Not a sensor: no ECU knows the truth. It estimates what the model would give if its own front
+    estimates, which the ECU feeds back one wheelbase later, were exact; not a strict bound, since the
+    model was trained on the truth plus noise (on a few drives its own preview scores a little higher).
+    ``columns`` is one time-ordered run; a model without preview inputs is refused.
     """
-    from ecu.derived_inputs import SPEED_INPUT, derived_columns
+    from ecu.derived_inputs import SPEED_INPUT
     from ecu.wheelbase_preview import PREVIEW_INPUTS, preview_columns
 
     if not any(n in PREVIEW_INPUTS for n in sensor.input_names):
         raise SensorEvaluationError("this model reads no wheelbase preview: a true preview changes nothing")
-    columns = with_derived_inputs(sensor, columns)
-    if SPEED_INPUT not in columns:
-        columns = {**columns, **derived_columns(columns, names=sensor.input_names)}
+    columns = with_derived_inputs(sensor, columns)  # a preview model reads derived inputs: the speed is among them
     preview = preview_columns(front_truth, columns[SPEED_INPUT])
     x = np.column_stack([preview[:, PREVIEW_INPUTS.index(k)] if k in PREVIEW_INPUTS else columns[k]
                          for k in sensor.input_names])

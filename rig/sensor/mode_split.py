@@ -4,21 +4,29 @@ Why: the four wheel velocities split into heave (FL + FR + RL + RR), roll (FL - 
 (FL + FR - RL - RR) and warp (FL - FR - RL + RR), each divided by 2 so that the split is orthonormal
 (the squared errors of the four modes add up to those of the four corners). The body is moved by the
 suspension forces of the first three; a warp pattern's forces cancel on it (exactly so when front and
-rear springs and dampers are alike, nearly so on the reference car), so a body IMU hardly sees it, and
-what the ECU knows of it comes through the wheelbase preview (ecu/wheelbase_preview.py). The split
-says how much of a sensor's shortfall is that mode, and what each corner's R^2 would be if the warp
-error alone were gone and the other three stayed as they are, and the other way round, with only the
-warp error left: the two halves of the shortfall, the mode the body hardly sees and the three it does.
+rear springs and dampers are alike; the reference car's rear ones are stiffer, so a little warp leaks
+into roll), so a body IMU hardly sees it, and what the sensor learns of it comes mostly through the
+wheelbase preview (ecu/wheelbase_preview.py). The split says how much of a sensor's error is that
+mode, and what each corner's R^2 would be if the warp error alone were gone and the other three stayed
+as they are, and the other way round, with only the warp error left. The two shortfalls add up only
+about (exactly when every corner's truth has the same variance), and taking the warp error away can
+lower a single corner's R^2 where the two parts of its error had cancelled.
 
     python -m rig.sensor.mode_split [--model ecu/models/hybrid-preview] [--set thesis] [--variant nominal]
                                     [--true-preview] [--csv FILE]
 
-prints one row per scenario (the corners' R^2 mean, each mode's share of the squared error, each mode's
-R^2, the R^2 mean without the warp error and with only it) and the set's mean and worst corner each way.
+prints one row per scenario: the corners' R^2 mean; each mode's share of that drive's squared error
+(heave / roll / pitch / warp); each mode's own R^2 ('-' where the road does not excite the mode: its
+true RMS below 0.02 m/s, as roll and warp on a road alike left and right); the corners' R^2 mean
+without the warp error and with only it. Then the set: mean and worst corner each way, over every
+corner and over the corners that move, and warp's share of the squared error, as the mean of the
+scenarios' shares and as its share of the whole set's. Variants as ``rig evaluate-sensor --set``:
+nominal (exact sensors), noise (production sensor errors), payload (+250 kg), tyre (stiffness -10 %).
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 from collections.abc import Sequence
@@ -41,17 +49,20 @@ MODE_MATRIX = np.array([[1, 1, 1, 1], [1, -1, 1, -1], [1, 1, -1, -1], [1, -1, -1
 
 @dataclass(frozen=True)
 class ModeSplit:
-    """One drive's error split by mode. Shares add up to 1; R^2 per mode and per corner (FL FR RL RR)."""
+    """One drive's error split by mode. Shares add up to 1 (all 0 for an exact estimate); R^2 per mode and per
+    corner (FL FR RL RR)."""
 
     scenario: str
     error_share: tuple[float, float, float, float]
     mode_r2: tuple[float, float, float, float]
     corner_r2: tuple[float, float, float, float]
     corner_r2_without_warp: tuple[float, float, float, float]
-    corner_r2_warp_only: tuple[float, float, float, float] = (np.nan,) * 4  # type: ignore[assignment]
+    corner_r2_warp_only: tuple[float, float, float, float]
     """Each corner's R^2 with only the warp error left (heave, roll and pitch estimated exactly)."""
-    corner_truth_rms: tuple[float, float, float, float] = (np.inf,) * 4  # type: ignore[assignment]
-    """Each corner's true RMS velocity [m/s]: the summary's mean over moving corners leaves the still ones out."""
+    corner_truth_rms: tuple[float, float, float, float]
+    """Each corner's true RMS velocity [m/s]: the summary's figures over moving corners leave the still ones out."""
+    squared_error: tuple[float, float, float, float]
+    """Each mode's summed squared error [m^2/s^2] (for the set's pooled shares)."""
 
 
 def _r2(y: np.ndarray, err: np.ndarray, still_below_mps: float = 0.0) -> np.ndarray:
@@ -72,14 +83,15 @@ def split(scenario: str, truth: np.ndarray, est: np.ndarray) -> ModeSplit:
                          f"{est.shape}")
     err = est - truth
     err_modes, truth_modes = err @ MODE_MATRIX.T, truth @ MODE_MATRIX.T
-    total = float(np.sum(err**2))
-    share = np.sum(err_modes**2, axis=0) / total if total > 0 else np.zeros(4)
+    per_mode = np.sum(err_modes**2, axis=0)
+    total = float(np.sum(per_mode))
+    share = per_mode / total if total > 0 else np.zeros(4)
     err_without_warp = (err_modes * np.array([1.0, 1.0, 1.0, 0.0])) @ MODE_MATRIX
     err_warp_only = err - err_without_warp
     mode_r2 = _r2(truth_modes, err_modes, MOVING_RMS_MPS)
     return ModeSplit(scenario, _four(share), _four(mode_r2), _four(_r2(truth, err)),
                      _four(_r2(truth, err_without_warp)), _four(_r2(truth, err_warp_only)),
-                     _four(np.array([rms(truth[:, i]) for i in range(4)])))
+                     _four(np.array([rms(truth[:, i]) for i in range(4)])), _four(per_mode))
 
 
 def _four(a: np.ndarray) -> tuple[float, float, float, float]:
@@ -96,44 +108,46 @@ def split_set(model: str | Path, set_name: str, variant: str = "nominal", durati
 
 
 def table(rows: Sequence[ModeSplit]) -> str:
-    """A Markdown table of the rows and one line for the whole set."""
+    """A Markdown table of the rows and a summary of the whole set (see the module docstring)."""
     lines = ["| scenario | R^2 mean | error share heave / roll / pitch / warp | R^2 of each mode "
              "| R^2 mean without the warp error | with only the warp error |", "|---|---|---|---|---|---|"]
-    # '-': a mode the road does not excite (true RMS below MOVING_RMS_MPS)
     for r in rows:
         shares = " / ".join(f"{x:.2f}" for x in r.error_share)
         mode_r2 = " / ".join("-" if np.isnan(x) else f"{x:.2f}" for x in r.mode_r2)
         lines.append(f"| {r.scenario} | {np.mean(r.corner_r2):.3f} | {shares} | {mode_r2} "
                      f"| {np.mean(r.corner_r2_without_warp):.3f} | {np.mean(r.corner_r2_warp_only):.3f} |")
+    if any(np.isnan(x) for r in rows for x in r.mode_r2):
+        lines += ["", f"'-': the road does not excite that mode (its true RMS below {MOVING_RMS_MPS} m/s)."]
     every = np.array([r.corner_r2 for r in rows])
     without = np.array([r.corner_r2_without_warp for r in rows])
     only = np.array([r.corner_r2_warp_only for r in rows])
     moving = np.array([r.corner_truth_rms for r in rows]) >= MOVING_RMS_MPS
-    warp_share = np.mean([r.error_share[3] for r in rows])
-    lines += ["", f"Over the set ({len(rows)} scenarios): R^2 mean {every.mean():.3f}, worst corner {every.min():.3f}; "
-              f"without the warp error {without.mean():.3f}, worst corner {without.min():.3f}; over the "
-              f"{int(moving.sum())} corners that move: {every[moving].mean():.3f} and {without[moving].mean():.3f}; "
-              f"with only the warp error {only.mean():.3f}, worst corner {only.min():.3f} (moving: "
-              f"{only[moving].mean():.3f}); "
-              f"the warp mode's share of the squared error {warp_share:.2f} on average."]
+    pooled = np.sum([r.squared_error for r in rows], axis=0)
+    warp_pooled = float(pooled[3] / pooled.sum()) if pooled.sum() > 0 else 0.0
+
+    def each_way(sel: np.ndarray) -> str:
+        return (f"R^2 mean {every[sel].mean():.3f}, worst corner {every[sel].min():.3f}; without the warp error "
+                f"{without[sel].mean():.3f} (worst {without[sel].min():.3f}); with only the warp error "
+                f"{only[sel].mean():.3f} (worst {only[sel].min():.3f})")
+
+    lines += ["", f"Over the set ({len(rows)} scenarios, {every.size} corners): {each_way(np.ones_like(moving))}.",
+              f"Over the {int(moving.sum())} corners that move (true RMS >= {MOVING_RMS_MPS} m/s): {each_way(moving)}.",
+              f"Warp's share of the squared error: {np.mean([r.error_share[3] for r in rows]):.2f} as the mean of the "
+              f"scenarios' shares, {warp_pooled:.2f} of the whole set's."]
     return "\n".join(lines)
 
 
 def write_csv(rows: Sequence[ModeSplit], dest: Path) -> None:
     """One row per scenario: the fields of :class:`ModeSplit`, one column per mode or corner."""
     buf = io.StringIO()
-    names = [f"{field}_{part}" for field, parts in (("error_share", MODES), ("mode_r2", MODES),
-                                                    ("corner_r2", CORNERS), ("corner_r2_without_warp", CORNERS),
-                                                    ("corner_r2_warp_only", CORNERS))
-             for part in parts]
+    fields = (("error_share", MODES), ("mode_r2", MODES), ("corner_r2", CORNERS), ("corner_r2_without_warp", CORNERS),
+              ("corner_r2_warp_only", CORNERS), ("corner_truth_rms", CORNERS), ("squared_error", MODES))
+    names = [f"{field}_{part}" for field, parts in fields for part in parts]
     w = csv.writer(buf)
-    w.writerow(["scenario", *names, *(f"corner_truth_rms_{c}" for c in CORNERS)])
+    w.writerow(["scenario", *names])
     for r in rows:
         d = asdict(r)
-        w.writerow([r.scenario, *(f"{x:.6g}" for key in ("error_share", "mode_r2", "corner_r2",
-                                                          "corner_r2_without_warp", "corner_r2_warp_only",
-                                                          "corner_truth_rms")
-                                     for x in d[key])])
+        w.writerow([r.scenario, *(f"{x:.6g}" for key, _ in fields for x in d[key])])
     with atomic_path(dest) as tmp:
         tmp.write_text(buf.getvalue())
 
@@ -142,7 +156,8 @@ def _main(argv: Sequence[str] | None) -> int:
     from ecu.virtual_sensor import SHIPPED_MODEL
     from rig.sensor.set_eval import VARIANTS
 
-    ap = OneLineArgumentParser(prog="python -m rig.sensor.mode_split", description=__doc__.split("\n\n")[0])
+    ap = OneLineArgumentParser(prog="python -m rig.sensor.mode_split", description=__doc__,
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default=str(SHIPPED_MODEL),
                     help="model file or folder (default: the ECU's shipped one); 'kalman': the ECU's "
                     "quarter-car filter")
@@ -152,12 +167,16 @@ def _main(argv: Sequence[str] | None) -> int:
     ap.add_argument("--duration", type=positive_float, default=30.0,
                     help="drive length [s] (default 30; the first 10 s are the lead-in, not scored)")
     ap.add_argument("--true-preview", action="store_true",
-                    help="a bound, not a sensor: feed the wheelbase preview the true front velocities one wheelbase "
-                    "back instead of the model's own estimates (what a perfect front estimate would give the rear)")
+                    help="not a sensor: feed the wheelbase preview the true front velocities one wheelbase back "
+                    "instead of the model's own estimates, an estimate of what a perfect front estimate would give "
+                    "(not a strict bound: the model was trained on a noisy preview); only for a model that reads "
+                    "the preview")
     ap.add_argument("--csv", type=Path, default=None, help="also write the rows to this CSV file")
     args = ap.parse_args(argv)
     if args.model != "kalman" and not Path(args.model).exists():
         ap.error(f"--model {args.model}: no such file or folder")
+    if args.csv is not None and args.csv.is_dir():
+        ap.error(f"--csv {args.csv}: is a folder; give a file name")
     rows = split_set(args.model, args.set, args.variant, args.duration, args.true_preview)
     bound = ", the preview fed the truth (a bound, not a sensor)" if args.true_preview else ""
     print(f"{Path(args.model).name} on the {args.set} set, {args.variant}{bound}:\n")

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -28,10 +28,18 @@ from common.stats import rms as rms_of
 from dbc.vocabulary import CORNERS
 from ecu.derived_inputs import KF_INPUTS
 from ecu.virtual_sensor import VirtualSensor
+from ecu.wheelbase_preview import PREVIEW_INPUTS
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
 from plant.simulator import Simulator
-from rig.sensor.evaluate import LEAD_S, check_duration, predict, predict_with_true_preview, scored
+from rig.sensor.evaluate import (
+    LEAD_S,
+    SensorEvaluationError,
+    check_duration,
+    predict,
+    predict_with_true_preview,
+    scored,
+)
 from rig.sensor.metrics import r2, rmse
 from rig.sensor.provenance import training_set
 
@@ -125,18 +133,28 @@ class SetDrive:
 
 
 def set_drives(model: str | Path, set_name: str, duration_s: float = 30.0, variant: str = "nominal",
-               true_preview: bool = False):
+               true_preview: bool = False) -> Iterator[SetDrive]:
     """Yield each scenario of ``set_name`` as a :class:`SetDrive`: a passive drive, the sensor fed the plant's
-    sensor channels, the lead and the rows without an estimate dropped. Every figure of a set is built on it.
+    sensor channels, the lead and the rows without an estimate dropped: the offline figures of a set
+    (``rig evaluate-sensor --set``, rig/sensor/mode_split.py; the in-loop ones drive the ECU: in_loop.py).
 
     ``true_preview``: the wheelbase preview fed the true front velocities instead of the model's own
-    estimates (:func:`rig.sensor.evaluate.predict_with_true_preview`: a bound, not a sensor).
+    estimates (:func:`rig.sensor.evaluate.predict_with_true_preview`: not a sensor). The arguments are
+    checked before the first drive.
     """
     from rig.comfort.sets import scenarios
 
     check_duration(duration_s)
     sensor, seen = _load(model)
-    for k, sc in enumerate(scenarios(set_name)):
+    if true_preview and not any(n in PREVIEW_INPUTS for n in sensor.input_names):
+        raise SensorEvaluationError(f"{Path(str(model)).name} reads no wheelbase preview: a true preview changes "
+                                    "nothing; give a model that reads preview_zu_dot_rl and _rr")
+    return _drives(sensor, seen, scenarios(set_name), duration_s, variant, true_preview)
+
+
+def _drives(sensor, seen, set_scenarios, duration_s: float, variant: str, true_preview: bool) -> Iterator[SetDrive]:
+    """The drives of :func:`set_drives`, one at a time (a generator: its arguments were checked before)."""
+    for k, sc in enumerate(set_scenarios):
         road = make_road(sc.road, length_m=road_length_for(sc.speed_kmh, duration_s))
         sim = variant_simulator(road, Scenario(speed_kmh=sc.speed_kmh, duration_s=duration_s), variant, k)
         res = sim.run().window(LEAD_S)
