@@ -49,6 +49,7 @@ from plant.can_frames import (
     plant_messages,
 )
 from plant.errors import PlantError
+from plant.node_record import node_record
 from plant.node_stats import NodeStats
 from plant.pacer import DEFAULT_SPIN_S, Pacer, SteppedPacer
 from plant.sim_result import SimResult
@@ -102,8 +103,7 @@ class PlantNode:
         self.collector = IdleCollector()  # garbage collection in the wait for the ECU (common/idle_gc.py)
         self._prefetch_road = getattr(sim, "prefetch_road", None)  # a Simulator's (an FMU plant has none)
         self._last_send_t = 0.0
-        self.trace: StepTrace | None = None
-        """Lock-step: wall-clock marks of each step's way (``plant run --trace``); None: not kept."""
+        self.trace: StepTrace | None = None  # lock-step: each step's wall-clock marks (plant run --trace)
         self.on_first_step: Callable[[], None] | None = None
         """Called once, after the first step's frames are on the bus (``plant run`` prints ``STEPPING``)."""
 
@@ -295,6 +295,4 @@ class PlantNode:
 
     def record(self) -> SimResult:
         """The truth of everything simulated so far (full precision, not CAN-quantized; plant/node_record.py)."""
-        from plant.node_record import node_record
-
         return node_record(self)
