@@ -77,7 +77,7 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
                        road_repeat=args.road_repeat, params=args.params, tuned_params=tuned,
                        vehicle=args.vehicle, port=args.port, dbc=args.dbc,
                        dashboard_port=args.dashboard_port if up and args.dashboard else None,
-                       fmu=args.fmu, fmu_map=args.fmu_map)
+                       fmu=args.fmu, fmu_map=args.fmu_map, trace_dir=getattr(args, "trace", None))
     if args.rt_priority and not rt_priority_allowed(args.rt_priority):
         print(f"rig: warning: SCHED_FIFO priority {args.rt_priority} is not permitted here; normal scheduling",
               file=sys.stderr)
@@ -102,6 +102,15 @@ def _cmd_run(args: argparse.Namespace, up: bool = False) -> int:
         for path in (args.log, args.record):
             if path:
                 print(f"wrote {path}")
+        if opt.trace_dir and outcome.steps > 1:
+            from rig.bench.hop_breakdown import TraceError, join_files
+
+            traces = Path(opt.trace_dir)
+            try:
+                print(join_files(traces / "plant_trace.csv", traces / "ecu_trace.csv").table())
+                print(f"wrote {traces / 'plant_trace.csv'}, {traces / 'ecu_trace.csv'}")
+            except (TraceError, OSError) as exc:
+                print(f"rig: warning: no hop breakdown: {exc}", file=sys.stderr)
     if outcome.steps == 0:
         why = "stopped during start-up" if stop() else "see the error above"
         print(f"rig: error: the plant ran no step ({why}); nothing was simulated", file=sys.stderr)
@@ -183,6 +192,11 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--log", help="bus log file; the extension picks the format (.log = candump -l, .asc, .blf, "
                    ".mf4)")
     p.add_argument("--record", help="plant truth of every step (Parquet)")
+    if not up:
+        p.add_argument("--trace", metavar="DIR",
+                       help="lock-step: the plant and the ECU mark each step's way in DIR (plant_trace.csv, "
+                       "ecu_trace.csv) and the run ends with where a step's time went, hop by hop "
+                       "(docs/can-bus.md#a-lock-step-step-hop-by-hop)")
     add_dbc_argument(p)
     p.add_argument("--seed", type=int, default=None, help="seed of random roads")
     add_road_repeat_argument(p)

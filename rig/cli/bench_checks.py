@@ -42,6 +42,8 @@ def check_before_start(args: argparse.Namespace) -> None:
     if args.dbc:
         from dbc.contract import load_contract
         load_contract(args.dbc)
+    if getattr(args, "trace", None) and args.mode != "lockstep":
+        args.parser.error("--trace marks lock-step steps only: drop it, or give --mode lockstep")
     _resolve_rate(args)
     if args.fmu:
         _check_fmu(args)

@@ -36,3 +36,14 @@ def test_the_plant_refuses_a_trace_in_real_time(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and "lock-step steps only" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_rig_run_trace_prints_the_hops_and_refuses_real_time(tmp_path):
+    run = [sys.executable, "-m", "rig", "run", "--road", "cleats", "--speed", "20", "--duration", "2",
+           "--trace", str(tmp_path / "tr")]
+    p = subprocess.run(run, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "hub's write, ECU wakes and reads" in p.stdout and "199 steps joined" in p.stdout
+    assert (tmp_path / "tr" / "plant_trace.csv").is_file() and (tmp_path / "tr" / "ecu_trace.csv").is_file()
+    p = subprocess.run([*run, "--mode", "realtime"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "lock-step steps only" in p.stderr
