@@ -115,8 +115,8 @@ class EcuNode:
         """Garbage collection after each cycle's outputs instead of inside a cycle (common/idle_gc.py); active while
         :meth:`serve` runs."""
         self.trace: CycleTrace | None = None
-        """Per step sync: the hub's stamp, its receipt, the command encoded [s, wall clock] (``ecu run --trace``)."""
-        self._rx_wall_s = 0.0
+        """Per step sync: the step's first frame (the hub's stamp, its receipt), the sync's receipt, the command
+        encoded [s, wall clock] (``ecu run --trace``)."""
         self.report_compute_time = True
         """Put the cycle's measured compute time into ECU_STATUS.cycle_time_max (False: 0, for runs that must
         repeat to the bit, as the lock-step campaign's)."""
@@ -124,8 +124,8 @@ class EcuNode:
     def handle(self, msg: can.Message) -> CycleOutput | None:
         """Process one received frame; run and send a cycle when it completes one."""
         self._frame_at_ns = time.perf_counter_ns()
-        if self.trace is not None:
-            self._rx_wall_s = time.time()
+        if self.trace is not None:  # msg.timestamp: the hub's stamp, taken when it had read the frame
+            self.trace.frame(msg.timestamp, time.time())
         if msg.is_error_frame or msg.is_remote_frame:
             return None
         data = bytes(msg.data)
@@ -158,8 +158,8 @@ class EcuNode:
         self.signals.update(decoded.values)
         if decoded.name == self.sync_message:
             self.sync_seen = True
-            if self.trace is not None:  # msg.timestamp: the hub's stamp, taken when it relayed the sync
-                self.trace.synced(int(decoded.values[SYNC_SIGNAL]), msg.timestamp, self._rx_wall_s)
+            if self.trace is not None:
+                self.trace.synced(int(decoded.values[SYNC_SIGNAL]))
             return self.run_cycle(int(decoded.values[SYNC_SIGNAL]))
         if decoded.name in self.input_messages:
             self.fresh.add(decoded.name)

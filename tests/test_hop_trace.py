@@ -42,13 +42,19 @@ def test_the_ecu_marks_a_command_only_in_a_row_a_sync_began():
     t = CycleTrace()
     t.command_encoded()  # a cycle before any sync (a lost sync's): nothing to mark
     assert len(t) == 0
-    t.synced(7, 10.0, 10.001)
+    t.frame(10.0, 10.001)  # the step's first frame opens it
+    t.frame(10.0002, 10.002)
+    t.frame(10.0003, 10.003)  # the sync
+    t.synced(7)
     t.command_encoded()
     t.command_encoded()  # the next cycle without a sync must not overwrite step 7's mark
     rows = t.rows()
     assert rows.shape == (1, 1 + len(ECU_MARKS)) and rows[0, 0] == 7
-    first = rows[0, 3]
-    assert first >= 10.001
+    assert rows[0, 1:4].tolist() == [10.0, 10.001, 10.003]
+    assert rows[0, 4] >= 10.003
+    t.frame(11.0, 11.001)  # the next step's first frame: a new first
+    t.synced(8)
+    assert t.rows()[1, 1:4].tolist() == [11.0, 11.001, 11.001]
 
 
 def _synthetic(n: int, resend: int | None = None, gap: int | None = None):
@@ -61,9 +67,9 @@ def _synthetic(n: int, resend: int | None = None, gap: int | None = None):
             t += d[k].sum()
             continue
         marks = np.cumsum(np.r_[t, d[k]])
-        names = ("step_start", "stepped", "encoded", "hub_sync", "sync_received", "command_encoded",
-                 "hub_command", "command_received")
-        m = dict(zip(names, marks[:8], strict=True))
+        names = ("step_start", "stepped", "encoded", "hub_first", "first_received", "sync_received",
+                 "command_encoded", "hub_command", "command_received")
+        m = dict(zip(names, marks[:9], strict=True))
         plant["step"].append(k)
         for name in PLANT_MARKS:
             plant[name].append(m[name])
@@ -94,7 +100,7 @@ def test_a_resent_step_counts_its_first_answer_and_a_gap_is_left_out():
     h = join(plant, ecu)
     assert 5 in h.steps and 11 not in h.steps and 12 not in h.steps
     k = int(np.flatnonzero(h.steps == 5)[0])
-    assert h.hops[HOPS[4][0]][k] == pytest.approx(d[5, 4], abs=1e-6)
+    assert h.hops[HOPS[5][0]][k] == pytest.approx(d[5, 5], abs=1e-6)
 
 
 def test_traces_of_different_runs_are_refused(tmp_path):

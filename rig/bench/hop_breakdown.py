@@ -8,9 +8,11 @@ marks, and the hops add up to the step exactly:
 
     plant: physics                 step_start -> stepped
     plant: encode                  stepped -> encoded (9 frames, E2E)
-    plant's write to the hub       encoded -> hub_sync (the write, the hub's wake-up and read, its stamp)
-    hub's write to the ECU         hub_sync -> sync_received (the hub's writes, the ECU's wake-up and read)
-    ECU: cycle                     sync_received -> command_encoded (checks, decode, sensor, law, encode)
+    plant's write to the hub       encoded -> hub_first (the write, the hub's wake-up and read, its stamp)
+    hub's write to the ECU         hub_first -> first_received (the hub's writes, the ECU's wake-up, a read)
+    ECU: the step's frames         first_received -> sync_received (reading, checking and decoding the
+                                   frames before the sync, the step's last)
+    ECU: cycle                     sync_received -> command_encoded (the sync, checks, sensor, law, encode)
     ECU's write to the hub         command_encoded -> hub_command
     hub's write to the plant       hub_command -> command_received
     plant: after the answer        command_received -> the next step_start (apply, idle collection, loop)
@@ -32,8 +34,9 @@ from rig.errors import RigError
 HOPS = (
     ("plant: physics", "step_start", "stepped"),
     ("plant: encode", "stepped", "encoded"),
-    ("plant's write, hub wakes and reads", "encoded", "hub_sync"),
-    ("hub's write, ECU wakes and reads", "hub_sync", "sync_received"),
+    ("plant's write, hub wakes and reads", "encoded", "hub_first"),
+    ("hub's write, ECU wakes and reads", "hub_first", "first_received"),
+    ("ECU: the step's frames to the sync", "first_received", "sync_received"),
     ("ECU: cycle to the encoded command", "sync_received", "command_encoded"),
     ("ECU's write, hub wakes and reads", "command_encoded", "hub_command"),
     ("hub's write, plant wakes and reads", "hub_command", "command_received"),
