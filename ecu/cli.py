@@ -134,9 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
                      "ECU's latency by a fifth but delayed the plant's own wake-ups. Cycles less than half a period "
                      "apart, as in lock-step, are never warmed")
     run.add_argument("--trace", metavar="FILE.csv",
-                     help="write, per step sync, the hub's stamp on it, when the ECU had it and when its command "
-                     "was written [s, wall clock] to this CSV at the end; with 'plant run --trace' "
-                     "benchmarks/step_breakdown.py says where a lock-step step's time goes")
+                     help="write, per step sync, the hub's stamp on the step's first frame, when the ECU had that "
+                     "frame, when it had the sync and when its command was encoded [s, wall clock] to this CSV at "
+                     "the end; joined with 'plant run --trace' (rig run --trace, benchmarks/step_breakdown.py) they "
+                     "say where a lock-step step's time goes")
     add_summary_argument(run)
     add_dbc_argument(run)
     add_bus_arguments(run)

@@ -213,7 +213,7 @@ class PlantNode:
                 cmd = self._command(msg) if msg is not None else None
                 if cmd is not None and cmd[2] == k % self.echo_span:
                     self.stats.latency.add(time.perf_counter() - self._last_send_t)
-                    if trace is not None:  # the hub's stamp, taken when it relayed the command
+                    if trace is not None:  # the hub's stamp, taken when it had read the command
                         trace.answered(msg.timestamp, t_rx)
                     self._apply(cmd[0], cmd[1])
                     break

@@ -78,9 +78,9 @@ def add_run_parser(sub: argparse._SubParsersAction, road_help: str, positive_flo
                           "FMU's fixed communication step if it has one)")
     run.add_argument("--record", help="write the truth of every step to this Parquet file at the end")
     run.add_argument("--trace", metavar="FILE.csv",
-                     help="lock-step: write each step's wall-clock marks (step start, physics done, frames sent, the "
-                          "hub's stamp on the answer, answer received) to this CSV at the end; with 'ecu run --trace' "
-                          "benchmarks/step_breakdown.py says where a step's time goes")
+                     help="lock-step: write each step's wall-clock marks (step start, physics done, frames encoded, "
+                          "the hub's stamp on the answer, answer read) to this CSV at the end; joined with 'ecu run "
+                          "--trace' (rig run --trace, benchmarks/step_breakdown.py) they say where a step's time goes")
     run.add_argument("--vehicle", "--params", dest="params", metavar="FILE",
                      help="vehicle parameter TOML file (see 'plant params'; --params is the old name)")
     run.add_argument("--answer-timeout", type=positive_float, default=5.0,
