@@ -44,6 +44,26 @@ def test_evaluation_roads_are_excluded_and_noise_is_per_run(corpus: Path, tmp_pa
     assert np.all(np.isfinite(noisy.columns["command_current_fl"]))  # the passive car counts as PE current
 
 
+def test_an_exact_share_of_the_scenarios_keeps_exact_signals(corpus: Path) -> None:
+    from rig.sensor.corpus_data import CorpusDataError, exact_scenario, load_corpus
+
+    names = ("accel_z",)
+    clean, noisy = load_corpus(corpus, names, noise=False), load_corpus(corpus, names)
+    assert load_corpus(corpus, names, exact_share=1.0).columns["accel_z"].tolist() == clean.columns["accel_z"].tolist()
+    assert load_corpus(corpus, names, exact_share=0.0).columns["accel_z"].tolist() == noisy.columns["accel_z"].tolist()
+    half = load_corpus(corpus, names, exact_share=0.5)
+    exact = {s["index"] for s in half.scenarios if s["exact_signals"]}
+    assert exact == {s["index"] for s in half.scenarios if exact_scenario(s["index"], 0.5)}
+    for s in half.scenarios:  # each scenario exact or noisy as drawn, the others untouched
+        rows = half.columns["scenario"] == s["index"]
+        want = (clean if s["index"] in exact else noisy).columns["accel_z"][rows]
+        np.testing.assert_array_equal(half.columns["accel_z"][rows], want)
+    draws = [exact_scenario(i, 0.3) for i in range(2000)]  # a draw per scenario, at the share asked for
+    assert 0.26 < np.mean(draws) < 0.34
+    with pytest.raises(CorpusDataError, match="share"):
+        load_corpus(corpus, names, exact_share=1.5)
+
+
 def test_rig_train_on_a_corpus_writes_a_model_the_ecu_runs(corpus: Path, tmp_path: Path) -> None:
     from ecu.domain_guard import TrainingDomain
     from ecu.virtual_sensor import VirtualSensor
@@ -110,12 +130,16 @@ def test_rig_train_corpus_takes_the_loss_stride_and_schedule_it_is_given_and_ref
     windows = [int(re.search(r"\((\d+) windows", c).group(1)) for c in (card, card_full)]
     assert abs(windows[0] * 3 - windows[1]) <= 3 * 2 * len(json.loads(meta["training_scenarios"]))  # a third
     assert "Schedule: Adam 0.003 x0.5 every 2 epochs" in card
-    for flag, value in (("--loss", "mse"), ("--stride", "2"), ("--lr-drop-every", "2")):
+    for flag, value in (("--loss", "mse"), ("--stride", "2"), ("--lr-drop-every", "2"), ("--exact-share", "0.5")):
         for extra in (["--corpus", str(corpus), "--model", "gru"], ["--data", str(tmp_path / "none")]):
             bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, flag, value,
                                   "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
             assert bad.returncode == 2 and flag in bad.stderr and "Traceback" not in bad.stderr
             assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
+    for extra in (["--exact-share", "1.5"], ["--exact-share", "0.5", "--no-noise"]):
+        bad = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), *extra,
+                              "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and "--exact-share" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
 def test_the_preview_family_trains_on_the_corpus_and_names_its_fed_back_inputs(corpus: Path, tmp_path: Path) -> None:

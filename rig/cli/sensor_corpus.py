@@ -30,6 +30,10 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--window", type=int, default=None, help="with --corpus: history length in 10 ms cycles "
                         "(default: the family's, 10 for tdnn-12, tdnn-c and the hybrids, 1 for mlp-c; not for gru)")
     parser.add_argument("--no-noise", action="store_true", help="with --corpus: train on exact sensor signals")
+    parser.add_argument("--exact-share", type=float, default=None, metavar="F",
+                        help="with --corpus: this share (0..1) of the scenarios, drawn per scenario, keeps exact "
+                        "sensor signals, the rest the production errors (default 0: all with errors; "
+                        "docs/virtual-sensor.md)")
     parser.add_argument("--loss", choices=tuple(LOSSES), default=None,
                         help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity "
                         "in that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; "
@@ -56,7 +60,7 @@ def refuse_corpus_options(args: argparse.Namespace) -> bool:
     """True (and one line on stderr) if a ``--data`` training was given options only a corpus family takes."""
     given = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
                             ("--stride", args.stride), ("--no-noise", args.no_noise or None),
-                            ("--preview-noise", args.preview_noise),
+                            ("--preview-noise", args.preview_noise), ("--exact-share", args.exact_share),
                             ("--lr-drop-every", args.lr_drop_every)) if v is not None]
     if given:
         print(f"rig train: error: {', '.join(given)}: only with --corpus (the thesis network of --data trains as "
@@ -98,6 +102,11 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
                 else f"{args.lr_drop_every} is not a positive count of epochs")
         print(f"rig train: error: --lr-drop-every: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
+    if args.exact_share is not None and (not 0.0 <= args.exact_share <= 1.0 or args.no_noise or args.model == "gru"):
+        what = ("--no-noise trains on exact signals only" if args.no_noise else
+                "the gru loads its own data" if args.model == "gru" else f"{args.exact_share:g} is not a share 0..1")
+        print(f"rig train: error: --exact-share: {what} (see 'rig train --help')", file=sys.stderr)
+        return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed,
                   lr_drop_every=args.lr_drop_every or CORPUS_TRAIN.lr_drop_every)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
@@ -137,7 +146,8 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
             return 0
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
                                   window=args.window, hidden=args.hidden, loss=args.loss, stride=args.stride or 1,
-                                  preview_noise=args.preview_noise, on_epoch=on_epoch,
+                                  preview_noise=args.preview_noise, exact_share=args.exact_share or 0.0,
+                                  on_epoch=on_epoch,
                                   progress=say, loading=on_load)
     finally:
         load_bar.close()

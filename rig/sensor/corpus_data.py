@@ -59,6 +59,8 @@ class CorpusData:
     noise: bool
     preview_noise: str = "fixed"
     """How the training preview's noise was sized (:data:`PREVIEW_NOISES`)."""
+    exact_share: float = 0.0
+    """The share of scenarios drawn to keep exact sensor signals although ``noise`` is on (:func:`exact_scenario`)."""
 
 
 def evaluation_roads() -> frozenset[str]:
@@ -153,9 +155,27 @@ def finished_scenarios(root: Path) -> list[dict]:
     return [s for s in manifest.get("scenarios", []) if s.get("file") and (root / s["file"]).is_file()]
 
 
+EXACT_SEED = 700_000
+"""Seeds of the draw that picks a scenario for exact signals (:func:`exact_scenario`), apart from the noise's."""
+
+
+def exact_scenario(index: int, share: float) -> bool:
+    """Whether corpus scenario ``index`` keeps exact sensor signals when a share ``share`` of them does: a draw
+    of its own per scenario, so the choice does not depend on which other scenarios are loaded."""
+    return share > 0.0 and bool(np.random.default_rng(EXACT_SEED + index).random() < share)
+
+
 def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,
-                progress: Callable[[int, int], None] | None = None, preview_noise: str = "fixed") -> CorpusData:
-    """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given)."""
+                progress: Callable[[int, int], None] | None = None, preview_noise: str = "fixed",
+                exact_share: float = 0.0) -> CorpusData:
+    """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given).
+
+    ``exact_share`` (0..1, with ``noise``): that share of the scenarios, drawn per scenario, keeps exact
+    signals, so the network also sees what a small signal looks like without the sensors' errors
+    (docs/virtual-sensor.md: the trade against robustness to those errors).
+    """
+    if not 0.0 <= exact_share <= 1.0:
+        raise CorpusDataError(f"exact share {exact_share:g}: give a share from 0 to 1")
     root = Path(corpus_dir)
     done = finished_scenarios(root)
     if limit is not None:
@@ -169,15 +189,16 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
         if road_realisation(spec["road"]) in banned:
             excluded.append(spec["road"])
             continue
-        cols = scenario_columns(root / s["file"], int(s["index"]), noise, names, preview_noise=preview_noise)
+        noisy = noise and not exact_scenario(int(s["index"]), exact_share)
+        cols = scenario_columns(root / s["file"], int(s["index"]), noisy, names, preview_noise=preview_noise)
         cols["scenario"] = np.full(cols["time"].size, int(s["index"]), dtype=np.int64)
         parts.append(cols)
         kept.append({"index": int(s["index"]), "road": spec["road"], "speed_kmh": float(spec["speed_kmh"]),
                      "policy": spec["policy"], "law": spec.get("law", ""), "payload_kg": spec["payload_kg"],
-                     "tyre_stiffness_factor": spec["tyre_stiffness_factor"]})
+                     "tyre_stiffness_factor": spec["tyre_stiffness_factor"], "exact_signals": not noisy})
         if progress:
             progress(k + 1, len(done))
     if not parts:
         raise CorpusDataError(f"{root}: every scenario is on a road of an evaluation set; nothing left to train on")
     columns = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
-    return CorpusData(columns, kept, excluded, noise, preview_noise)
+    return CorpusData(columns, kept, excluded, noise, preview_noise, exact_share if noise else 0.0)

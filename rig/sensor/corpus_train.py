@@ -105,20 +105,22 @@ def training_domain(data: CorpusData, spec: CorpusModelSpec) -> dict:
     return {"speed_mps": [float(np.quantile(speed, 0.001)), float(np.quantile(speed, 0.999))] if speed is not None
             else None,
             "input_quantiles": q, "policies": sorted({s["policy"] for s in data.scenarios}),
-            "noise_profile": "production" if data.noise else "none"}
+            "noise_profile": "production" if data.noise else "none",
+            **({"exact_share": data.exact_share} if data.exact_share else {})}
 
 
 def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, cfg: TrainConfig | None = None,
                        noise: bool = True, limit: int | None = None, window: int | None = None,
                        hidden: tuple[int, ...] | None = None, loss: str | None = None, stride: int = 1,
-                       preview_noise: str | None = None,
+                       preview_noise: str | None = None, exact_share: float = 0.0,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None,
                        loading: Callable[[int, int], None] | None = None) -> TrainedCorpusModel:
     """Load the corpus (``loading(k, n)`` after each scenario), train model ``name`` (its history ``window``
     [cycles], ``hidden`` layer sizes and ``loss`` if given, else the family's) on every ``stride``-th window
     of each scenario, the preview's training noise sized as ``preview_noise`` says (corpus_data.PREVIEW_NOISES;
-    else the family's), write ``OUT/<name>.onnx``."""
+    else the family's), ``exact_share`` of the scenarios with exact signals (corpus_data.load_corpus), write
+    ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
@@ -132,7 +134,7 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
     data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading,
-                       preview_noise=spec.preview_noise)
+                       preview_noise=spec.preview_noise, exact_share=exact_share)
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
@@ -210,6 +212,7 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
     meta = {p.key: p.value for p in onnx.load(str(done.path)).metadata_props}
     spec = done.spec
     dom = json.loads(meta["training_domain"])
+    exact = f" (a share of {dom['exact_share']:g} of the scenarios exact)" if dom.get("exact_share") else ""
     lines = [f"# Virtual sensor `{spec.name}`", "",
              f"One network, four outputs (zu_dot FL, FR, RL, RR [m/s]); hidden layers {list(spec.hidden)}, ReLU; "
              f"input: the last {spec.window} cycle(s) at 100 Hz of {', '.join(spec.inputs)}.",
@@ -218,7 +221,8 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
              f"Trained on {done.n_scenarios} corpus scenarios ({done.n_train_rows} windows"
              f"{f', one in {done.stride} of each scenario' if done.stride > 1 else ''}; a tenth of the scenarios "
              f"held back for validation: RMSE {done.val_rmse_mps:.4f} m/s, epoch {done.best_epoch}); damper policies "
-             f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}; the thesis, tuning and held-out "
+             f"{', '.join(dom['policies'])}; sensor errors: {dom['noise_profile']}{exact}; the thesis, tuning and "
+             "held-out "
              "roads excluded by construction.",
              f"Loss: {meta.get('loss', 'mse')}.",
              *([f"Schedule: {meta['training_schedule']}."] if "training_schedule" in meta else []),
