@@ -44,6 +44,8 @@ PRODUCTION: dict[str, tuple[float, float, float]] = {
 """channel -> (noise std, bias bound, quantisation step), SI units of the channel."""
 
 PROFILES = {"production": PRODUCTION}
+EXACT = "exact"
+"""The name commands give to no profile: every sensor channel exact."""
 
 
 def sensor_profile(name: str, seed: int) -> SensorErrors:

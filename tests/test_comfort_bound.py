@@ -125,7 +125,15 @@ def test_headline_has_exactly_its_keys_and_counts_in_sample_runs(one_scenario) -
             assert m["fraction_of_bound_gain"] == pytest.approx(pro.aw_change_pe_pct / bound.aw_change_pe_pct)
         oracle = next(r for r in res.rows if r.system == "oracle-skyhook-linear" and r.mode == mode)
         assert m["oracle_gap_pct_max"] == pytest.approx(100 * (pro.a_w / oracle.a_w - 1))
-    assert "comfort mode" in headline_text(doc)
+    assert "comfort mode" in headline_text(doc) and "sensor errors" not in headline_text(doc)
+    assert doc["sensor_errors"] == "exact"
+    from dataclasses import replace
+
+    noisy = [replace(r, sensor_errors="production") for r in res.rows]
+    doc = headline(noisy, "held-out", laws)
+    assert doc["sensor_errors"] == "production" and "**production** sensor errors" in headline_text(doc)
+    with pytest.raises(ValueError, match="one sensor-error profile"):
+        headline([*res.rows, noisy[0]], "held-out", laws)
 
 
 def test_thesis_tables_get_best_constant_and_the_bound_per_mode() -> None:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from rig.sensor.set_eval import KALMAN, evaluate_on_set
 
@@ -55,10 +56,25 @@ def test_in_loop_rows_score_the_estimates_the_ecu_computed_under_the_law() -> No
 
     laws = tuned_laws("comfort")
     assert set(laws) >= {"skyhook-linear", "groundhook"}
-    rows = in_loop_on_set(MODELS_DIR / "thesis-mlp", "thesis", {"skyhook-linear": laws["skyhook-linear"]}, 13.0)
-    assert len(rows) == 48 and {r.variant for r in rows} == {"in-loop skyhook-linear"}
+    rows = in_loop_on_set(MODELS_DIR / "thesis-mlp", "thesis", {"skyhook-linear": laws["skyhook-linear"]}, 13.0,
+                          variants=("nominal", "noise"))
+    assert len(rows) == 96 and [r.variant for r in rows[::48]] == ["in-loop skyhook-linear",
+                                                                   "in-loop skyhook-linear noise"]
     assert all(r.in_sample for r in rows)  # the thesis network was trained on these roads
+    exact, noisy = (np.array([r.r2 for r in rows[i:i + 48]]) for i in (0, 48))
+    assert np.isfinite(noisy).all() and not np.array_equal(exact, noisy)
     t, est, truth = estimates_in_loop(MODELS_DIR / "thesis-mlp", "skyhook-linear", laws["skyhook-linear"],
                                       "cleats", 20.0, 13.0)
     k = t >= 10.0
     assert np.isfinite(est[k][:-1]).all() and np.corrcoef(est[k][:-1, 0], truth[k][:-1, 0])[0, 1] > 0.8
+    # the noise variant's drive of scenario k (cleats at 20 km/h is the thesis set's 7th) is its row's drive
+    from plant.sensor_profiles import sensor_profile
+    from rig.sensor.set_eval import NOISE_SEED
+
+    _, est_n, truth_n = estimates_in_loop(MODELS_DIR / "thesis-mlp", "skyhook-linear", laws["skyhook-linear"],
+                                          "cleats", 20.0, 13.0, sensor_profile("production", NOISE_SEED + 7))
+    row = next(r for r in rows[48:] if r.scenario == "cleats@20" and r.corner == "fl")
+    ok = k & np.isfinite(est_n[:, 0])
+    assert row.r2 == pytest.approx(1 - np.sum((truth_n[ok, 0] - est_n[ok, 0]) ** 2)
+                                   / np.sum((truth_n[ok, 0] - truth_n[ok, 0].mean()) ** 2), abs=1e-9)
+    assert not np.allclose(est_n[ok], est[ok])  # the ECU read other signals

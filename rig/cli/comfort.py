@@ -9,6 +9,7 @@ from pathlib import Path
 
 from common.atomic_io import atomic_path
 from common.cli import positive_float, whole_number
+from plant.sensor_profiles import EXACT, PROFILES
 from rig.comfort.sets import SET_NAMES
 
 
@@ -70,7 +71,7 @@ def _cmd_evaluate_set(args: argparse.Namespace, out: Path) -> int:
     bar, step = _progress_bar(len(chosen), "scenario")
     try:
         results = evaluate_set(chosen, tuned, model_for, in_sample_for, scheduler=args.scheduler,
-                               workers=args.workers, progress=step)
+                               workers=args.workers, progress=step, sensor_errors=args.sensor_errors)
     finally:
         bar.close()
     rows = [r for res in results for r in res.rows]
@@ -109,6 +110,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.tuned:
         args.parser.error("--tuned applies to --set tuning|held-out; "
                           "--set thesis reproduces chapter 4 with --controller-params")
+    if args.over_bus and args.sensor_errors != EXACT:
+        args.parser.error("--sensor-errors runs in-process only: the plant process has no sensor-error option")
     if args.leave_one_road_out and (args.over_bus or args.model):
         args.parser.error("--leave-one-road-out picks the sensor per road: not with --over-bus or --model")
     systems = default_systems(load_controller_params(args.params, "skyhook-linear"))  # a bad file fails first
@@ -124,11 +127,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         systems = [s for s in systems if s.name in wanted]
     sensor_systems = {s.name for s in systems if s.controller != "passive" and not s.oracle}
 
+    from rig.comfort.protocol import scenario_errors
+
+    order = [(r, v) for r in roads for v in speeds]  # scenario k's errors: the thesis set's k-th, as --set draws them
+    errors = {sc: scenario_errors(args.sensor_errors, k) for k, sc in enumerate(order)}
+
     def runner(system, road: str, speed: float):
         if args.over_bus:
             from rig.comfort.over_bus import simulate_over_bus
             return simulate_over_bus(system, road, speed, model_for(road))
-        return simulate(system, road, speed, model_for(road))
+        return simulate(system, road, speed, model_for(road), sensor_errors=errors[(road, speed)])
 
     kept: dict[str, dict] = {}
 
@@ -155,12 +163,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     def uses_sensor(r) -> bool:  # a bound row is the run it came from
         return (r.source.split(" (")[0] if r.system == "bound" else r.system) in sensor_systems
 
-    rows = [replace(r, in_sample=uses_sensor(r) and in_sample_for(r.road)) for r in rows]
+    rows = [replace(r, in_sample=uses_sensor(r) and in_sample_for(r.road), sensor_errors=args.sensor_errors)
+            for r in rows]
     write_csv(rows, out / "comfort.csv")
     n_in = sum(r.in_sample for r in rows)
     loro = ("The sensor on each road was trained without that road (--leave-one-road-out): in-sample runs "
             f"{n_in}.\n\n" if args.leave_one_road_out else
             f"In-sample runs (the sensor was trained on the road): {n_in} of {len(rows)}.\n\n")
+    if args.sensor_errors != EXACT:
+        loro += (f"The ECU read its sensors with the {args.sensor_errors} sensor errors (plant/sensor_profiles.py), "
+                 "each scenario its own biases and noise.\n\n")
     md = loro + thesis_tables(rows) + "\n" + systems_table(rows) + "\n" + goals(rows)
     with atomic_path(out / "comfort.md") as tmp:
         tmp.write_text(md)
@@ -206,4 +218,9 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--scheduler", help="--set tuning|held-out: dask scheduler address (default: a local cluster "
                     "on 127.0.0.1)")
     ev.add_argument("--workers", type=whole_number(1), default=2, help="local cluster workers (default 2)")
+    ev.add_argument("--sensor-errors", choices=(EXACT, *PROFILES), default=EXACT, metavar="PROFILE",
+                    help="the errors the ECU's sensors carry: exact (default) or production (the MEMS IMU, "
+                    "steering and wheel-speed levels of plant/sensor_profiles.py; each scenario its own biases "
+                    "and noise, the same as rig evaluate-sensor's noise variant; every system of a scenario the "
+                    "same); the truth the runs are scored on stays exact; in-process only (not --over-bus)")
     ev.set_defaults(func=_cmd_evaluate, parser=ev)

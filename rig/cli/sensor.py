@@ -107,10 +107,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
             f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants or VARIANTS))
         if args.in_loop:
-            from rig.sensor.in_loop import in_loop_on_set, tuned_laws
+            from rig.sensor.in_loop import IN_LOOP_VARIANTS, in_loop_on_set, tuned_laws
 
+            in_loop_variants = tuple(v for v in (args.variants or VARIANTS) if v in IN_LOOP_VARIANTS) or ("nominal",)
             rows += in_loop_on_set(args.models, args.set, tuned_laws(args.in_loop), args.duration,
-                                   progress=lambda s: print(f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True))
+                                   progress=lambda s: print(f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True),
+                                   variants=in_loop_variants)
         md = write_set_report(rows, out)
         print(md.read_text())
         print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
@@ -270,7 +272,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--in-loop", choices=("comfort", "balanced"), default=None, metavar="MODE",
                     help="with --set: also drive every scenario under each tuned law of MODE (comfort or balanced; "
                     "rig/comfort/tuned/) with this sensor in the ECU and score the estimates it computed "
-                    "(variant 'in-loop LAW'); about 1-2 s per drive")
+                    "(variant 'in-loop LAW'; with the noise variant, as by default, also 'in-loop LAW noise', the "
+                    "production sensor errors on; the reference car only); about 1-2 s per drive")
     add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,

@@ -106,7 +106,8 @@ def bound_rows(candidates: Sequence, reference_row, reference_run: SimResult, pa
 
     road, speed, scenario_set = reference_row.road, reference_row.speed_kmh, reference_row.scenario_set
     previews = [replace(score(res, road, speed, f"preview tyre {w.tyre_per_m2:g} force {w.force_per_n2:g}",
-                              passive_rms, scenario_set), mode="all")
+                              passive_rms, scenario_set), mode="all",
+                        sensor_errors=reference_row.sensor_errors)  # the scenario's label: one per headline
                 for w, res in preview_candidates(road, speed, LEAD_S + WINDOW_S, reference_run, grid)]
     pool = [r for r in candidates if r.system != "passive"] + previews
     out = []

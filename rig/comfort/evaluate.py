@@ -71,6 +71,9 @@ class ComfortRow:
     """True if the row's sensor was trained on this road or its law tuned on this scenario."""
     source: str = ""
     """For a ``bound`` row: the run it is (the preview controller's weights, or another system)."""
+    sensor_errors: str = "exact"
+    """The sensor-error profile of the run's sensor channels (plant/sensor_profiles.py), or ``exact``; only an
+    ECU reads them, so the plant-only references are the same runs either way."""
 
 
 def score(result: SimResult, road: str, speed: float, system: str, passive_rms: float | None,

@@ -8,6 +8,13 @@ on the bench truth instead of the sensor) and ``bound`` (:mod:`rig.comfort.bound
 their set, mode, reference and ``in_sample`` flag: the sensor trained on the road, or the
 setting tuned on the scenario. Identical runs (a law whose two modes share a setting, a constant
 current shared by both modes) are simulated once. Scenarios run in parallel on dask.distributed.
+
+With a sensor-error profile (``rig evaluate-comfort --sensor-errors production``) every run with an ECU in
+it reads its sensors through that profile's errors, scenario k of the set with the biases and noise of
+seed ``NOISE_SEED + k``: the same errors as the sensor evaluation's ``noise`` variant of that scenario
+(rig/sensor/set_eval.py), and the same for every system of the scenario, so their rows stay paired.
+The oracle then gets the true wheel velocities but the erroneous IMU; the bound, built from the
+passive-equivalent run, has no sensor.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ecu.virtual_sensor import SHIPPED_MODEL
+from plant.sensor_profiles import EXACT
 from rig.comfort.bound import WEIGHT_GRID, bound_rows
 from rig.comfort.constant import CURRENTS_A, constant_system
 from rig.comfort.evaluate import ComfortRow, score, with_pe_changes
@@ -25,6 +33,16 @@ from rig.comfort.preview_lqr import PreviewWeights
 from rig.comfort.runs import System, passive_equivalent, simulate
 from rig.comfort.sets import EvalScenario
 from rig.comfort.tuned import Tuned
+
+
+def scenario_errors(profile: str, k: int):
+    """The sensor errors of scenario ``k`` of a set under ``profile`` (None for :data:`EXACT`)."""
+    if profile == EXACT:
+        return None
+    from plant.sensor_profiles import sensor_profile
+    from rig.sensor.set_eval import NOISE_SEED  # the sensor evaluation's own draw of scenario k
+
+    return sensor_profile(profile, NOISE_SEED + k)
 
 
 @dataclass(frozen=True)
@@ -42,8 +60,10 @@ def _key(s: System) -> tuple:
 
 def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPED_MODEL,
                       sensor_in_sample: bool = False, modes: Sequence[str] = MODES,
-                      preview_grid: Sequence[PreviewWeights] = WEIGHT_GRID) -> ScenarioRuns:
-    """Every system of the protocol on one scenario (runs on a dask worker)."""
+                      preview_grid: Sequence[PreviewWeights] = WEIGHT_GRID, errors=None,
+                      errors_name: str = EXACT) -> ScenarioRuns:
+    """Every system of the protocol on one scenario (runs on a dask worker); ``errors`` the scenario's
+    sensor errors (:func:`scenario_errors`), named ``errors_name`` in its rows."""
     memo: dict[tuple, tuple[ComfortRow, object]] = {}
     tuned_here = tuned.covers(sc.road, sc.speed_kmh)
     passive_rms: list[float] = []  # the thesis's rms_change_pct is against the first run, the passive one
@@ -51,9 +71,9 @@ def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPE
     def run(system: System, mode: str, sensor: bool) -> ComfortRow:
         key = _key(system)
         if key not in memo:
-            res = simulate(system, sc.road, sc.speed_kmh, model)
-            row = score(res, sc.road, sc.speed_kmh, system.name, passive_rms[0] if passive_rms else None,
-                        sc.scenario_set)
+            res = simulate(system, sc.road, sc.speed_kmh, model, sensor_errors=errors)
+            row = replace(score(res, sc.road, sc.speed_kmh, system.name, passive_rms[0] if passive_rms else None,
+                                sc.scenario_set), sensor_errors=errors_name)
             passive_rms.append(row.az_rms)
             memo[key] = (row, res)
         row = memo[key][0]
@@ -84,14 +104,16 @@ def evaluate_set(scenarios: Sequence[EvalScenario], tuned: Tuned,
                  model_for: Callable[[str], str | Path] = lambda road: SHIPPED_MODEL,
                  in_sample_for: Callable[[str], bool] = lambda road: False, modes: Sequence[str] = MODES,
                  scheduler: str | None = None, workers: int = 2,
-                 progress: Callable[[str], None] | None = None) -> list[ScenarioRuns]:
-    """Every scenario of a set, in the set's order (each scenario one dask task)."""
+                 progress: Callable[[str], None] | None = None, sensor_errors: str = EXACT) -> list[ScenarioRuns]:
+    """Every scenario of a set, in the set's order (each scenario one dask task); ``sensor_errors`` a profile
+    of plant/sensor_profiles.py or :data:`EXACT`, scenario k drawn as :func:`scenario_errors` says."""
     from dask.distributed import as_completed
 
     from rig.dist.cluster import dask_client
 
     with dask_client(scheduler, workers) as client:
         futures = {client.submit(evaluate_scenario, sc, tuned, model_for(sc.road), in_sample_for(sc.road), modes,
+                                 errors=scenario_errors(sensor_errors, i), errors_name=sensor_errors,
                                  pure=False): i for i, sc in enumerate(scenarios)}
         out: list[ScenarioRuns | None] = [None] * len(scenarios)
         for fut in as_completed(futures):

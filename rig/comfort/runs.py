@@ -19,6 +19,7 @@ from ecu.core import EcuCore
 from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
+from plant.sensor_errors import SensorErrors
 from plant.sim_result import SimResult
 from plant.simulator import Simulator
 from plant.vehicle_params import VehicleParams
@@ -68,15 +69,21 @@ def default_systems(params: Mapping[str, float] | None = None) -> list[System]:
 
 
 def simulate(system: System, road_name: str, speed_kmh: float, model: str | Path = SHIPPED_MODEL,
-             duration_s: float = LEAD_S + WINDOW_S) -> SimResult:
-    """The whole run (lead plus window) of one system; score ``.window(LEAD_S)`` of it."""
+             duration_s: float = LEAD_S + WINDOW_S, sensor_errors: SensorErrors | None = None) -> SimResult:
+    """The whole run (lead plus window) of one system; score ``.window(LEAD_S)`` of it.
+
+    ``sensor_errors``: the plant's sensor channels carry these errors (plant/sensor_errors.py), so the ECU
+    sees them; the truth the run is scored on does not. Runs without an ECU are unchanged by them.
+    """
     road = make_road(road_name, length_m=road_length_for(speed_kmh, duration_s))
     if system.plant_passive:
-        return Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s)).run()
+        return Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s), sensor_errors=sensor_errors).run()
     if system.constant_current_a is not None:
         return Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active",
-                                        initial_current_a=system.constant_current_a)).run()
-    sim = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"))
+                                        initial_current_a=system.constant_current_a),
+                         sensor_errors=sensor_errors).run()
+    sim = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"),
+                    sensor_errors=sensor_errors)
     sensor = VirtualSensor.load(model)
     core = EcuCore(sensor, system.controller, system.params, oracle=system.oracle, guard=system.guard)
     return run_closed_loop(sim, core, load_contract(), round(duration_s * sim.config.output_rate_hz))

@@ -6,7 +6,10 @@ skyhook on the thesis roads), and the law's own commands are what a current-awar
 Each scenario of a set is driven by the ECU with ``model`` as its sensor and each tuned law's
 comfort-mode parameters (rig/comfort/tuned/); the estimate the ECU computed each cycle is scored
 against the bench truth of the same cycle, after the 10 s lead-in. Rows are ``SetSensorRow`` with
-``variant`` = ``in-loop <law>``, so they land in the same sensor_metrics.csv.
+``variant`` = ``in-loop <law>``, so they land in the same sensor_metrics.csv; with the production sensor
+errors on (the ``noise`` variant: scenario k with the biases and noise of the sensor evaluation's own
+draw, ``NOISE_SEED + k``) ``in-loop <law> noise``. Why both: the ECU in a car reads noisy sensors
+while its law moves the dampers, and only the two together are what it will run with.
 """
 
 from __future__ import annotations
@@ -26,19 +29,24 @@ from plant.simulator import Simulator
 from rig.bench.closed_loop import run_closed_loop
 from rig.sensor.evaluate import LEAD_S, check_duration, scored
 from rig.sensor.provenance import training_set
-from rig.sensor.set_eval import SetSensorRow, corner_rows
+from rig.sensor.set_eval import NOISE_SEED, SetSensorRow, corner_rows
+
+IN_LOOP_VARIANTS = ("nominal", "noise")
+"""The variants an in-loop drive can have: exact sensors, or the production sensor errors."""
 
 
 def estimates_in_loop(model: str | Path, law: str, params: dict[str, float], road: str, speed_kmh: float,
-                      duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                      duration_s: float, errors=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(time, estimates (n, 4), truth (n, 4)) of one closed-loop drive; row k's estimate is the ECU's from row k.
 
     The guard is off: this is the sensor's accuracy while the law runs on its estimates. With it, a network
     trained on the passive car (the thesis's) would be held at passive-equivalent and never see the law's dampers;
-    the shipped sensor trips it on no scenario of these sets (tests/test_domain_guard.py).
+    the shipped sensor trips it on no scenario of these sets (tests/test_domain_guard.py). ``errors``: the
+    plant's sensor errors (plant/sensor_errors.py), or None for exact sensors.
     """
     sim = Simulator(make_road(road, length_m=road_length_for(speed_kmh, duration_s)),
-                    Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"))
+                    Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"),
+                    sensor_errors=errors)
     core = EcuCore(VirtualSensor.load(model), law, params, guard=False)
     seen: list[np.ndarray] = []
     inner = core.cycle
@@ -58,23 +66,32 @@ def estimates_in_loop(model: str | Path, law: str, params: dict[str, float], roa
 
 
 def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, float]], duration_s: float = 30.0,
-                   progress: Callable[[str], None] | None = None) -> list[SetSensorRow]:
-    """Every scenario of ``set_name`` under every law of ``laws`` (law -> parameters)."""
+                   progress: Callable[[str], None] | None = None,
+                   variants: tuple[str, ...] = ("nominal",)) -> list[SetSensorRow]:
+    """Every scenario of ``set_name`` under every law of ``laws`` (law -> parameters), in each of ``variants``
+    (:data:`IN_LOOP_VARIANTS`)."""
+    from plant.sensor_profiles import sensor_profile
     from rig.comfort.sets import scenarios
 
     check_duration(duration_s)
+    bad = sorted(set(variants) - set(IN_LOOP_VARIANTS))
+    if bad:
+        raise ValueError(f"in-loop variant(s) {', '.join(bad)} unknown: use {', '.join(IN_LOOP_VARIANTS)}")
     seen = training_set(model)
     rows = []
-    for law, params in laws.items():
-        for sc in scenarios(set_name):
-            t, est, truth = estimates_in_loop(model, law, params, sc.road, sc.speed_kmh, duration_s)
-            keep = t >= LEAD_S - 1e-9
-            label = f"{sc.road}@{sc.speed_kmh:g}"
-            ok = scored(est[keep], label)
-            rows += corner_rows(model, set_name, label, truth[keep][ok], est[keep][ok], seen.covers(sc.road),
-                                f"in-loop {law}")
-            if progress:
-                progress(f"{label} (in the loop, {law})")
+    for variant in variants:
+        suffix = "" if variant == "nominal" else f" {variant}"
+        for law, params in laws.items():
+            for k, sc in enumerate(scenarios(set_name)):
+                errors = sensor_profile("production", NOISE_SEED + k) if variant == "noise" else None
+                t, est, truth = estimates_in_loop(model, law, params, sc.road, sc.speed_kmh, duration_s, errors)
+                keep = t >= LEAD_S - 1e-9
+                label = f"{sc.road}@{sc.speed_kmh:g}"
+                ok = scored(est[keep], label)
+                rows += corner_rows(model, set_name, label, truth[keep][ok], est[keep][ok], seen.covers(sc.road),
+                                    f"in-loop {law}{suffix}")
+                if progress:
+                    progress(f"{label} (in the loop, {law}{suffix})")
     return rows
 
 

@@ -1,0 +1,44 @@
+"""rig evaluate-comfort --sensor-errors: the ECU reads erroneous sensors, the references and the truth stay
+exact, scenario k draws the sensor evaluation's own errors, and every row and the headline say which."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from plant.roads.registry import make_road
+from plant.scenario import Scenario
+from rig.comfort.protocol import scenario_errors
+from rig.comfort.runs import System, passive_equivalent, simulate
+from rig.sensor.set_eval import variant_simulator
+
+ROAD, SPEED = "iso8608-C:seed=202", 50.0
+
+
+def test_scenario_k_draws_the_errors_of_the_sensor_evaluations_noise_variant() -> None:
+    assert scenario_errors("exact", 3) is None
+    sim = variant_simulator(make_road(ROAD, length_m=50.0), Scenario(speed_kmh=SPEED, duration_s=1.0), "noise", 3)
+    assert scenario_errors("production", 3) == sim.sensor_errors
+    assert scenario_errors("production", 3) != scenario_errors("production", 4)
+
+
+def test_the_ecu_reads_the_errors_and_the_references_do_not() -> None:
+    from rig.comfort.tuned import SHIPPED_TUNED, load_tuned
+
+    errors = scenario_errors("production", 1)
+    pe = [simulate(passive_equivalent(), ROAD, SPEED, sensor_errors=e) for e in (None, errors)]
+    assert np.array_equal(pe[0]["az_cog"], pe[1]["az_cog"])  # no ECU: nothing reads the sensors
+    assert not np.allclose(pe[0]["accel_z"], pe[1]["accel_z"])  # though the sensor channels carry the errors
+    params = load_tuned(SHIPPED_TUNED).params("skyhook-linear", "comfort")
+    law = System("skyhook-linear", "skyhook-linear", params=params)
+    exact, noisy, again = (simulate(law, ROAD, SPEED, sensor_errors=e) for e in (None, errors, errors))
+    assert np.array_equal(noisy["az_cog"], again["az_cog"])  # seeded: the same errors, the same run
+    assert not np.allclose(noisy["az_cog"], exact["az_cog"])
+    oracle = [simulate(replace(law, oracle=True), ROAD, SPEED, sensor_errors=e) for e in (None, errors)]
+    assert not np.allclose(oracle[0]["az_cog"], oracle[1]["az_cog"])  # its body velocity is the noisy IMU's
+    # the errors are small: the comfort they cost is a few per cent, not a different car
+    from common.stats import rms
+
+    assert rms(noisy.window(10.0)["az_cog"]) == pytest.approx(rms(exact.window(10.0)["az_cog"]), rel=0.1)
