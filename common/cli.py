@@ -54,6 +54,17 @@ def positive_float(text: str) -> float:
     return v
 
 
+def seconds_or_off(text: str) -> float:
+    """argparse type: a finite time constant >= 0 s, 0 meaning off (a one-line error otherwise)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of seconds") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0 (0: off), got {text}")
+    return v
+
+
 def whole_number(minimum: int = 0) -> Callable[[str], int]:
     """argparse type: a whole number >= ``minimum`` (a one-line error otherwise)."""
     def parse(text: str) -> int:

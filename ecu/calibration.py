@@ -34,6 +34,12 @@ class EcuCalibration:
     heave_leak_time_s: float = 2.0
     """Time constant of the leaky integrator from vertical acceleration to heave velocity: long enough to
     pass the 1-1.5 Hz body modes, short enough that an accelerometer bias cannot wind it up."""
+    law_bias_time_s: float = 0.0
+    """Time constant of the DC blocker on the vertical acceleration before the law's heave integrator; 0
+    (the default) = none. Why: an accelerometer bias b left after the vehicle's offset compensation holds
+    the leaky integrator at b * heave_leak_time_s (2 mg: 0.04 m/s), a constant body velocity the skyhook
+    acts on; with the blocker the offset decays with this time constant. Only the law's body velocity:
+    the quarter-car filter that feeds the virtual sensor keeps its own integrator, as it was trained."""
     cycle_s: float = field(default_factory=lambda: 1.0 / default_contract().cycle_rate_hz)
     """Control period [s]; default: the DBC's cycle time (GenMsgCycleTime)."""
     wheel_rolling_radius_m: float = 0.36
@@ -53,6 +59,8 @@ class EcuCalibration:
         for name in ("failsafe_current_a", "degraded_current_a"):
             if not self.current_min_a <= getattr(self, name) <= self.current_max_a:
                 raise ControllerError(f"ECU calibration: {name} must lie within the current range")
+        if self.law_bias_time_s < 0:
+            raise ControllerError("ECU calibration: law_bias_time_s must be >= 0 (0: no DC blocker)")
         if min(self.heave_leak_time_s, self.cycle_s, self.current_rate_limit_a_per_s, self.wheel_rolling_radius_m) <= 0:
             raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s, current_rate_limit_a_per_s and "
                                   "wheel_rolling_radius_m must be positive")
@@ -61,3 +69,8 @@ class EcuCalibration:
     def heave_leak_factor(self) -> float:
         """lambda = exp(-cycle_s / heave_leak_time_s) of the leaky heave integrator."""
         return math.exp(-self.cycle_s / self.heave_leak_time_s)
+
+    @cached_property
+    def law_bias_factor(self) -> float:
+        """mu = exp(-cycle_s / law_bias_time_s) of the law's DC blocker; 1.0 when there is none."""
+        return math.exp(-self.cycle_s / self.law_bias_time_s) if self.law_bias_time_s > 0 else 1.0

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 
-from common.cli import OneLineArgumentParser, milliseconds, positive_float, run_cli
+from common.cli import OneLineArgumentParser, milliseconds, positive_float, run_cli, seconds_or_off
 from common.sched_slice import request_short_slice
 from common.stop import StopFlag
 from common.summary import add_summary_argument, write_summary
@@ -39,7 +39,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     request_short_slice()  # wake-ups preempt a busy core sooner (common.sched_slice)
     sensor = None if args.model.lower() == "none" else VirtualSensor.load(args.model)
     contract = contract_from_args(args)
-    cal = replace(EcuCalibration(), cycle_s=1.0 / (args.rate or contract.cycle_rate_hz))
+    cal = replace(EcuCalibration(), cycle_s=1.0 / (args.rate or contract.cycle_rate_hz),
+                  law_bias_time_s=args.law_bias_time)
     core = EcuCore(sensor, args.controller, load_controller_params(args.params, args.controller), cal,
                    oracle=args.oracle, guard=not args.no_guard)
     if core.guard is not None and (warning := policy_warning(sensor.metadata, args.controller)):
@@ -119,6 +120,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="TOML file with the controller's parameters ([controller] table; --params is the old name). "
                      "Every law also takes speed_min_kmh and speed_max_kmh: outside them the ECU commands the damper's "
                      "own passive-equivalent setting (ecu/law_domain.py; rig run --tuned adds the tuning speeds)")
+    run.add_argument("--law-bias-time", type=seconds_or_off, default=0.0, metavar="S",
+                     help="DC blocker on the vertical acceleration before the law's heave integrator, time constant "
+                     "S seconds (default 0: none); an accelerometer bias then decays out of the body velocity "
+                     "instead of holding it at bias x 2 s")
     run.add_argument("--no-guard", action="store_true",
                      help="do not check the virtual sensor against its training domain and the quarter-car filter "
                      "(ecu/domain_guard.py; on by default: outside the domain the ECU goes DEGRADED)")

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ecu.body_velocity import HeaveState, corner_body_velocity, corner_values, update_heave
+from ecu.body_velocity import HeaveState, corner_body_velocity, corner_values, update_blocked_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
 from ecu.derived_inputs import DerivedInputs, is_derived, wheel_speed_mps
@@ -145,7 +145,7 @@ class EcuCore:
         out_of_domain = False
         zs_dot = np.zeros(4)
         if body_ok:
-            self.heave = update_heave(self.heave, float(signals["accel_z"]), self.cal)  # type: ignore[arg-type]
+            self.heave = update_blocked_heave(self.heave, float(signals["accel_z"]), self.cal)  # type: ignore[arg-type]
             zs_dot = corner_body_velocity(self.heave.velocity_mps, float(signals["roll_rate"]),  # type: ignore[arg-type]
                                           float(signals["pitch_rate"]), self.cal)  # type: ignore[arg-type]
         else:

@@ -126,7 +126,8 @@ def test_headline_has_exactly_its_keys_and_counts_in_sample_runs(one_scenario) -
         oracle = next(r for r in res.rows if r.system == "oracle-skyhook-linear" and r.mode == mode)
         assert m["oracle_gap_pct_max"] == pytest.approx(100 * (pro.a_w / oracle.a_w - 1))
     assert "comfort mode" in headline_text(doc) and "sensor errors" not in headline_text(doc)
-    assert doc["sensor_errors"] == "exact"
+    assert doc["sensor_errors"] == "exact" and doc["law_bias_time_s"] == 0.0
+    assert "DC blocker at 2 s" in headline_text(headline(res.rows, "held-out", laws, 2.0))
     from dataclasses import replace
 
     noisy = [replace(r, sensor_errors="production") for r in res.rows]

@@ -1,5 +1,6 @@
 """rig evaluate-comfort --sensor-errors: the ECU reads erroneous sensors, the references and the truth stay
-exact, scenario k draws the sensor evaluation's own errors, and every row and the headline say which."""
+exact, scenario k draws the sensor evaluation's own errors, and every row and the headline say which;
+--law-bias-time reaches the ECU of every run with one."""
 
 from __future__ import annotations
 
@@ -42,3 +43,17 @@ def test_the_ecu_reads_the_errors_and_the_references_do_not() -> None:
     from common.stats import rms
 
     assert rms(noisy.window(10.0)["az_cog"]) == pytest.approx(rms(exact.window(10.0)["az_cog"]), rel=0.1)
+
+
+def test_the_calibrations_dc_blocker_reaches_the_ecu_of_the_run() -> None:
+    from ecu.calibration import EcuCalibration
+    from rig.comfort.tuned import SHIPPED_TUNED, load_tuned
+
+    params = load_tuned(SHIPPED_TUNED).params("skyhook-linear", "comfort")
+    law = System("skyhook-linear", "skyhook-linear", params=params)
+    errors = scenario_errors("production", 1)
+    default, blocked = (simulate(law, ROAD, SPEED, sensor_errors=errors, cal=c)
+                        for c in (None, replace(EcuCalibration(), law_bias_time_s=2.0)))
+    assert not np.allclose(default["az_cog"], blocked["az_cog"])
+    same = simulate(law, ROAD, SPEED, sensor_errors=errors, cal=replace(EcuCalibration(), law_bias_time_s=0.0))
+    assert np.array_equal(same["az_cog"], default["az_cog"])  # 0: no blocker, the default ECU

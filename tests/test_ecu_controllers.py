@@ -92,6 +92,37 @@ def test_leaky_integrator_integrates_and_forgets() -> None:
     assert abs(s.velocity_mps) < 0.1 * np.exp(-10.0 / CAL.heave_leak_time_s) * 1.01
 
 
+def test_dc_blocker_takes_a_bias_out_of_the_laws_heave_velocity() -> None:
+    from dataclasses import replace
+
+    from ecu.body_velocity import update_blocked_heave
+
+    bias = 0.0196  # 2 mg
+    plain, blocked, off = HeaveState(), HeaveState(), HeaveState()
+    cal = replace(CAL, law_bias_time_s=2.0)
+    for _ in range(3000):  # 30 s of a constant bias and no motion
+        plain = update_heave(plain, bias, CAL)
+        blocked = update_blocked_heave(blocked, bias, cal)
+        off = update_blocked_heave(off, bias, CAL)
+    assert off == plain  # law_bias_time_s 0: the plain leaky integrator
+    lam, dt = np.exp(-CAL.cycle_s / CAL.heave_leak_time_s), CAL.cycle_s
+    assert plain.velocity_mps == pytest.approx(bias * dt / (1 - lam), rel=1e-6)  # held at bias x ~2 s: 0.039 m/s
+    assert abs(blocked.velocity_mps) < 1e-3 * plain.velocity_mps  # the blocker's offset has decayed
+    # a 1.2 Hz body motion passes the blocker nearly untouched (gain and phase within a few per cent)
+    t = np.arange(0, 30, dt)
+    acc = np.cos(2 * np.pi * 1.2 * t)
+    a, b = HeaveState(), HeaveState()
+    va, vb = [], []
+    for x in acc:
+        a, b = update_heave(a, x, CAL), update_blocked_heave(b, x, cal)
+        va.append(a.velocity_mps)
+        vb.append(b.velocity_mps)
+    va, vb = np.array(va[-500:]), np.array(vb[-500:])
+    assert np.std(vb) == pytest.approx(np.std(va), rel=0.02) and np.corrcoef(va, vb)[0, 1] > 0.995
+    with pytest.raises(ControllerError, match="law_bias_time_s"):
+        replace(CAL, law_bias_time_s=-1.0)
+
+
 def test_corner_velocity_kinematics() -> None:
     v = corner_body_velocity(0.0, 0.1, 0.0, CAL)
     np.testing.assert_allclose(v, [0.081, -0.081, 0.081, -0.081])

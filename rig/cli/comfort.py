@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from common.atomic_io import atomic_path
-from common.cli import positive_float, whole_number
+from common.cli import positive_float, seconds_or_off, whole_number
 from plant.sensor_profiles import EXACT, PROFILES
 from rig.comfort.sets import SET_NAMES
 
@@ -50,6 +50,17 @@ def _model_for(args: argparse.Namespace):
     return model_for, (lambda road: seen(model_for(road)).covers(road))
 
 
+def _calibration(args: argparse.Namespace):
+    """The ECU calibration of the runs: the default one, with --law-bias-time if given (None: the default)."""
+    if not args.law_bias_time:
+        return None
+    from dataclasses import replace
+
+    from ecu.calibration import EcuCalibration
+
+    return replace(EcuCalibration(), law_bias_time_s=args.law_bias_time)
+
+
 def _cmd_evaluate_set(args: argparse.Namespace, out: Path) -> int:
     """--set tuning|held-out: the protocol of rig/comfort/protocol.py, headline.json and the Pareto figure."""
     from rig.comfort.evaluate import write_csv
@@ -71,12 +82,13 @@ def _cmd_evaluate_set(args: argparse.Namespace, out: Path) -> int:
     bar, step = _progress_bar(len(chosen), "scenario")
     try:
         results = evaluate_set(chosen, tuned, model_for, in_sample_for, scheduler=args.scheduler,
-                               workers=args.workers, progress=step, sensor_errors=args.sensor_errors)
+                               workers=args.workers, progress=step, sensor_errors=args.sensor_errors,
+                               cal=_calibration(args))
     finally:
         bar.close()
     rows = [r for res in results for r in res.rows]
     proposed = {mode: tuned.proposed_law(mode) for mode in MODES}
-    doc = headline(rows, args.set, proposed)
+    doc = headline(rows, args.set, proposed, args.law_bias_time)
     write_csv(rows, out / "comfort.csv")
     write_headline(doc, out / "headline.json")
     md = (f"## Comfort on the {args.set} set\n\n" + headline_text(doc) + "\n" + set_markdown(rows, proposed))
@@ -112,6 +124,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
                           "--set thesis reproduces chapter 4 with --controller-params")
     if args.over_bus and args.sensor_errors != EXACT:
         args.parser.error("--sensor-errors runs in-process only: the plant process has no sensor-error option")
+    if args.over_bus and args.law_bias_time:
+        args.parser.error("--law-bias-time runs in-process only (over the bus: ecu run --law-bias-time)")
     if args.leave_one_road_out and (args.over_bus or args.model):
         args.parser.error("--leave-one-road-out picks the sensor per road: not with --over-bus or --model")
     systems = default_systems(load_controller_params(args.params, "skyhook-linear"))  # a bad file fails first
@@ -131,12 +145,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     order = [(r, v) for r in roads for v in speeds]  # scenario k's errors: the thesis set's k-th, as --set draws them
     errors = {sc: scenario_errors(args.sensor_errors, k) for k, sc in enumerate(order)}
+    cal = _calibration(args)
 
     def runner(system, road: str, speed: float):
         if args.over_bus:
             from rig.comfort.over_bus import simulate_over_bus
             return simulate_over_bus(system, road, speed, model_for(road))
-        return simulate(system, road, speed, model_for(road), sensor_errors=errors[(road, speed)])
+        return simulate(system, road, speed, model_for(road), sensor_errors=errors[(road, speed)], cal=cal)
 
     kept: dict[str, dict] = {}
 
@@ -173,6 +188,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.sensor_errors != EXACT:
         loro += (f"The ECU read its sensors with the {args.sensor_errors} sensor errors (plant/sensor_profiles.py), "
                  "each scenario its own biases and noise.\n\n")
+    if args.law_bias_time:
+        loro += f"The law's body velocity had the DC blocker at {args.law_bias_time:g} s (--law-bias-time).\n\n"
     md = loro + thesis_tables(rows) + "\n" + systems_table(rows) + "\n" + goals(rows)
     with atomic_path(out / "comfort.md") as tmp:
         tmp.write_text(md)
@@ -223,4 +240,8 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
                     "steering and wheel-speed levels of plant/sensor_profiles.py; each scenario its own biases "
                     "and noise, the same as rig evaluate-sensor's noise variant; every system of a scenario the "
                     "same); the truth the runs are scored on stays exact; in-process only (not --over-bus)")
+    ev.add_argument("--law-bias-time", type=seconds_or_off, default=0.0, metavar="S",
+                    help="the ECU's DC blocker on the vertical acceleration before the law's heave integrator, time "
+                    "constant S seconds (ecu/calibration.py law_bias_time_s; default 0: none, as the settings were "
+                    "tuned); it takes an accelerometer bias out of the body velocity the law acts on")
     ev.set_defaults(func=_cmd_evaluate, parser=ev)

@@ -5,7 +5,7 @@ can quote a number the protocol did not measure. Its keys are fixed (``rig evalu
 held-out --out DIR`` writes it; tests check the keys):
 
     {"set", "scenarios", "reference": "passive-equivalent", "in_sample_runs",
-     "modes": {"comfort": M, "balanced": M}, "sensor_errors"}
+     "modes": {"comfort": M, "balanced": M}, "sensor_errors", "law_bias_time_s"}
 
 with, per mode, M = {"law", "aw_change_pct_mean", "aw_change_pct_worst", "limits_met",
 "best_constant_aw_change_pct_mean", "bound_aw_change_pct_mean", "fraction_of_bound_gain",
@@ -15,7 +15,8 @@ with, per mode, M = {"law", "aw_change_pct_mean", "aw_change_pct_worst", "limits
 the bound's) over the scenarios that have a bound (one where no run meets the limits has none);
 the oracle gap in % of the oracle's a_w, worst scenario. A figure that cannot
 be computed (no constant current meets the limits; no scenario has a bound) is null.
-``sensor_errors`` names the sensor-error profile the ECU read its sensors through (``exact``: none).
+``sensor_errors`` names the sensor-error profile the ECU read its sensors through (``exact``: none);
+``law_bias_time_s`` the ECU's DC blocker before the law's heave integrator (``EcuCalibration``; 0: none).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from common.atomic_io import atomic_path
 from rig.comfort.evaluate import ComfortRow
 from rig.comfort.limits import MODES, violations
 
-KEYS = ("set", "scenarios", "reference", "in_sample_runs", "modes", "sensor_errors")
+KEYS = ("set", "scenarios", "reference", "in_sample_runs", "modes", "sensor_errors", "law_bias_time_s")
 MODE_KEYS = ("law", "aw_change_pct_mean", "aw_change_pct_worst", "limits_met", "best_constant_aw_change_pct_mean",
              "bound_aw_change_pct_mean", "fraction_of_bound_gain", "oracle_gap_pct_max")
 
@@ -67,14 +68,16 @@ def mode_summary(rows: Sequence[ComfortRow], mode: str, law: str) -> dict:
             "oracle_gap_pct_max": _finite(max(oracle)) if oracle else None}
 
 
-def headline(rows: Sequence[ComfortRow], set_name: str, laws: dict[str, str]) -> dict:
-    """The headline object of one set's rows; ``laws`` names the proposed law of each mode."""
+def headline(rows: Sequence[ComfortRow], set_name: str, laws: dict[str, str], law_bias_time_s: float = 0.0) -> dict:
+    """The headline object of one set's rows; ``laws`` names the proposed law of each mode, ``law_bias_time_s``
+    the ECU calibration's DC blocker they ran with."""
     errors = sorted({r.sensor_errors for r in rows})
     if len(errors) != 1:
         raise ValueError(f"one headline is one sensor-error profile; these rows have {', '.join(errors)}")
     return {"set": set_name, "scenarios": len(dict.fromkeys((r.road, r.speed_kmh) for r in rows)),
             "reference": "passive-equivalent", "in_sample_runs": sum(r.in_sample for r in rows),
-            "modes": {mode: mode_summary(rows, mode, laws[mode]) for mode in MODES}, "sensor_errors": errors[0]}
+            "modes": {mode: mode_summary(rows, mode, laws[mode]) for mode in MODES}, "sensor_errors": errors[0],
+            "law_bias_time_s": float(law_bias_time_s)}
 
 
 def write_headline(doc: dict, path: Path) -> None:
@@ -90,6 +93,8 @@ def headline_text(doc: dict) -> str:
     """The headline as Markdown bullets (the report's summary, the README's headline)."""
     errors = doc.get("sensor_errors", "exact")
     with_errors = "" if errors == "exact" else f", the ECU's sensors with the **{errors}** sensor errors"
+    if doc.get("law_bias_time_s", 0.0) > 0:
+        with_errors += f", the law's DC blocker at {doc['law_bias_time_s']:g} s"
     lines = [f"On the **{doc['set']}** set ({doc['scenarios']} scenarios){with_errors}, against passive-equivalent; "
              f"in-sample runs: {doc['in_sample_runs']}.", ""]
     for mode, m in doc["modes"].items():

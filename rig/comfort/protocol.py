@@ -61,9 +61,10 @@ def _key(s: System) -> tuple:
 def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPED_MODEL,
                       sensor_in_sample: bool = False, modes: Sequence[str] = MODES,
                       preview_grid: Sequence[PreviewWeights] = WEIGHT_GRID, errors=None,
-                      errors_name: str = EXACT) -> ScenarioRuns:
+                      errors_name: str = EXACT, cal=None) -> ScenarioRuns:
     """Every system of the protocol on one scenario (runs on a dask worker); ``errors`` the scenario's
-    sensor errors (:func:`scenario_errors`), named ``errors_name`` in its rows."""
+    sensor errors (:func:`scenario_errors`), named ``errors_name`` in its rows; ``cal`` the ECU's calibration
+    (None: the default)."""
     memo: dict[tuple, tuple[ComfortRow, object]] = {}
     tuned_here = tuned.covers(sc.road, sc.speed_kmh)
     passive_rms: list[float] = []  # the thesis's rms_change_pct is against the first run, the passive one
@@ -71,7 +72,7 @@ def evaluate_scenario(sc: EvalScenario, tuned: Tuned, model: str | Path = SHIPPE
     def run(system: System, mode: str, sensor: bool) -> ComfortRow:
         key = _key(system)
         if key not in memo:
-            res = simulate(system, sc.road, sc.speed_kmh, model, sensor_errors=errors)
+            res = simulate(system, sc.road, sc.speed_kmh, model, sensor_errors=errors, cal=cal)
             row = replace(score(res, sc.road, sc.speed_kmh, system.name, passive_rms[0] if passive_rms else None,
                                 sc.scenario_set), sensor_errors=errors_name)
             passive_rms.append(row.az_rms)
@@ -104,7 +105,8 @@ def evaluate_set(scenarios: Sequence[EvalScenario], tuned: Tuned,
                  model_for: Callable[[str], str | Path] = lambda road: SHIPPED_MODEL,
                  in_sample_for: Callable[[str], bool] = lambda road: False, modes: Sequence[str] = MODES,
                  scheduler: str | None = None, workers: int = 2,
-                 progress: Callable[[str], None] | None = None, sensor_errors: str = EXACT) -> list[ScenarioRuns]:
+                 progress: Callable[[str], None] | None = None, sensor_errors: str = EXACT,
+                 cal=None) -> list[ScenarioRuns]:
     """Every scenario of a set, in the set's order (each scenario one dask task); ``sensor_errors`` a profile
     of plant/sensor_profiles.py or :data:`EXACT`, scenario k drawn as :func:`scenario_errors` says."""
     from dask.distributed import as_completed
@@ -113,7 +115,7 @@ def evaluate_set(scenarios: Sequence[EvalScenario], tuned: Tuned,
 
     with dask_client(scheduler, workers) as client:
         futures = {client.submit(evaluate_scenario, sc, tuned, model_for(sc.road), in_sample_for(sc.road), modes,
-                                 errors=scenario_errors(sensor_errors, i), errors_name=sensor_errors,
+                                 errors=scenario_errors(sensor_errors, i), errors_name=sensor_errors, cal=cal,
                                  pure=False): i for i, sc in enumerate(scenarios)}
         out: list[ScenarioRuns | None] = [None] * len(scenarios)
         for fut in as_completed(futures):

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dbc.contract import load_contract
+from ecu.calibration import EcuCalibration
 from ecu.core import EcuCore
 from ecu.virtual_sensor import SHIPPED_MODEL, VirtualSensor
 from plant.roads.registry import make_road, road_length_for
@@ -69,7 +70,8 @@ def default_systems(params: Mapping[str, float] | None = None) -> list[System]:
 
 
 def simulate(system: System, road_name: str, speed_kmh: float, model: str | Path = SHIPPED_MODEL,
-             duration_s: float = LEAD_S + WINDOW_S, sensor_errors: SensorErrors | None = None) -> SimResult:
+             duration_s: float = LEAD_S + WINDOW_S, sensor_errors: SensorErrors | None = None,
+             cal: EcuCalibration | None = None) -> SimResult:
     """The whole run (lead plus window) of one system; score ``.window(LEAD_S)`` of it.
 
     ``sensor_errors``: the plant's sensor channels carry these errors (plant/sensor_errors.py), so the ECU
@@ -85,5 +87,5 @@ def simulate(system: System, road_name: str, speed_kmh: float, model: str | Path
     sim = Simulator(road, Scenario(speed_kmh=speed_kmh, duration_s=duration_s, damper_mode="semi-active"),
                     sensor_errors=sensor_errors)
     sensor = VirtualSensor.load(model)
-    core = EcuCore(sensor, system.controller, system.params, oracle=system.oracle, guard=system.guard)
+    core = EcuCore(sensor, system.controller, system.params, cal, oracle=system.oracle, guard=system.guard)
     return run_closed_loop(sim, core, load_contract(), round(duration_s * sim.config.output_rate_hz))
