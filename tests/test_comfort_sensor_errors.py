@@ -23,6 +23,13 @@ def test_scenario_k_draws_the_errors_of_the_sensor_evaluations_noise_variant() -
     sim = variant_simulator(make_road(ROAD, length_m=50.0), Scenario(speed_kmh=SPEED, duration_s=1.0), "noise", 3)
     assert scenario_errors("production", 3) == sim.sensor_errors
     assert scenario_errors("production", 3) != scenario_errors("production", 4)
+    from rig.comfort.protocol import thesis_errors
+
+    # the thesis path numbers a scenario as the thesis set does, whichever of them a command runs
+    picked = thesis_errors([("cleats", 20.0), ("cleats", 30.0)], "production")
+    assert picked[("cleats", 20.0)] == scenario_errors("production", 7)
+    assert picked[("cleats", 30.0)] == scenario_errors("production", 12)
+    assert thesis_errors([("cleats", 20.0)], "exact") == {("cleats", 20.0): None}
 
 
 def test_the_ecu_reads_the_errors_and_the_references_do_not() -> None:

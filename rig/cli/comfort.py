@@ -141,10 +141,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         systems = [s for s in systems if s.name in wanted]
     sensor_systems = {s.name for s in systems if s.controller != "passive" and not s.oracle}
 
-    from rig.comfort.protocol import scenario_errors
+    from rig.comfort.protocol import thesis_errors
 
-    order = [(r, v) for r in roads for v in speeds]  # scenario k's errors: the thesis set's k-th, as --set draws them
-    errors = {sc: scenario_errors(args.sensor_errors, k) for k, sc in enumerate(order)}
+    errors = thesis_errors([(r, v) for r in roads for v in speeds], args.sensor_errors)
     cal = _calibration(args)
 
     def runner(system, road: str, speed: float):

@@ -45,6 +45,17 @@ def scenario_errors(profile: str, k: int):
     return sensor_profile(profile, NOISE_SEED + k)
 
 
+def thesis_errors(order: Sequence[tuple[str, float]], profile: str) -> dict:
+    """(road, speed) -> sensor errors for the thesis path: a thesis scenario gets its position k in the thesis
+    set (as ``--set thesis`` and the sensor evaluation number it), any other road or speed a k after them."""
+    from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+
+    thesis = [(r, v) for r in THESIS_ROADS for v in THESIS_SPEEDS_KMH]
+    extra = [sc for sc in order if sc not in thesis]
+    return {sc: scenario_errors(profile, thesis.index(sc) if sc in thesis else len(thesis) + extra.index(sc))
+            for sc in order}
+
+
 @dataclass(frozen=True)
 class ScenarioRuns:
     """One scenario's rows, and the runs kept for its figures (passive-equivalent and the comfort mode's
