@@ -59,8 +59,9 @@ class EcuCalibration:
         for name in ("failsafe_current_a", "degraded_current_a"):
             if not self.current_min_a <= getattr(self, name) <= self.current_max_a:
                 raise ControllerError(f"ECU calibration: {name} must lie within the current range")
-        if self.law_bias_time_s < 0:
-            raise ControllerError("ECU calibration: law_bias_time_s must be >= 0 (0: no DC blocker)")
+        if self.law_bias_time_s != 0 and self.law_bias_time_s < 0.1:
+            raise ControllerError("ECU calibration: law_bias_time_s must be 0 (no DC blocker) or at least 0.1 s "
+                                  f"(shorter would block the body motion itself), got {self.law_bias_time_s!r}")
         if min(self.heave_leak_time_s, self.cycle_s, self.current_rate_limit_a_per_s, self.wheel_rolling_radius_m) <= 0:
             raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s, current_rate_limit_a_per_s and "
                                   "wheel_rolling_radius_m must be positive")

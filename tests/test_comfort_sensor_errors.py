@@ -64,3 +64,17 @@ def test_the_calibrations_dc_blocker_reaches_the_ecu_of_the_run() -> None:
     assert not np.allclose(default["az_cog"], blocked["az_cog"])
     same = simulate(law, ROAD, SPEED, sensor_errors=errors, cal=replace(EcuCalibration(), law_bias_time_s=0.0))
     assert np.array_equal(same["az_cog"], default["az_cog"])  # 0: no blocker, the default ECU
+
+
+def test_a_caller_of_the_evaluation_gets_every_option_at_its_default(tmp_path) -> None:
+    """rig report runs the evaluation itself: its arguments come from the command's own parser."""
+    import argparse
+
+    from rig.cli.comfort import _cmd_evaluate, evaluate_arguments
+
+    args = evaluate_arguments(out=str(tmp_path), road="cleats", speed=20.0, systems=["proposed"], quiet=True,
+                              parser=argparse.ArgumentParser())
+    assert args.sensor_errors == "exact" and args.law_bias_time == 0.0 and args.set == "thesis"
+    assert _cmd_evaluate(args) == 0 and (tmp_path / "comfort.csv").exists()
+    rows = (tmp_path / "comfort.csv").read_text().splitlines()
+    assert len(rows) == 4 and "sensor_errors" in rows[0] and all(r.count(",exact,") == 1 for r in rows[1:])

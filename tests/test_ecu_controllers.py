@@ -119,8 +119,9 @@ def test_dc_blocker_takes_a_bias_out_of_the_laws_heave_velocity() -> None:
         vb.append(b.velocity_mps)
     va, vb = np.array(va[-500:]), np.array(vb[-500:])
     assert np.std(vb) == pytest.approx(np.std(va), rel=0.02) and np.corrcoef(va, vb)[0, 1] > 0.995
-    with pytest.raises(ControllerError, match="law_bias_time_s"):
-        replace(CAL, law_bias_time_s=-1.0)
+    for bad in (-1.0, 0.01, float("nan")):
+        with pytest.raises(ControllerError, match="law_bias_time_s"):
+            replace(CAL, law_bias_time_s=bad)
 
 
 def test_corner_velocity_kinematics() -> None:

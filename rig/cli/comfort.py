@@ -200,6 +200,19 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def evaluate_arguments(**given) -> argparse.Namespace:
+    """What ``rig evaluate-comfort --out OUT`` parses, every option at its default, ``given`` on top.
+
+    Why: a caller that runs the evaluation itself (``rig report``) then gets every option the command has,
+    also those added after it was written."""
+    parser = argparse.ArgumentParser(prog="rig")
+    add_comfort_commands(parser.add_subparsers())
+    args = parser.parse_args(["evaluate-comfort", "--out", str(given["out"])])
+    for name, value in given.items():
+        setattr(args, name, value)
+    return args
+
+
 def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("evaluate-comfort", help="passive vs proposed vs oracle vs the other laws: Tables 4.2-4.5",
                         description="Straight line, constant speed, a 20 s window after a 10 s lead; passive (Table "

@@ -41,14 +41,13 @@ def _cmd_report(args: argparse.Namespace) -> int:
         _note("Table 2.4: the thesis network on the thesis dataset (random split)")
         write_report(evaluate_on_dataset(VirtualSensor.load(THESIS_MODEL), build_dataset(DatasetSpec())),
                      Path(sensor), "Table 2.4: the thesis network, random split", str(THESIS_MODEL))
-    from rig.cli.comfort import _cmd_evaluate
+    from rig.cli.comfort import _cmd_evaluate, evaluate_arguments
 
     def evaluate(folder: Path, set_name: str, params) -> None:
         model = str(THESIS_MODEL) if set_name == "thesis" else None  # chapter 4's reproduction: the thesis network
-        _cmd_evaluate(argparse.Namespace(out=str(folder), road=None, speed=None, systems=None, params=params,
-                                         over_bus=False, set=set_name, model=model, leave_one_road_out=None,
-                                         tuned=args.tuned if set_name != "thesis" else None, scheduler=None,
-                                         workers=2, parser=args.parser, quiet=True))
+        _cmd_evaluate(evaluate_arguments(out=str(folder), params=params, set=set_name, model=model,
+                                         tuned=args.tuned if set_name != "thesis" else None, workers=2,
+                                         parser=args.parser, quiet=True))
 
     held_out = args.held_out
     if held_out is None:

@@ -272,8 +272,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--in-loop", choices=("comfort", "balanced"), default=None, metavar="MODE",
                     help="with --set: also drive every scenario under each tuned law of MODE (comfort or balanced; "
                     "rig/comfort/tuned/) with this sensor in the ECU and score the estimates it computed "
-                    "(variant 'in-loop LAW'; with the noise variant, as by default, also 'in-loop LAW noise', the "
-                    "production sensor errors on; the reference car only); about 1-2 s per drive")
+                    "(variant 'in-loop LAW' for the nominal variant, 'in-loop LAW noise', the production sensor "
+                    "errors on, for the noise variant; default both; the reference car only); about 1-2 s per "
+                    "drive")
     add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,

@@ -13,8 +13,8 @@ With a sensor-error profile (``rig evaluate-comfort --sensor-errors production``
 it reads its sensors through that profile's errors, scenario k of the set with the biases and noise of
 seed ``NOISE_SEED + k``: the same errors as the sensor evaluation's ``noise`` variant of that scenario
 (rig/sensor/set_eval.py), and the same for every system of the scenario, so their rows stay paired.
-The oracle then gets the true wheel velocities but the erroneous IMU; the bound, built from the
-passive-equivalent run, has no sensor.
+The oracle then gets the true wheel velocities but the erroneous IMU; the bound's preview controller
+reads no sensor, but the bound may be another run of the scenario, which read them.
 """
 
 from __future__ import annotations
