@@ -54,15 +54,22 @@ def positive_float(text: str) -> float:
     return v
 
 
-def seconds_or_off(text: str) -> float:
-    """argparse type: a finite time constant >= 0 s, 0 meaning off (a one-line error otherwise)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number of seconds") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0 (0: off), got {text}")
-    return v
+def non_negative(unit: str, must: str) -> Callable[[str], float]:
+    """argparse type: a finite number >= 0 of ``unit``; ``must`` says the rule in the error ("... got X")."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a number of {unit}") from None
+        if not math.isfinite(v) or v < 0:
+            raise argparse.ArgumentTypeError(f"{must}, got {text}")
+        return v
+
+    return parse
+
+
+seconds_or_off = non_negative("seconds", "must be a number of seconds >= 0 (0: off)")
+"""argparse type: a time constant >= 0 s, 0 meaning off."""
 
 
 def whole_number(minimum: int = 0) -> Callable[[str], int]:

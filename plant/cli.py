@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import sys
 from collections.abc import Sequence
 from dataclasses import fields
 
 import numpy as np
 
-from common.cli import OneLineArgumentParser, positive_float, run_cli, whole_number
+from common.cli import OneLineArgumentParser, non_negative, positive_float, run_cli, whole_number
 from dbc.bus.config import BusConfigError
 from dbc.contract import default_contract
 from dbc.errors import DbcError
@@ -52,14 +51,7 @@ _ROAD_HELP = ROAD_HELP
 _seed = whole_number(0)
 
 
-def _speed(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number of km/h") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"speed must be >= 0 km/h, got {text}")
-    return v
+_speed = non_negative("km/h", "speed must be >= 0 km/h")
 
 
 _SCENARIO_OPTIONS = (("road", "--road"), ("speed", "--speed"), ("duration", "--duration"), ("seed", "--seed"),

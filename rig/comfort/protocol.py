@@ -33,16 +33,7 @@ from rig.comfort.preview_lqr import PreviewWeights
 from rig.comfort.runs import System, passive_equivalent, simulate
 from rig.comfort.sets import EvalScenario
 from rig.comfort.tuned import Tuned
-
-
-def scenario_errors(profile: str, k: int):
-    """The sensor errors of scenario ``k`` of a set under ``profile`` (None for :data:`EXACT`)."""
-    if profile == EXACT:
-        return None
-    from plant.sensor_profiles import sensor_profile
-    from rig.sensor.set_eval import NOISE_SEED  # the sensor evaluation's own draw of scenario k
-
-    return sensor_profile(profile, NOISE_SEED + k)
+from rig.sensor.set_eval import scenario_errors
 
 
 def thesis_errors(order: Sequence[tuple[str, float]], profile: str) -> dict:

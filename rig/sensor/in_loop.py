@@ -29,7 +29,7 @@ from plant.simulator import Simulator
 from rig.bench.closed_loop import run_closed_loop
 from rig.sensor.evaluate import LEAD_S, check_duration, scored
 from rig.sensor.provenance import training_set
-from rig.sensor.set_eval import NOISE_SEED, SetSensorRow, corner_rows
+from rig.sensor.set_eval import SetSensorRow, corner_rows, scenario_errors
 
 IN_LOOP_VARIANTS = ("nominal", "noise")
 """The variants an in-loop drive can have: exact sensors, or the production sensor errors."""
@@ -70,7 +70,6 @@ def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, f
                    variants: tuple[str, ...] = ("nominal",)) -> list[SetSensorRow]:
     """Every scenario of ``set_name`` under every law of ``laws`` (law -> parameters), in each of ``variants``
     (:data:`IN_LOOP_VARIANTS`)."""
-    from plant.sensor_profiles import sensor_profile
     from rig.comfort.sets import scenarios
 
     check_duration(duration_s)
@@ -83,7 +82,7 @@ def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, f
         suffix = "" if variant == "nominal" else f" {variant}"
         for law, params in laws.items():
             for k, sc in enumerate(scenarios(set_name)):
-                errors = sensor_profile("production", NOISE_SEED + k) if variant == "noise" else None
+                errors = scenario_errors("production", k) if variant == "noise" else None
                 t, est, truth = estimates_in_loop(model, law, params, sc.road, sc.speed_kmh, duration_s, errors)
                 keep = t >= LEAD_S - 1e-9
                 label = f"{sc.road}@{sc.speed_kmh:g}"

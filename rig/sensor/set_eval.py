@@ -71,6 +71,14 @@ NOISE_SEED = 900_000
 """Test-time sensor-error seeds start here, far from the corpus's per-scenario training seeds."""
 
 
+def scenario_errors(profile: str, k: int):
+    """The sensor errors of scenario ``k`` of a set under ``profile`` (None for ``exact``): seed NOISE_SEED + k,
+    the one draw every evaluation uses (the noise variant, the in-loop drives, the comfort protocol)."""
+    from plant.sensor_profiles import EXACT, sensor_profile
+
+    return None if profile == EXACT else sensor_profile(profile, NOISE_SEED + k)
+
+
 def corner_rows(model: str | Path, set_name: str, scenario: str, truth: np.ndarray, est: np.ndarray,
                 in_sample: bool, variant: str) -> list[SetSensorRow]:
     """The four rows of one scored drive (``truth`` and ``est`` (n, 4), FL FR RL RR)."""
@@ -80,7 +88,6 @@ def corner_rows(model: str | Path, set_name: str, scenario: str, truth: np.ndarr
 
 def variant_simulator(road, scenario: Scenario, variant: str, k: int) -> Simulator:
     """The plant of one evaluation drive in ``variant`` (k: the scenario's position, for the noise seed)."""
-    from plant.sensor_profiles import sensor_profile
     from plant.vehicle_params import VehicleParams
 
     if variant not in VARIANTS:
@@ -90,7 +97,7 @@ def variant_simulator(road, scenario: Scenario, variant: str, k: int) -> Simulat
         vp = vp.with_payload(PAYLOAD_KG)
     elif variant == "tyre":
         vp = vp.with_tyre_stiffness_factor(TYRE_STIFFNESS_FACTOR)
-    errors = sensor_profile("production", NOISE_SEED + k) if variant == "noise" else None
+    errors = scenario_errors("production", k) if variant == "noise" else None
     return Simulator(road, scenario, vehicle=vp, sensor_errors=errors)
 
 
