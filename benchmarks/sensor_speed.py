@@ -20,7 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from ecu.calibration import EcuCalibration
-from ecu.derived_inputs import DerivedInputs, is_derived
+from ecu.derived_inputs import DerivedInputs, filter_calibration, is_derived
 from ecu.domain_guard import DomainGuard, TrainingDomain
 from ecu.virtual_sensor import MODELS_DIR, SHIPPED_MODEL, VirtualSensor
 from rig.sensor.dataset import DatasetSpec, build_dataset, write_dataset
@@ -48,7 +48,7 @@ def with_ecu_side(model: Path, sensor: VirtualSensor, n: int) -> None:
     """The same, plus what the ECU computes for such a model each cycle: the derived inputs (its
     quarter-car filter, the wheelbase preview) and the out-of-domain guard's check of the inputs and the estimate."""
     cal = EcuCalibration()
-    derived = DerivedInputs(sensor.input_names, cal)
+    derived = DerivedInputs(sensor.input_names, cal, filter_calibration(sensor.metadata))
     guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names, None, cal)
     rng = np.random.default_rng(1)
     bus = [name for name in sensor.input_names if not is_derived(name)]

@@ -73,7 +73,7 @@ def _cmd_controllers(_args: argparse.Namespace) -> int:
 
 
 def _cmd_inputs(args: argparse.Namespace) -> int:
-    from ecu.derived_inputs import DERIVED_INPUTS, is_derived
+    from ecu.derived_inputs import DERIVED_INPUTS, FILTER_ACCEL_STD_KEY, filter_calibration, is_derived
 
     sensor = VirtualSensor.load(args.model)
     names = sensor.input_names
@@ -89,6 +89,10 @@ def _cmd_inputs(args: argparse.Namespace) -> int:
         else:
             print(f"  {i:2d}  {name:22s} [{units[name]}]  from the bus")
     print("outputs: " + ", ".join(VIRTUAL_SENSOR_TARGETS) + " [m/s]")
+    if any(n.startswith(("kf_", "preview_")) for n in names):  # the preview falls back to the filter
+        qc = filter_calibration(sensor.metadata)
+        print(f"its quarter-car filter assumes {qc.accel_std_mps2:g} m/s^2 of noise on each corner's acceleration"
+              f"{'' if FILTER_ACCEL_STD_KEY in sensor.metadata else ' (the default: the model names none)'}")
     others = [n for n in DERIVED_INPUTS if n not in names]
     if others:
         print("the ECU can also compute, for a model that names them in its metadata 'input_names': "

@@ -26,7 +26,7 @@ import numpy as np
 from ecu.body_velocity import HeaveState, corner_body_velocity, corner_values, update_blocked_heave
 from ecu.calibration import EcuCalibration
 from ecu.controllers import ControlInputs, make_controller
-from ecu.derived_inputs import DerivedInputs, is_derived, wheel_speed_mps
+from ecu.derived_inputs import DerivedInputs, filter_calibration, is_derived, wheel_speed_mps
 from ecu.domain_guard import DomainGuard, GuardConfig, TrainingDomain, law_policy
 from ecu.law_domain import SpeedDomainState, split_domain
 from ecu.plausibility import EstimatePlausibility, PlausibilityConfig, SignalPlausibility
@@ -75,7 +75,8 @@ class EcuCore:
         self._needs_zu = controller != "passive"  # every other law uses the unsprung velocity
         self._body = frozenset(BODY_SIGNALS)
         self._sensor_inputs = frozenset(n for n in sensor.input_names if not is_derived(n)) if sensor else frozenset()
-        self.derived = DerivedInputs(sensor.input_names if sensor is not None else (), self.cal)
+        self.derived = DerivedInputs(sensor.input_names if sensor is not None else (), self.cal,
+                                     filter_calibration(sensor.metadata) if sensor is not None else None)
         self.guard: DomainGuard | None = None
         if sensor is not None and guard is not False and not oracle:  # the oracle's estimate is not used
             self.guard = DomainGuard(TrainingDomain.from_metadata(sensor.metadata), sensor.input_names,

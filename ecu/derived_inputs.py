@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
+from dataclasses import replace
 
 import numpy as np
 
 from dbc.vocabulary import per_corner
 from ecu.calibration import EcuCalibration
 from ecu.damped_quarter_car_filter import DampedQuarterCarFilter
-from ecu.quarter_car_filter import QuarterCarFilter
+from ecu.quarter_car_filter import QuarterCarCalibration, QuarterCarFilter
 from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
 
 COMMAND_INPUTS = per_corner("command_current")
@@ -50,6 +51,21 @@ def is_derived(name: str) -> bool:
     return name in DERIVED_INPUTS
 
 
+FILTER_ACCEL_STD_KEY = "kf_accel_std_mps2"
+"""The model metadata entry that sets the derived-input filters' corner-acceleration noise [m/s^2].
+
+Why a model carries it: the filter's output is one of the network's inputs, so the network is bound to
+the filter it was trained on. A model without the entry was trained on the default filter
+(:class:`QuarterCarCalibration`); the guard's cross-check (ecu/domain_guard.py) always runs the default."""
+
+
+def filter_calibration(metadata: Mapping[str, str]) -> QuarterCarCalibration:
+    """The quarter-car calibration of a model's derived inputs, from its ONNX metadata."""
+    qc = QuarterCarCalibration()
+    value = metadata.get(FILTER_ACCEL_STD_KEY)
+    return qc if value is None else replace(qc, accel_std_mps2=float(value))
+
+
 def wheel_speed_mps(signals: Mapping[str, float | None], cal: EcuCalibration) -> float | None:
     """The car's speed [m/s] from the four wheel speeds (None if one is missing)."""
     w = [signals.get(n) for n in WHEEL_SPEEDS]
@@ -59,13 +75,16 @@ def wheel_speed_mps(signals: Mapping[str, float | None], cal: EcuCalibration) ->
 class DerivedInputs:
     """Computes the derived inputs a model asks for, one ECU cycle at a time."""
 
-    def __init__(self, names: Iterable[str], cal: EcuCalibration | None = None) -> None:
+    def __init__(self, names: Iterable[str], cal: EcuCalibration | None = None,
+                 qc: QuarterCarCalibration | None = None) -> None:
+        """``qc``: the filters' quarter car and noise model (the model's :func:`filter_calibration`)."""
         self.cal = cal or EcuCalibration()
         self.names = tuple(n for n in names if is_derived(n))
         # the preview falls back to the filter's front estimates where the sensor has none
         needs_kf = any(n in KF_INPUTS or n in PREVIEW_INPUTS for n in self.names)
-        self._kf = QuarterCarFilter(self.cal) if needs_kf else None
-        self._kf_damped = DampedQuarterCarFilter(self.cal) if any(n in KF_DAMPED_INPUTS for n in self.names) else None
+        self._kf = QuarterCarFilter(self.cal, qc) if needs_kf else None
+        damped = any(n in KF_DAMPED_INPUTS for n in self.names)
+        self._kf_damped = DampedQuarterCarFilter(self.cal, qc) if damped else None
         self._speed = SPEED_INPUT in self.names
         self._preview = WheelbasePreview(self.cal) if any(n in PREVIEW_INPUTS for n in self.names) else None
         self._kf_front = (0.0, 0.0)
@@ -121,11 +140,13 @@ class DerivedInputs:
 
 
 def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | None = None,
-                    names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+                    names: Iterable[str] | None = None,
+                    qc: QuarterCarCalibration | None = None) -> dict[str, np.ndarray]:
     """The derived inputs over one time-ordered run, as the ECU computes them cycle by cycle.
 
     ``names``: the inputs a model reads; the damping-scheduled filter runs only when they include it (or
     when ``names`` is None), since its compiled loop costs a few seconds the first time in a process.
+    ``qc``: the filters' calibration, as :class:`DerivedInputs` takes it.
 
     The ECU's last command is the run's ``command_current_*`` (the currents applied while each row was
     measured, as a corpus run records them) where given, else the fail-safe (passive-equivalent)
@@ -135,12 +156,12 @@ def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | Non
     n = len(columns["accel_z"])
     commands_a = np.column_stack([columns.get(c, np.full(n, np.nan)) for c in COMMAND_INPUTS])
     commands_a = np.where(np.isfinite(commands_a), commands_a, cal.failsafe_current_a)
-    kf = QuarterCarFilter(cal).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"])
+    kf = QuarterCarFilter(cal, qc).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"])
     out = {n: np.asarray(commands_a[:, i], dtype=np.float64) for i, n in enumerate(COMMAND_INPUTS)}
     out |= {n: kf[:, i] for i, n in enumerate(KF_INPUTS)}
     if names is None or set(KF_DAMPED_INPUTS) & set(names):
-        kfd = DampedQuarterCarFilter(cal).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"],
-                                              commands_a)
+        kfd = DampedQuarterCarFilter(cal, qc).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"],
+                                                  commands_a)
         out |= {n: kfd[:, i] for i, n in enumerate(KF_DAMPED_INPUTS)}
     out[SPEED_INPUT] = np.mean(np.column_stack([columns[n] for n in WHEEL_SPEEDS]), axis=1) * cal.wheel_rolling_radius_m
     return out

@@ -19,8 +19,10 @@ from plant.scenario import Scenario
 from plant.simulator import Simulator
 
 
-def tiny_residual_model(path: Path, inputs: Sequence[str], seed: int, boost: Sequence[str] = ()) -> Path:
-    """A random 2-sample network over ``inputs`` correcting the filter; the ``boost`` inputs weigh 10x."""
+def tiny_residual_model(path: Path, inputs: Sequence[str], seed: int, boost: Sequence[str] = (),
+                        metadata: dict[str, str] | None = None) -> Path:
+    """A random 2-sample network over ``inputs`` correcting the filter; the ``boost`` inputs weigh 10x;
+    ``metadata`` added to its own."""
     from rig.sensor.export import mlp_to_onnx, save_onnx
     from rig.sensor.train import MlpWeights
 
@@ -33,7 +35,7 @@ def tiny_residual_model(path: Path, inputs: Sequence[str], seed: int, boost: Seq
     w = MlpWeights(np.zeros(n), np.ones(n), ((w1, np.zeros(8)), (rng.normal(0, 0.1, (8, 4)), np.zeros(4))))
     last = len(inputs)
     model = mlp_to_onnx(w, inputs, ["zu_dot_fl", "zu_dot_fr", "zu_dot_rl", "zu_dot_rr"],
-                        {"window": "2"}, residual_of=[last + inputs.index(k) for k in KF_INPUTS])
+                        {"window": "2", **(metadata or {})}, residual_of=[last + inputs.index(k) for k in KF_INPUTS])
     return save_onnx(model, path)
 
 

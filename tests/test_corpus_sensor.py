@@ -192,6 +192,37 @@ def test_rig_train_takes_the_preview_noise_for_the_preview_family_only(corpus: P
         assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
 
 
+def test_rig_train_keeps_the_filter_setting_it_trained_with_in_the_model(corpus: Path, tmp_path: Path) -> None:
+    from ecu.derived_inputs import FILTER_ACCEL_STD_KEY, KF_INPUTS
+    from ecu.virtual_sensor import VirtualSensor
+    from rig.sensor.corpus_data import load_corpus
+
+    names = ("accel_z", "roll_rate", "pitch_rate", *KF_INPUTS)
+    default, wary = load_corpus(corpus, names), load_corpus(corpus, names, filter_accel_std_mps2=1.2)
+    assert default.columns["accel_z"].tolist() == wary.columns["accel_z"].tolist()  # the same noisy channels
+    assert np.abs(default.columns["kf_zu_dot_rl"] - wary.columns["kf_zu_dot_rl"]).max() > 1e-3  # another filter
+    assert (default.filter_accel_std_mps2, wary.filter_accel_std_mps2) == (0.3, 1.2)
+    out = tmp_path / "m"
+    done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--epochs", "1",
+                           "--model", "hybrid", "--filter-accel-std", "1.2", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert VirtualSensor.load(out / "hybrid.onnx").metadata[FILTER_ACCEL_STD_KEY] == "1.2"
+    assert "assumes 1.2 m/s^2 of noise" in (out / "MODEL_CARD.md").read_text()
+    listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(out / "hybrid.onnx")],
+                             capture_output=True, text=True, timeout=120)
+    assert listing.returncode == 0 and "filter assumes 1.2 m/s^2" in listing.stdout
+    for extra in (["--corpus", str(corpus), "--model", "tdnn-c"], ["--corpus", str(corpus), "--model", "gru"],
+                  ["--data", str(tmp_path / "none")]):
+        bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, "--filter-accel-std", "1.2",
+                              "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and "--filter-accel-std" in bad.stderr and "Traceback" not in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
+    bad = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--filter-accel-std", "0",
+                          "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "positive" in bad.stderr and not (tmp_path / "g").exists()
+
+
 def test_a_recurrent_sensor_carries_its_state_through_the_graph(corpus: Path, tmp_path: Path) -> None:
     from ecu.derived_inputs import KF_INPUTS
     from ecu.virtual_sensor import VirtualSensor

@@ -68,6 +68,37 @@ def test_the_ecu_feeds_a_model_what_it_was_trained_on(tmp_path: Path) -> None:
     np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)  # float32 inside the graph
 
 
+def test_a_model_names_the_filter_it_was_trained_on_and_the_ecu_runs_that_one(tmp_path: Path) -> None:
+    """The filter's estimate is an input: a model trained with a filter that assumes more acceleration noise
+    (``rig train --filter-accel-std``) must be fed that filter in the ECU and offline, not the default."""
+    from ecu.derived_inputs import FILTER_ACCEL_STD_KEY, filter_calibration
+
+    inputs = ("accel_z", "roll_rate", "pitch_rate", *KF_INPUTS)
+    plain = tiny_residual_model(tmp_path / "plain.onnx", inputs, seed=5)
+    tuned = tiny_residual_model(tmp_path / "tuned.onnx", inputs, seed=5, metadata={FILTER_ACCEL_STD_KEY: "1.2"})
+    ecu, offline, _, _, core = ecu_against_offline(tuned)
+    assert core.derived._kf.qc.accel_std_mps2 == 1.2 and core.guard._kf.qc.accel_std_mps2 == 0.3  # the guard's own
+    ok = np.isfinite(offline).all(axis=1)
+    np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)
+    default_ecu = ecu_against_offline(plain)[0]
+    assert np.abs(ecu[ok] - default_ecu[ok]).max() > 1e-3  # the same weights, another filter: other estimates
+    assert filter_calibration({}) == QuarterCarCalibration()
+
+
+def test_a_filter_that_assumes_more_acceleration_noise_passes_less_of_the_differenced_gyro_noise() -> None:
+    """Why the setting exists: the rates' white noise, differenced at 100 Hz, reaches each corner's
+    acceleration measurement about 40 times as large as the accelerometer's own (docs/virtual-sensor.md)."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(8)
+    n = 4000
+    a, p, q = np.zeros(n), rng.normal(0, 0.0017, n), rng.normal(0, 0.0017, n)  # a still car, noisy gyros
+    default = QuarterCarFilter().run(a, p, q)
+    wary = QuarterCarFilter(qc=replace(QuarterCarCalibration(), accel_std_mps2=1.2)).run(a, p, q)
+    rms = [float(np.sqrt(np.mean(x[500:] ** 2))) for x in (default, wary)]
+    assert rms[1] < 0.7 * rms[0] and rms[0] > 1e-2  # measured: 0.035 against 0.055 m/s
+
+
 def test_the_residual_graph_adds_the_filter_estimate_back(tmp_path: Path) -> None:
     import onnxruntime as ort
 

@@ -51,6 +51,12 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "is: scaled (default, as the shipped sensor: the fed-back estimate's fitted error for that "
                         "scenario's wheel motion, less on smooth roads; rig/sensor/corpus_data.py) or fixed "
                         "(0.08 m/s, as the version before it)")
+    parser.add_argument("--filter-accel-std", type=float, default=None, metavar="M/S2",
+                        help="with --corpus, for the families that read the quarter-car filter (hybrid, "
+                        "hybrid-preview, hybrid-damped): the noise [m/s^2] the filter assumes on each corner's "
+                        "acceleration, kept in the model's metadata so the ECU runs the same filter (default 0.3, "
+                        "the ECU's own filter; the rate gyros' noise, differenced, is about 0.4 at the rear "
+                        "axle: docs/virtual-sensor.md)")
     parser.add_argument("--lr-drop-every", type=int, default=None, metavar="N",
                         help="with --corpus: halve Adam's learning rate (0.003 at the start) every N epochs "
                         "(default 3, as the shipped hybrid-preview: its 16 epochs end at 1/32 of it); not for gru")
@@ -61,7 +67,8 @@ def refuse_corpus_options(args: argparse.Namespace) -> bool:
     given = [f for f, v in (("--limit", args.limit), ("--window", args.window), ("--loss", args.loss),
                             ("--stride", args.stride), ("--no-noise", args.no_noise or None),
                             ("--preview-noise", args.preview_noise), ("--exact-share", args.exact_share),
-                            ("--lr-drop-every", args.lr_drop_every)) if v is not None]
+                            ("--lr-drop-every", args.lr_drop_every), ("--filter-accel-std", args.filter_accel_std))
+             if v is not None]
     if given:
         print(f"rig train: error: {', '.join(given)}: only with --corpus (the thesis network of --data trains as "
               "Table 2.3 says)", file=sys.stderr)
@@ -107,6 +114,12 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
                 "the gru loads its own data" if args.model == "gru" else f"{args.exact_share:g} is not a share 0..1")
         print(f"rig train: error: --exact-share: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
+    reads_filter = args.model in CORPUS_MODELS and CORPUS_MODELS[args.model].residual  # the gru loads its own data
+    if args.filter_accel_std is not None and not (args.filter_accel_std > 0.0 and reads_filter):
+        what = (f"{args.filter_accel_std:g} is not a positive noise level" if not args.filter_accel_std > 0.0 else
+                f"{args.model} takes no filter setting; only hybrid, hybrid-preview and hybrid-damped do")
+        print(f"rig train: error: --filter-accel-std: {what} (see 'rig train --help')", file=sys.stderr)
+        return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed,
                   lr_drop_every=args.lr_drop_every or CORPUS_TRAIN.lr_drop_every)
     bar = tqdm(total=cfg.epochs, unit="epoch", disable=not sys.stderr.isatty())
@@ -147,6 +160,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
         done = train_corpus_model(args.corpus, args.model, args.out, cfg, noise=not args.no_noise, limit=args.limit,
                                   window=args.window, hidden=args.hidden, loss=args.loss, stride=args.stride or 1,
                                   preview_noise=args.preview_noise, exact_share=args.exact_share or 0.0,
+                                  filter_accel_std_mps2=args.filter_accel_std,
                                   on_epoch=on_epoch,
                                   progress=say, loading=on_load)
     finally:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +32,7 @@ from common.stats import rms
 from ecu.calibration import EcuCalibration
 from ecu.contract import VIRTUAL_SENSOR_TARGETS
 from ecu.derived_inputs import SPEED_INPUT, derived_columns
+from ecu.quarter_car_filter import QuarterCarCalibration
 from ecu.wheelbase_preview import PREVIEW_INPUTS, preview_columns
 from plant.sensor_profiles import apply_to_columns, sensor_profile
 from plant.sim_result import read_parquet
@@ -61,6 +62,8 @@ class CorpusData:
     """How the training preview's noise was sized (:data:`PREVIEW_NOISES`)."""
     exact_share: float = 0.0
     """The share of scenarios drawn to keep exact sensor signals although ``noise`` is on (:func:`exact_scenario`)."""
+    filter_accel_std_mps2: float = QuarterCarCalibration().accel_std_mps2
+    """The corner-acceleration noise the derived-input filters assumed (ecu/derived_inputs.FILTER_ACCEL_STD_KEY)."""
 
 
 def evaluation_roads() -> frozenset[str]:
@@ -71,14 +74,16 @@ def evaluation_roads() -> frozenset[str]:
 
 
 def scenario_columns(path: Path, index: int, noise: bool, names: Sequence[str],
-                     cal: EcuCalibration | None = None, preview_noise: str = "fixed") -> dict[str, np.ndarray]:
-    """One corpus run as the ECU would have seen it: noisy sensors, derived inputs, exact targets."""
+                     cal: EcuCalibration | None = None, preview_noise: str = "fixed",
+                     qc: QuarterCarCalibration | None = None) -> dict[str, np.ndarray]:
+    """One corpus run as the ECU would have seen it: noisy sensors, derived inputs (their filters ``qc``), exact
+    targets."""
     cal = cal or EcuCalibration()
     res = read_parquet(path)
     cols = {n: res[n] for n in res.names}
     if noise:
         cols = apply_to_columns(cols, sensor_profile("production", seed=index))
-    cols |= derived_columns(cols, cal, names)
+    cols |= derived_columns(cols, cal, names, qc)
     if any(n in PREVIEW_INPUTS for n in names):
         cols |= teacher_preview(cols, index, cal, preview_noise)
     keep = cols["time"] >= DROP_FIRST_S - 1e-9
@@ -167,15 +172,21 @@ def exact_scenario(index: int, share: float) -> bool:
 
 def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True, limit: int | None = None,
                 progress: Callable[[int, int], None] | None = None, preview_noise: str = "fixed",
-                exact_share: float = 0.0) -> CorpusData:
+                exact_share: float = 0.0, filter_accel_std_mps2: float | None = None) -> CorpusData:
     """Every finished, non-excluded scenario of the corpus (the first ``limit`` of them if given).
 
     ``exact_share`` (0..1, with ``noise``): that share of the scenarios, drawn per scenario, keeps exact
     signals, so the network also sees what a small signal looks like without the sensors' errors
-    (docs/virtual-sensor.md: the trade against robustness to those errors).
+    (docs/virtual-sensor.md: the trade against robustness to those errors). ``filter_accel_std_mps2``: the
+    corner-acceleration noise [m/s^2] the derived-input filters assume (default: the ECU's filter's).
     """
     if not 0.0 <= exact_share <= 1.0:
         raise CorpusDataError(f"exact share {exact_share:g}: give a share from 0 to 1")
+    qc = QuarterCarCalibration()
+    if filter_accel_std_mps2 is not None:
+        if not filter_accel_std_mps2 > 0.0:
+            raise CorpusDataError(f"filter acceleration noise {filter_accel_std_mps2:g} m/s^2: give a positive value")
+        qc = replace(qc, accel_std_mps2=float(filter_accel_std_mps2))
     root = Path(corpus_dir)
     done = finished_scenarios(root)
     if limit is not None:
@@ -190,7 +201,7 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
             excluded.append(spec["road"])
             continue
         noisy = noise and not exact_scenario(int(s["index"]), exact_share)
-        cols = scenario_columns(root / s["file"], int(s["index"]), noisy, names, preview_noise=preview_noise)
+        cols = scenario_columns(root / s["file"], int(s["index"]), noisy, names, preview_noise=preview_noise, qc=qc)
         cols["scenario"] = np.full(cols["time"].size, int(s["index"]), dtype=np.int64)
         parts.append(cols)
         kept.append({"index": int(s["index"]), "road": spec["road"], "speed_kmh": float(spec["speed_kmh"]),
@@ -201,4 +212,4 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
     if not parts:
         raise CorpusDataError(f"{root}: every scenario is on a road of an evaluation set; nothing left to train on")
     columns = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
-    return CorpusData(columns, kept, excluded, noise, preview_noise, exact_share if noise else 0.0)
+    return CorpusData(columns, kept, excluded, noise, preview_noise, exact_share if noise else 0.0, qc.accel_std_mps2)

@@ -35,7 +35,14 @@ import numpy as np
 
 from common.stats import rms
 from ecu.contract import VIRTUAL_SENSOR_INPUTS, VIRTUAL_SENSOR_TARGETS
-from ecu.derived_inputs import COMMAND_INPUTS, KF_DAMPED_INPUTS, KF_INPUTS, SPEED_INPUT, is_derived
+from ecu.derived_inputs import (
+    COMMAND_INPUTS,
+    FILTER_ACCEL_STD_KEY,
+    KF_DAMPED_INPUTS,
+    KF_INPUTS,
+    SPEED_INPUT,
+    is_derived,
+)
 from ecu.wheelbase_preview import PREVIEW_INPUTS
 from rig.sensor.corpus_data import CorpusData, load_corpus, split_by_scenario
 from rig.sensor.export import mlp_to_onnx, save_onnx
@@ -113,14 +120,15 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
                        noise: bool = True, limit: int | None = None, window: int | None = None,
                        hidden: tuple[int, ...] | None = None, loss: str | None = None, stride: int = 1,
                        preview_noise: str | None = None, exact_share: float = 0.0,
+                       filter_accel_std_mps2: float | None = None,
                        on_epoch: Callable[[int, float, float], None] | None = None,
                        progress: Callable[[str], None] | None = None,
                        loading: Callable[[int, int], None] | None = None) -> TrainedCorpusModel:
     """Load the corpus (``loading(k, n)`` after each scenario), train model ``name`` (its history ``window``
     [cycles], ``hidden`` layer sizes and ``loss`` if given, else the family's) on every ``stride``-th window
     of each scenario, the preview's training noise sized as ``preview_noise`` says (corpus_data.PREVIEW_NOISES;
-    else the family's), ``exact_share`` of the scenarios with exact signals (corpus_data.load_corpus), write
-    ``OUT/<name>.onnx``."""
+    else the family's), ``exact_share`` of the scenarios with exact signals and the derived-input filters assuming
+    ``filter_accel_std_mps2`` of corner-acceleration noise (corpus_data.load_corpus), write ``OUT/<name>.onnx``."""
     spec = CORPUS_MODELS[name]
     if window is not None:
         spec = replace(spec, window=window)
@@ -134,7 +142,8 @@ def train_corpus_model(corpus_dir: str | Path, name: str, out_dir: str | Path, c
     cfg = replace(cfg or CORPUS_TRAIN, hidden=spec.hidden)
     names = tuple(dict.fromkeys((*spec.inputs, SPEED_INPUT)))
     data = load_corpus(corpus_dir, names, noise=noise, limit=limit, progress=loading,
-                       preview_noise=spec.preview_noise, exact_share=exact_share)
+                       preview_noise=spec.preview_noise, exact_share=exact_share,
+                       filter_accel_std_mps2=filter_accel_std_mps2)
     if progress:
         progress(f"{len(data.scenarios)} scenarios, {data.columns['time'].size} rows"
                  f"{f', {len(data.excluded)} excluded (evaluation roads)' if data.excluded else ''}")
@@ -190,7 +199,13 @@ def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, be
             "cycle_s": f"{float(np.median(np.diff(data.columns['time'][:200]))):.6g}",
             "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]",
-            **({"training_preview_noise": data.preview_noise} if set(PREVIEW_INPUTS) & set(spec.inputs) else {})}
+            **({"training_preview_noise": data.preview_noise} if set(PREVIEW_INPUTS) & set(spec.inputs) else {}),
+            **({FILTER_ACCEL_STD_KEY: f"{data.filter_accel_std_mps2:g}"} if _reads_filter(spec) else {})}
+
+
+def _reads_filter(spec: CorpusModelSpec) -> bool:
+    """Whether the family reads a derived-input filter (the preview falls back to the filter's estimate)."""
+    return bool(set(spec.inputs) & {*KF_INPUTS, *KF_DAMPED_INPUTS, *PREVIEW_INPUTS})
 
 
 def export_corpus_model(w: MlpWeights, spec: CorpusModelSpec, data: CorpusData, out: Path, val_rmse: float,
@@ -228,6 +243,8 @@ def write_corpus_card(done: TrainedCorpusModel) -> Path:
              *([f"Schedule: {meta['training_schedule']}."] if "training_schedule" in meta else []),
              *([f"Preview training noise: {meta['training_preview_noise']} (rig/sensor/corpus_data.py)."]
                if "training_preview_noise" in meta else []),
+             *([f"Its quarter-car filter assumes {meta[FILTER_ACCEL_STD_KEY]} m/s^2 of noise on the corner "
+                "acceleration (ecu/derived_inputs.py)."] if FILTER_ACCEL_STD_KEY in meta else []),
              f"Speed domain {dom['speed_mps'][0]:.1f}-{dom['speed_mps'][1]:.1f} m/s (from the wheel speeds).", ""]
     path = done.path.parent / "MODEL_CARD.md"
     path.write_text("\n".join(lines) + "\n")

@@ -54,11 +54,12 @@ def with_derived_inputs(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -
     The ECU's last command is the run's ``command_current_*`` columns where the run has them (a corpus
     run), else the passive-equivalent current (what the ECU commands with a passive car in the loop).
     """
-    from ecu.derived_inputs import derived_columns, is_derived
+    from ecu.derived_inputs import derived_columns, filter_calibration, is_derived
 
     if not any(is_derived(n) and n not in columns for n in sensor.input_names):
         return columns
-    return {**columns, **derived_columns(columns, names=sensor.input_names)}
+    qc = filter_calibration(getattr(sensor, "metadata", {}))
+    return {**columns, **derived_columns(columns, names=sensor.input_names, qc=qc)}
 
 
 def predict(sensor: VirtualSensor, columns: dict[str, np.ndarray], mask: np.ndarray | None = None) -> np.ndarray:
@@ -81,7 +82,7 @@ def predict_fed_back(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> n
     :class:`~ecu.wheelbase_preview.WheelbasePreview` and falls back to the filter's estimate as the ECU does.
     ``columns`` is one time-ordered run with the derived inputs (see :func:`with_derived_inputs`).
     """
-    from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT, derived_columns
+    from ecu.derived_inputs import KF_INPUTS, SPEED_INPUT, derived_columns, filter_calibration
     from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
 
     n = len(columns["accel_z"])
@@ -90,7 +91,8 @@ def predict_fed_back(sensor: VirtualSensor, columns: dict[str, np.ndarray]) -> n
                          for k in names])
     cols = [names.index(k) for k in PREVIEW_INPUTS]
     if SPEED_INPUT not in columns or KF_INPUTS[0] not in columns:  # the delay needs the speed, the fall-back the filter
-        columns = {**columns, **derived_columns(columns, names=names)}
+        columns = {**columns, **derived_columns(columns, names=names,
+                                                qc=filter_calibration(getattr(sensor, "metadata", {})))}
     speed = columns[SPEED_INPUT]
     kf = np.column_stack([columns[k] for k in KF_INPUTS[:2]])
     preview = WheelbasePreview()
