@@ -150,7 +150,9 @@ class EcuCore:
             zs_dot = corner_body_velocity(self.heave.velocity_mps, float(signals["roll_rate"]),  # type: ignore[arg-type]
                                           float(signals["pitch_rate"]), self.cal)  # type: ignore[arg-type]
         else:
-            self.heave, self._prev = HeaveState(), None  # the integrator restarts when the IMU is back
+            # the integrator restarts when the IMU is back; the DC blocker keeps its mean, an estimate of the
+            # accelerometer's bias, which a dropout does not change (from zero it would pass the bias again)
+            self.heave, self._prev = HeaveState(0.0, self.heave.accel_mean_mps2), None
         if self.sensor is None:
             faults |= Fault.MODEL_MISSING
         elif not unusable & self._sensor_inputs:

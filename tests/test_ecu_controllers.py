@@ -141,6 +141,31 @@ def test_core_goes_failsafe_on_missing_input_and_active_when_complete() -> None:
     assert out.faults & Fault.MODEL_MISSING
 
 
+def test_the_dc_blocker_keeps_its_bias_estimate_through_an_imu_dropout() -> None:
+    """After a dropout the heave velocity restarts at zero, and the blocker's mean (the accelerometer's
+    bias, which did not change) is kept: from zero it would pass the bias into the velocity again."""
+    from dataclasses import replace
+
+    from ecu.body_velocity import update_blocked_heave
+
+    bias = 0.0196  # 2 mg
+    core = EcuCore(None, "passive", cal=replace(CAL, law_bias_time_s=2.0))
+    still = {"accel_z": bias, "roll_rate": 0.0, "pitch_rate": 0.0}
+    for _ in range(3000):  # 30 s: the blocker has learnt the bias
+        core.cycle(still)
+    assert core.heave.accel_mean_mps2 == pytest.approx(bias, rel=1e-6) and abs(core.heave.velocity_mps) < 1e-5
+    core.cycle({**still, "accel_z": None})
+    assert core.heave.velocity_mps == 0.0 and core.heave.accel_mean_mps2 == pytest.approx(bias, rel=1e-6)
+    after = []
+    for _ in range(300):
+        core.cycle(still)
+        after.append(abs(core.heave.velocity_mps))
+    cold = HeaveState()
+    for _ in range(300):  # what a blocker restarted from a zero mean does in the same 3 s
+        cold = update_blocked_heave(cold, bias, core.cal)
+    assert max(after) < 1e-5 < 1e-2 < cold.velocity_mps
+
+
 def test_core_rate_limits_the_current() -> None:
     core = EcuCore(None, "passive", oracle=True)
     core.controller = make_controller("skyhook-2state")
