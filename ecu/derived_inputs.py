@@ -29,6 +29,7 @@ import numpy as np
 from dbc.vocabulary import per_corner
 from ecu.calibration import EcuCalibration
 from ecu.damped_quarter_car_filter import DampedQuarterCarFilter
+from ecu.errors import ModelError
 from ecu.quarter_car_filter import QuarterCarCalibration, QuarterCarFilter
 from ecu.wheelbase_preview import PREVIEW_INPUTS, WheelbasePreview
 
@@ -56,14 +57,26 @@ FILTER_ACCEL_STD_KEY = "kf_accel_std_mps2"
 
 Why a model carries it: the filter's output is one of the network's inputs, so the network is bound to
 the filter it was trained on. A model without the entry was trained on the default filter
-(:class:`QuarterCarCalibration`); the guard's cross-check (ecu/domain_guard.py) always runs the default."""
+(:class:`QuarterCarCalibration`). The guard's cross-check (ecu/domain_guard.py) reuses these estimates
+when the model reads them (and its agreement limit is measured on the same filter: rig/sensor/guard_limit.py),
+else it runs the default filter."""
 
 
-def filter_calibration(metadata: Mapping[str, str]) -> QuarterCarCalibration:
-    """The quarter-car calibration of a model's derived inputs, from its ONNX metadata."""
+def filter_calibration(metadata: Mapping[str, str], source: object = "the model") -> QuarterCarCalibration:
+    """The quarter-car calibration of a model's derived inputs, from its ONNX metadata (``source`` names
+    the file in the error of a malformed entry)."""
     qc = QuarterCarCalibration()
-    value = metadata.get(FILTER_ACCEL_STD_KEY)
-    return qc if value is None else replace(qc, accel_std_mps2=float(value))
+    raw = metadata.get(FILTER_ACCEL_STD_KEY)
+    if raw is None:
+        return qc
+    try:
+        value = float(raw)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise ModelError(f"{source}: metadata '{FILTER_ACCEL_STD_KEY}' must be a positive number of m/s^2, "
+                         f"got {raw!r}")
+    return replace(qc, accel_std_mps2=value)
 
 
 def wheel_speed_mps(signals: Mapping[str, float | None], cal: EcuCalibration) -> float | None:

@@ -197,6 +197,9 @@ class VirtualSensor:
                 raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
         sensor = cls(sessions, names, path, window)
         sensor.cycle_s = model_cycle_s(sessions[0], files[0])
+        from ecu.derived_inputs import filter_calibration
+
+        filter_calibration(sensor.metadata, files[0])  # a malformed entry fails at load, with the file's name
         if state_size:
             sensor._state = np.zeros((1, state_size), dtype=np.float32)
         sensor._probe(files)

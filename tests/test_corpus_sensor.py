@@ -218,9 +218,11 @@ def test_rig_train_keeps_the_filter_setting_it_trained_with_in_the_model(corpus:
                               "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
         assert bad.returncode == 2 and "--filter-accel-std" in bad.stderr and "Traceback" not in bad.stderr
         assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()
-    bad = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--filter-accel-std", "0",
-                          "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and "positive" in bad.stderr and not (tmp_path / "g").exists()
+    for value in ("0", "inf", "nan"):
+        bad = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--filter-accel-std",
+                              value, "--out", str(tmp_path / "g")], capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and "positive, finite" in bad.stderr and "Traceback" not in bad.stderr
+        assert not (tmp_path / "g").exists()
 
 
 def test_a_recurrent_sensor_carries_its_state_through_the_graph(corpus: Path, tmp_path: Path) -> None:

@@ -77,12 +77,34 @@ def test_a_model_names_the_filter_it_was_trained_on_and_the_ecu_runs_that_one(tm
     plain = tiny_residual_model(tmp_path / "plain.onnx", inputs, seed=5)
     tuned = tiny_residual_model(tmp_path / "tuned.onnx", inputs, seed=5, metadata={FILTER_ACCEL_STD_KEY: "1.2"})
     ecu, offline, _, _, core = ecu_against_offline(tuned)
-    assert core.derived._kf.qc.accel_std_mps2 == 1.2 and core.guard._kf.qc.accel_std_mps2 == 0.3  # the guard's own
+    assert core.derived._kf.qc.accel_std_mps2 == 1.2
+    guard = core.guard  # its cross-check reuses the filter the model reads (its limit was measured on that one)
+    last_ref = guard._ref[(guard._k - 1) % guard.cfg.window_cycles]
+    np.testing.assert_array_equal(last_ref, core.derived._kf._state[3::4])
     ok = np.isfinite(offline).all(axis=1)
     np.testing.assert_allclose(ecu[ok], offline[ok], rtol=0, atol=1e-5)
     default_ecu = ecu_against_offline(plain)[0]
     assert np.abs(ecu[ok] - default_ecu[ok]).max() > 1e-3  # the same weights, another filter: other estimates
     assert filter_calibration({}) == QuarterCarCalibration()
+
+
+def test_a_malformed_filter_setting_fails_at_load_in_one_line(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from ecu.derived_inputs import FILTER_ACCEL_STD_KEY
+    from ecu.errors import ModelError
+    from ecu.virtual_sensor import VirtualSensor
+
+    for raw in ("abc", "inf", "0", "-1"):
+        path = tiny_residual_model(tmp_path / "bad.onnx", ("accel_z", *KF_INPUTS), seed=1,
+                                   metadata={FILTER_ACCEL_STD_KEY: raw})
+        with pytest.raises(ModelError, match=f"bad.onnx: metadata '{FILTER_ACCEL_STD_KEY}' must be a positive"):
+            VirtualSensor.load(path)
+    listing = subprocess.run([sys.executable, "-m", "ecu", "inputs", "--model", str(path)],
+                             capture_output=True, text=True, timeout=120)
+    assert listing.returncode != 0 and len(listing.stderr.strip().splitlines()) == 1
+    assert FILTER_ACCEL_STD_KEY in listing.stderr and "Traceback" not in listing.stderr
 
 
 def test_a_filter_that_assumes_more_acceleration_noise_passes_less_of_the_differenced_gyro_noise() -> None:

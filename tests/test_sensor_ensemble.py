@@ -21,7 +21,8 @@ WINDOW = 2
 
 
 def _member(path: Path, seed: int, speed: tuple[float, float], quantile: tuple[float, float],
-            policies: list[str], scenarios: list[dict], window: int = WINDOW) -> Path:
+            policies: list[str], scenarios: list[dict], window: int = WINDOW,
+            extra: dict[str, str] | None = None) -> Path:
     rng = np.random.default_rng(seed)
     n_in = len(INPUTS) * window
     w = MlpWeights(mean=rng.normal(size=n_in), std=rng.uniform(0.5, 2.0, n_in),
@@ -32,7 +33,7 @@ def _member(path: Path, seed: int, speed: tuple[float, float], quantile: tuple[f
     meta = {"window": str(window), "training_domain": json.dumps(domain), "training_scenarios": json.dumps(scenarios),
             "training_families": json.dumps(sorted({s["road"].split(":")[0] for s in scenarios})),
             "training_policies": json.dumps(policies), "val_rmse_mps": "0.09", "model": "hybrid-preview",
-            "residual_of": json.dumps(INPUTS[-4:])}
+            "residual_of": json.dumps(INPUTS[-4:]), **(extra or {})}
     last = [len(INPUTS) * (window - 1) + INPUTS.index(n) for n in INPUTS[-4:]]
     return save_onnx(mlp_to_onnx(w, INPUTS, OUTPUTS, meta, residual_of=last), path)
 
@@ -93,6 +94,25 @@ def test_members_that_read_different_inputs_are_refused(members: list[Path], tmp
         ensemble_model([members[0], other])
     with pytest.raises(RigError, match="at least two"):
         ensemble_model(members[:1])
+
+
+def test_members_share_one_quarter_car_filter_and_the_ensemble_names_it(tmp_path: Path) -> None:
+    """One input row feeds every member, so their filters (``rig train --filter-accel-std``) must be one."""
+    from ecu.derived_inputs import FILTER_ACCEL_STD_KEY
+
+    def member(name: str, seed: int, std: str | None) -> Path:
+        return _member(tmp_path / name, seed, (1.0, 30.0), (-5.0, 6.0), ["law"], [],
+                       extra={FILTER_ACCEL_STD_KEY: std} if std else None)
+
+    wary = [member("a.onnx", 1, "1.2"), member("b.onnx", 2, "1.2")]
+    write_ensemble(wary, tmp_path / "e.onnx")
+    assert VirtualSensor.load(tmp_path / "e.onnx").metadata[FILTER_ACCEL_STD_KEY] == "1.2"
+    plain = ensemble_model([member("c.onnx", 3, "0.3"), member("d.onnx", 4, None)])  # 0.3 is the default
+    assert FILTER_ACCEL_STD_KEY in {p.key for p in plain.metadata_props}
+    with pytest.raises(RigError, match="different noise models"):
+        ensemble_model([wary[0], tmp_path / "d.onnx"])
+    with pytest.raises(RigError, match="must be a positive number"):
+        ensemble_model([wary[0], member("f.onnx", 5, "inf")])
 
 
 def test_the_command_line_says_what_is_wrong_in_one_line(members: list[Path], tmp_path: Path, capsys) -> None:

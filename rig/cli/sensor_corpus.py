@@ -7,6 +7,7 @@ progress reporting, apart from the thesis's per-corner networks of ``rig train -
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from rig.sensor.corpus_data import PREVIEW_NOISES
@@ -81,7 +82,13 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from ecu.wheelbase_preview import PREVIEW_INPUTS
-    from rig.sensor.corpus_train import CORPUS_MODELS, CORPUS_TRAIN, train_corpus_model, write_corpus_card
+    from rig.sensor.corpus_train import (
+        CORPUS_MODELS,
+        CORPUS_TRAIN,
+        reads_quarter_car_filter,
+        train_corpus_model,
+        write_corpus_card,
+    )
 
     if args.window is not None and (args.window < 1 or args.model == "gru"):
         what = "the gru carries its own state" if args.model == "gru" else f"{args.window} is not a positive count"
@@ -114,9 +121,10 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
                 "the gru loads its own data" if args.model == "gru" else f"{args.exact_share:g} is not a share 0..1")
         print(f"rig train: error: --exact-share: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
-    reads_filter = args.model in CORPUS_MODELS and CORPUS_MODELS[args.model].residual  # the gru loads its own data
-    if args.filter_accel_std is not None and not (args.filter_accel_std > 0.0 and reads_filter):
-        what = (f"{args.filter_accel_std:g} is not a positive noise level" if not args.filter_accel_std > 0.0 else
+    reads_filter = args.model in CORPUS_MODELS and reads_quarter_car_filter(CORPUS_MODELS[args.model])
+    level_ok = args.filter_accel_std is not None and math.isfinite(args.filter_accel_std) and args.filter_accel_std > 0
+    if args.filter_accel_std is not None and not (level_ok and reads_filter):
+        what = (f"{args.filter_accel_std:g} is not a positive, finite noise level" if not level_ok else
                 f"{args.model} takes no filter setting; only hybrid, hybrid-preview and hybrid-damped do")
         print(f"rig train: error: --filter-accel-std: {what} (see 'rig train --help')", file=sys.stderr)
         return 2

@@ -184,7 +184,7 @@ def load_corpus(corpus_dir: str | Path, names: Sequence[str], noise: bool = True
         raise CorpusDataError(f"exact share {exact_share:g}: give a share from 0 to 1")
     qc = QuarterCarCalibration()
     if filter_accel_std_mps2 is not None:
-        if not filter_accel_std_mps2 > 0.0:
+        if not (np.isfinite(filter_accel_std_mps2) and filter_accel_std_mps2 > 0.0):
             raise CorpusDataError(f"filter acceleration noise {filter_accel_std_mps2:g} m/s^2: give a positive value")
         qc = replace(qc, accel_std_mps2=float(filter_accel_std_mps2))
     root = Path(corpus_dir)

@@ -200,11 +200,13 @@ def corpus_metadata(data: CorpusData, spec: CorpusModelSpec, val_rmse: float, be
             "loss": "mse" if LOSSES[spec.loss] is None else LOSSES[spec.loss].describe(),
             "residual_of": json.dumps(list(KF_INPUTS)) if spec.residual else "[]",
             **({"training_preview_noise": data.preview_noise} if set(PREVIEW_INPUTS) & set(spec.inputs) else {}),
-            **({FILTER_ACCEL_STD_KEY: f"{data.filter_accel_std_mps2:g}"} if _reads_filter(spec) else {})}
+            **({FILTER_ACCEL_STD_KEY: repr(float(data.filter_accel_std_mps2))} if reads_quarter_car_filter(spec)
+               else {})}
 
 
-def _reads_filter(spec: CorpusModelSpec) -> bool:
-    """Whether the family reads a derived-input filter (the preview falls back to the filter's estimate)."""
+def reads_quarter_car_filter(spec: CorpusModelSpec) -> bool:
+    """Whether the family reads a derived-input filter (the preview falls back to the filter's estimate): the
+    families ``rig train --filter-accel-std`` applies to, whose metadata then names the filter."""
     return bool(set(spec.inputs) & {*KF_INPUTS, *KF_DAMPED_INPUTS, *PREVIEW_INPUTS})
 
 

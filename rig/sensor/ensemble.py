@@ -27,6 +27,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ecu.derived_inputs import FILTER_ACCEL_STD_KEY, filter_calibration
+from ecu.errors import ModelError
 from rig.errors import RigError
 
 SHARED_KEYS = ("input_names", "input_units", "output_names", "window", "cycle_s", "residual_of")
@@ -66,6 +68,14 @@ def _check_members(paths: Sequence[Path], models: list, metas: list[dict[str, st
         if len(values) > 1:
             raise RigError(f"the models differ in their metadata '{key}' ({' / '.join(sorted(map(str, values)))}); "
                            "average models of one family trained with the same inputs and window")
+    try:
+        filters = {filter_calibration(m, p).accel_std_mps2 for p, m in zip(paths, metas, strict=True)}
+    except ModelError as exc:
+        raise RigError(str(exc)) from None
+    if len(filters) > 1:  # one input row feeds every member: each would need its own filter
+        raise RigError(f"the models read quarter-car filters with different noise models ({FILTER_ACCEL_STD_KEY} "
+                       f"{' / '.join(f'{v:g}' for v in sorted(filters))} m/s^2); average models trained with the same "
+                       "filter")
     noise = {json.loads(m["training_domain"]).get("noise_profile") for m in metas}
     if len(noise) > 1:
         raise RigError(f"the models were trained with different sensor errors ({', '.join(sorted(map(str, noise)))})")
@@ -101,6 +111,8 @@ def merge_metadata(paths: Sequence[Path], metas: Sequence[dict[str, str]]) -> di
     out["training_policies"] = json.dumps(sorted(set().union(*(json.loads(m.get("training_policies", "[]"))
                                                                for m in metas))))
     out["training_domain"] = json.dumps(intersect_domains([json.loads(m["training_domain"]) for m in metas]))
+    if any(FILTER_ACCEL_STD_KEY in m for m in metas):  # the members' filters are one (_check_members)
+        out[FILTER_ACCEL_STD_KEY] = repr(filter_calibration(metas[0]).accel_std_mps2)
     for key in ("model", "training_source", "validation", "loss", "training_preview_noise", "training_stride"):
         if len({m.get(key) for m in metas}) == 1 and key in metas[0]:
             out[key] = metas[0][key]

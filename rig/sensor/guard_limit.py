@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ecu.derived_inputs import KF_INPUTS
+from ecu.derived_inputs import KF_INPUTS, filter_calibration
 from ecu.domain_guard import GuardConfig
+from ecu.errors import ModelError
 from ecu.virtual_sensor import VirtualSensor
 from ecu.wheelbase_preview import PREVIEW_INPUTS
 from rig.errors import RigError
@@ -61,9 +62,10 @@ def validation_excess(model: str | Path, corpus_dir: str | Path, indices: Iterab
     files = {int(s["index"]): s["file"] for s in finished_scenarios(root)}
     sensor = VirtualSensor.load(model)
     names = [n for n in sensor.input_names if n not in PREVIEW_INPUTS]  # fed back from its own estimates
+    qc = filter_calibration(sensor.metadata, model)  # the filter the model reads is the one the ECU's guard reuses
     worst = 0.0
     for i in indices:
-        cols = scenario_columns(root / files[int(i)], int(i), True, (*names, *KF_INPUTS))
+        cols = scenario_columns(root / files[int(i)], int(i), True, (*names, *KF_INPUTS), qc=qc)
         sensor.reset()
         est = predict(sensor, cols)
         ref = np.column_stack([cols[k] for k in KF_INPUTS])
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         excess = validation_excess(args.model, args.corpus, val.tolist())
         limit = limit_from_excess(excess)
         write_limit(args.model, limit)
-    except (RigError, OSError) as exc:
+    except (RigError, ModelError, OSError) as exc:
         print(f"guard_limit: {exc}", file=sys.stderr)
         return 2
     print(f"{args.model}: largest excess over {val.size} validation scenarios {excess:.3f} m/s; "
