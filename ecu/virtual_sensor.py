@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from dbc.vocabulary import CORNERS
+from ecu.derived_inputs import filter_calibration
 from ecu.errors import ModelError
 from ecu.model_file import (
     DEFAULT_CYCLE_S,
@@ -197,8 +198,6 @@ class VirtualSensor:
                 raise ModelError(f"{f}: output has {out_width} values per sample, expected {expected_out}")
         sensor = cls(sessions, names, path, window)
         sensor.cycle_s = model_cycle_s(sessions[0], files[0])
-        from ecu.derived_inputs import filter_calibration
-
         filter_calibration(sensor.metadata, files[0])  # a malformed entry fails at load, with the file's name
         if state_size:
             sensor._state = np.zeros((1, state_size), dtype=np.float32)
