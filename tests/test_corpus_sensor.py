@@ -245,18 +245,56 @@ def test_a_recurrent_sensor_carries_its_state_through_the_graph(corpus: Path, tm
     assert not np.allclose(first, got[0], atol=1e-7)
 
 
-def test_an_ensemble_measures_its_own_agreement_limit_on_the_corpus(corpus: Path, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def one_epoch_model(corpus: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from rig.sensor.corpus_train import train_corpus_model
+    from rig.sensor.train import TrainConfig
+
+    out = tmp_path_factory.mktemp("m")
+    return train_corpus_model(corpus, "hybrid-preview", out, TrainConfig(epochs=1, batch_size=256)).path
+
+
+def test_an_ensemble_measures_its_own_agreement_limit_on_the_corpus(corpus: Path, one_epoch_model: Path,
+                                                                    tmp_path: Path) -> None:
     """The mean of a model with itself is that model, so the limit measured on the same validation scenarios
     must be the member's own; the output file appears only with its limit in it."""
     from ecu.virtual_sensor import VirtualSensor
-    from rig.sensor.corpus_train import train_corpus_model
     from rig.sensor.ensemble import write_ensemble
-    from rig.sensor.train import TrainConfig
 
-    done = train_corpus_model(corpus, "hybrid-preview", tmp_path / "m", TrainConfig(epochs=1, batch_size=256))
     out = tmp_path / "ens.onnx"
-    limit = write_ensemble([done.path, done.path], out, corpus=corpus, seed=0)
-    own = json.loads(VirtualSensor.load(done.path).metadata["training_domain"])["agreement_abs_limit_mps"]
+    limit = write_ensemble([one_epoch_model, one_epoch_model], out, corpus=corpus, seed=0)
+    own = json.loads(VirtualSensor.load(one_epoch_model).metadata["training_domain"])["agreement_abs_limit_mps"]
     dom = json.loads(VirtualSensor.load(out).metadata["training_domain"])
     assert limit == pytest.approx(own, abs=1e-4) and dom["agreement_abs_limit_mps"] == pytest.approx(own, abs=1e-4)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ens.onnx", "m"]  # no temporary file left beside it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ens.onnx"]  # no temporary file left beside it
+
+
+def test_an_ensembles_limit_comes_from_scenarios_no_member_saw(corpus: Path, one_epoch_model: Path,
+                                                               tmp_path: Path, capsys) -> None:
+    """Two trainings on one corpus have each seen the other's validation tenth: refused there. On a corpus
+    neither saw every scenario counts, and the limit is the one measured on all of them."""
+    import onnx
+
+    from rig.errors import RigError
+    from rig.sensor.corpus_data import split_by_scenario
+    from rig.sensor.ensemble import main, unseen_scenarios, write_ensemble
+    from rig.sensor.guard_limit import corpus_ids, limit_from_excess, validation_excess
+
+    model = one_epoch_model
+    fresh = tmp_path / "fresh"
+    build_corpus(CorpusOptions(fresh, 3, seed=4, duration_s=4.0, workers=1))
+    every = corpus_ids(fresh).tolist()
+    assert len(every) >= 2
+    assert unseen_scenarios([model, model], fresh) == every
+    sid = corpus_ids(corpus)
+    assert unseen_scenarios([model, model], corpus, seed=0) == np.unique(sid[split_by_scenario(sid, 0)]).tolist()
+    twin = onnx.load(str(model))  # another training on the same corpus: the same scenarios, other weights
+    next(p for p in twin.metadata_props if p.key == "val_rmse_mps").value = "0.5"
+    onnx.save(twin, str(tmp_path / "twin.onnx"))
+    with pytest.raises(RigError, match="were all trained on it"):
+        unseen_scenarios([model, tmp_path / "twin.onnx"], corpus, seed=0)
+    assert main([str(model), str(tmp_path / "twin.onnx"), "--out", str(tmp_path / "e.onnx"), "--corpus", str(corpus)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "rig corpus --out NEW" in err and not (tmp_path / "e.onnx").exists()
+    limit = write_ensemble([model, tmp_path / "twin.onnx"], tmp_path / "e.onnx", corpus=fresh)
+    assert limit == pytest.approx(limit_from_excess(validation_excess(model, fresh, every)), abs=1e-4)

@@ -13,9 +13,14 @@ The metadata is what the ECU's guard and the evaluation's ``in_sample`` column n
 the training scenarios are the union of the members' (a scenario any member saw is in-sample), the
 training domain the intersection (the mean is trusted only where every member is: the speed range
 and each input's quantile range narrowed to what all share, the damper policies all saw). The
-members' agreement limits do not carry over: ``--corpus`` measures the ensemble's own on validation
-scenarios of a member (rig/sensor/guard_limit.py), which the other members never saw when each was
-trained on its own corpus. Without ``--corpus`` the file has no limit and the guard uses its default.
+members' agreement limits do not carry over: ``--corpus`` measures the ensemble's own
+(rig/sensor/guard_limit.py) on scenarios no member was trained on. On a corpus none of them saw (a
+member's metadata lists its training scenarios) that is every scenario of it; on the corpus one member
+was trained on, that member's validation tenth (``--seed``: its training seed), which the others never
+saw. Members trained on one corpus (two training seeds, say) have each seen the other's validation
+scenarios, so there the tool refuses and asks for a fresh corpus (``rig corpus --seed`` of another
+seed; about 300 scenarios match the 299 a member's own limit is measured on). Without ``--corpus`` the
+file has no limit and the guard uses its default.
 """
 
 from __future__ import annotations
@@ -148,8 +153,9 @@ def ensemble_model(paths: Sequence[str | Path]):  # -> onnx.ModelProto
 def write_ensemble(paths: Sequence[str | Path], out: str | Path, corpus: str | Path | None = None,
                    seed: int = 0) -> float | None:
     """Write the ensemble to ``out``; with ``corpus``, measure and write its agreement limit on that corpus's
-    validation scenarios for training ``seed`` and return it [m/s]. ``out`` appears only when both are done
-    (a temporary file beside it until then), so an interrupted run leaves no file without its limit."""
+    scenarios no member was trained on (:func:`unseen_scenarios`) and return it [m/s]. ``out`` appears only
+    when both are done (a temporary file beside it until then), so an interrupted run leaves no file without
+    its limit."""
     import onnx
 
     from common.atomic_io import atomic_path
@@ -159,24 +165,53 @@ def write_ensemble(paths: Sequence[str | Path], out: str | Path, corpus: str | P
         onnx.save(model, tmp)
         if corpus is None:
             return None
-        import numpy as np
+        from rig.sensor.guard_limit import limit_from_excess, validation_excess, write_limit
 
-        from rig.sensor.corpus_data import split_by_scenario
-        from rig.sensor.guard_limit import corpus_ids, limit_from_excess, validation_excess, write_limit
-
-        sid = corpus_ids(corpus)
-        val = np.unique(sid[split_by_scenario(sid, seed)])
-        limit = limit_from_excess(validation_excess(tmp, corpus, val.tolist()))
+        ids = unseen_scenarios(paths, corpus, seed)
+        limit = limit_from_excess(validation_excess(tmp, corpus, ids))
         write_limit(tmp, limit)
     return limit
+
+
+def unseen_scenarios(paths: Sequence[str | Path], corpus: str | Path, seed: int = 0) -> list[int]:
+    """The indices of ``corpus``'s scenarios that no member was trained on (see the module's docstring).
+
+    Every usable scenario when no member lists one of them among its training scenarios; the validation
+    tenth for training ``seed`` when exactly one member does; a :class:`RigError` when several do.
+    """
+    import numpy as np
+
+    from rig.sensor.corpus_data import finished_scenarios, split_by_scenario
+    from rig.sensor.guard_limit import corpus_ids
+
+    sid = corpus_ids(corpus)
+    if sid.size == 0:
+        raise RigError(f"{corpus}: no usable scenario to measure the agreement limit on")
+    specs = {int(s["index"]): (s["spec"]["road"], float(s["spec"]["speed_kmh"]))
+             for s in finished_scenarios(Path(corpus))}
+    here = {specs[int(i)] for i in sid}
+    trained_here: dict[str, str] = {}  # content hash -> file name: the same file twice is one training
+    for p in paths:
+        meta = _meta(_load(Path(p)))
+        if here & {(s["road"], float(s["speed_kmh"])) for s in json.loads(meta.get("training_scenarios", "[]"))}:
+            trained_here.setdefault(hashlib.sha256(Path(p).read_bytes()).hexdigest(), str(p))
+    if not trained_here:
+        return sid.tolist()
+    if len(trained_here) > 1:
+        names = ", ".join(trained_here.values())
+        raise RigError(f"{corpus}: members {names} were all trained on it, so each has seen the others' "
+                       "validation scenarios; measure the limit on a corpus none of them saw "
+                       "(rig corpus --out NEW --scenarios 300 --seed S, with a seed of its own)")
+    return np.unique(sid[split_by_scenario(sid, seed)]).tolist()
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m rig.sensor.ensemble", description=__doc__.split("\n")[0])
     ap.add_argument("models", nargs="+", help="corpus-trained ONNX models of one family (two or more)")
     ap.add_argument("--out", required=True, help="the ensemble's ONNX file to write")
-    ap.add_argument("--corpus", help="measure the guard's agreement limit on this corpus's validation scenarios "
-                                     "(one a member was trained on; the others must not have seen it)")
+    ap.add_argument("--corpus", help="measure the guard's agreement limit on this corpus's scenarios that no member "
+                                     "was trained on: all of them on a corpus none saw, the validation tenth on "
+                                     "the one a single member was trained on (members of one corpus: refused)")
     ap.add_argument("--seed", type=int, default=0,
                     help="the training seed of the member trained on --corpus (picks its validation scenarios)")
     args = ap.parse_args(argv)
