@@ -13,9 +13,15 @@ import math
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 
+from common.cli import off_or_at_least
 from dbc.contract import default_contract
 from ecu.errors import ControllerError
 
+MIN_LAW_BIAS_TIME_S = 0.1
+LAW_BIAS_TIME_WHY = "shorter would block the body motion itself"
+law_bias_time_arg = off_or_at_least(MIN_LAW_BIAS_TIME_S, LAW_BIAS_TIME_WHY)
+"""argparse type of every --law-bias-time: the rule of :attr:`EcuCalibration.law_bias_time_s`, checked as the
+command line is read."""
 
 @dataclass(frozen=True)
 class EcuCalibration:
@@ -59,9 +65,9 @@ class EcuCalibration:
         for name in ("failsafe_current_a", "degraded_current_a"):
             if not self.current_min_a <= getattr(self, name) <= self.current_max_a:
                 raise ControllerError(f"ECU calibration: {name} must lie within the current range")
-        if self.law_bias_time_s != 0 and self.law_bias_time_s < 0.1:
-            raise ControllerError("ECU calibration: law_bias_time_s must be 0 (no DC blocker) or at least 0.1 s "
-                                  f"(shorter would block the body motion itself), got {self.law_bias_time_s!r}")
+        if self.law_bias_time_s != 0 and self.law_bias_time_s < MIN_LAW_BIAS_TIME_S:
+            raise ControllerError(f"ECU calibration: law_bias_time_s must be 0 (no DC blocker) or at least "
+                                  f"{MIN_LAW_BIAS_TIME_S:g} s ({LAW_BIAS_TIME_WHY}), got {self.law_bias_time_s!r}")
         if min(self.heave_leak_time_s, self.cycle_s, self.current_rate_limit_a_per_s, self.wheel_rolling_radius_m) <= 0:
             raise ControllerError("ECU calibration: heave_leak_time_s, cycle_s, current_rate_limit_a_per_s and "
                                   "wheel_rolling_radius_m must be positive")

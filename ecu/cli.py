@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import replace
 
-from common.cli import OneLineArgumentParser, milliseconds, positive_float, run_cli, seconds_or_off
+from common.cli import OneLineArgumentParser, milliseconds, positive_float, run_cli
 from common.sched_slice import request_short_slice
 from common.stop import StopFlag
 from common.summary import add_summary_argument, write_summary
@@ -21,7 +21,7 @@ from dbc.bus.config import BusConfigError, add_bus_arguments, bus_config_from_ar
 from dbc.contract import default_contract
 from dbc.dbc_option import add_dbc_argument, contract_from_args
 from dbc.errors import DbcError
-from ecu.calibration import EcuCalibration
+from ecu.calibration import EcuCalibration, law_bias_time_arg
 from ecu.contract import VIRTUAL_SENSOR_TARGETS, input_units
 from ecu.controllers import DEFAULT_CONTROLLER, controller_names, describe, load_controller_params
 from ecu.core import EcuCore
@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="TOML file with the controller's parameters ([controller] table; --params is the old name). "
                      "Every law also takes speed_min_kmh and speed_max_kmh: outside them the ECU commands the damper's "
                      "own passive-equivalent setting (ecu/law_domain.py; rig run --tuned adds the tuning speeds)")
-    run.add_argument("--law-bias-time", type=seconds_or_off, default=0.0, metavar="S",
+    run.add_argument("--law-bias-time", type=law_bias_time_arg, default=0.0, metavar="S",
                      help="DC blocker on the vertical acceleration before the law's heave integrator, time constant "
                      "S seconds (default 0: none); an accelerometer bias then decays out of the body velocity "
                      "instead of holding it at bias x 2 s")

@@ -183,3 +183,68 @@ def test_the_shipped_settings_were_tuned_with_the_gap_to_the_oracle_capped() -> 
             assert cap == 5.0, (law, mode)
             if entry["meets_limits"]:
                 assert entry["oracle_gap_pct_max"] <= cap, (law, mode)
+
+
+def test_runs_under_sensor_errors_meet_their_scenarios_draw() -> None:
+    """Every setting meets the same errors on a scenario (its position's draw); another scenario, another draw;
+    exact sensors are what a run without conditions gets."""
+    from rig.comfort.law_search import run_point
+    from rig.comfort.tune_conditions import RunConditions
+
+    soft = {"d_min": 1000.0, "d_max": 6000.0}
+    noisy = RunConditions("production")
+    exact = run_point("groundhook", soft, "cleats", 20.0)["a_w"]
+    first = run_point("groundhook", soft, "cleats", 20.0, noisy, 0)["a_w"]
+    assert first != exact
+    assert run_point("groundhook", soft, "cleats", 20.0, noisy, 0)["a_w"] == first  # the same draw again
+    assert run_point("groundhook", soft, "cleats", 20.0, noisy, 1)["a_w"] != first
+    assert run_point("groundhook", soft, "cleats", 20.0, RunConditions(law_bias_time_s=2.0))["a_w"] != exact
+
+
+def test_a_folder_holds_runs_made_under_one_kind_of_sensors(tmp_path: Path, monkeypatch) -> None:
+    import contextlib
+
+    import rig.comfort.law_search as ls
+    import rig.dist.cluster as cluster
+    from rig.comfort.tune_conditions import RunConditions, TuneConditionsError
+
+    monkeypatch.setattr(cluster, "dask_client", lambda *a, **k: contextlib.nullcontext(None))
+    seen = []
+
+    def runs(path, client, progress, conditions, positions):
+        seen.append((conditions, positions))
+        return AnalyticRuns()
+    monkeypatch.setattr(ls, "RunCache", runs)
+    noisy = RunConditions("production", 2.0)
+    doc = ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", tmp_path / "a", conditions=noisy)
+    assert doc["sensor_errors"] == "production" and doc["law_bias_time_s"] == 2.0
+    assert seen[-1] == (noisy, {("iso8608-C:seed=1", 30.0): 0, ("waves", 50.0): 1})
+    ls.tune_laws(["skyhook-linear"], ["balanced"], SCEN, "tuning", tmp_path / "a", conditions=noisy)  # resumes
+    with pytest.raises(TuneConditionsError, match="made with the production sensor errors and the law's DC blocker "
+                       "at 2 s, not with exact sensors: use another --out"):
+        ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", tmp_path / "a")
+    old = tmp_path / "old"  # runs from before the conditions were recorded: exact
+    old.mkdir()
+    (old / "tune_runs.csv").write_text(",".join(ls.FIELDS) + "\n")
+    (old / "tune_runs.csv").write_text((old / "tune_runs.csv").read_text() + "x\n")
+    with pytest.raises(TuneConditionsError, match="holds runs made with exact sensors"):
+        ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", old, conditions=RunConditions("production"))
+    assert ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", old)["sensor_errors"] == "exact"
+
+    def interrupted(*a):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(ls, "RunCache", interrupted)
+    with pytest.raises(KeyboardInterrupt):  # stopped before its first run: the conditions are on disk already
+        ls.tune_laws(["skyhook-linear"], ["comfort"], SCEN, "tuning", tmp_path / "b", conditions=noisy)
+    assert json.loads((tmp_path / "b" / "tuned_laws.json").read_text())["sensor_errors"] == "production"
+
+
+def test_a_run_off_the_set_has_no_seed_for_its_errors(tmp_path: Path) -> None:
+    from rig.comfort.tune_conditions import RunConditions
+
+    cache = RunCache(tmp_path / "tune_runs.csv", None, conditions=RunConditions("production"),
+                     positions={("waves", 50.0): 1})
+    assert cache._position("waves", 50.0) == 1
+    with pytest.raises(TuningError, match="not a scenario of the set"):
+        cache._position("cleats", 20.0)
+    assert RunCache(tmp_path / "tune_runs.csv", None)._position("cleats", 20.0) == 0

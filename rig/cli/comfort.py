@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 from common.atomic_io import atomic_path
-from common.cli import positive_float, seconds_or_off, whole_number
+from common.cli import positive_float, whole_number
+from ecu.calibration import law_bias_time_arg
 from plant.sensor_profiles import EXACT, PROFILES
 from rig.comfort.sets import SET_NAMES
 
@@ -252,7 +253,7 @@ def add_comfort_commands(sub: argparse._SubParsersAction) -> None:
                     "steering and wheel-speed levels of plant/sensor_profiles.py; each scenario its own biases "
                     "and noise, the same as rig evaluate-sensor's noise variant; every system of a scenario the "
                     "same); the truth the runs are scored on stays exact; in-process only (not --over-bus)")
-    ev.add_argument("--law-bias-time", type=seconds_or_off, default=0.0, metavar="S",
+    ev.add_argument("--law-bias-time", type=law_bias_time_arg, default=0.0, metavar="S",
                     help="the ECU's DC blocker on the vertical acceleration before the law's heave integrator, time "
                     "constant S seconds (ecu/calibration.py law_bias_time_s; default 0: none, as the settings were "
                     "tuned); it takes an accelerometer bias out of the body velocity the law acts on")

@@ -8,7 +8,9 @@ from pathlib import Path
 
 from common.atomic_io import atomic_path
 from common.cli import positive_float, whole_number
+from ecu.calibration import law_bias_time_arg
 from plant.scenario import THESIS_ROADS, THESIS_SPEEDS_KMH
+from plant.sensor_profiles import EXACT, PROFILES
 from rig.comfort.law_search import MAX_ITERATIONS, MIN_STEP, TUNABLE_LAWS
 from rig.comfort.limits import MODES
 from rig.comfort.sets import SET_NAMES
@@ -64,6 +66,7 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
     from tqdm import tqdm
 
     from rig.comfort.law_search import TUNABLE_LAWS, tune_laws
+    from rig.comfort.tune_conditions import RunConditions
 
     if scenarios is None:
         args.parser.error("the law search runs on a road set: give --set tuning (or --alpha/--d-min/--d-max for "
@@ -81,12 +84,15 @@ def _cmd_tune_laws(args: argparse.Namespace, scenarios) -> int:
         elif n == total or n % 25 == 0:
             print(f"rig tune: {n}/{total} runs of this batch", file=sys.stderr, flush=True)
 
+    conditions = RunConditions(args.sensor_errors, args.law_bias_time)
     try:
         doc = tune_laws(laws, args.mode, scenarios, args.set, out, args.scheduler, args.workers, progress,
-                        args.min_step, args.max_iterations, args.max_oracle_gap)
+                        args.min_step, args.max_iterations, args.max_oracle_gap, conditions)
     finally:
         bar.close()
-    print(f"tuned on the {args.set} set ({len(scenarios)} scenarios), a_w change against passive-equivalent:")
+    under = f", the ECU reading its sensors with {conditions.describe()}" if conditions.describe() else ""
+    print(f"tuned on the {args.set} set ({len(scenarios)} scenarios{under}), a_w change against "
+          "passive-equivalent:")
     for law in laws:
         for mode in args.mode:
             r = doc["laws"][law][mode]
@@ -126,6 +132,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.max_oracle_gap is not None and ("constant" in args.law or args.alpha or args.d_min or args.d_max):
         args.parser.error("--max-oracle-gap is a constraint of the law search: not with --law constant or the "
                           "--alpha/--d-min/--d-max grid")
+    if (args.sensor_errors != EXACT or args.law_bias_time) and ("constant" in args.law or args.alpha or args.d_min
+                                                                or args.d_max):
+        args.parser.error("--sensor-errors and --law-bias-time apply to the law search: a constant current reads "
+                          "no sensor, and the --alpha/--d-min/--d-max grid runs with exact sensors")
     if "constant" in args.law:
         if len(args.law) > 1:
             args.parser.error("--law constant is its own sweep: tune it alone")
@@ -209,4 +219,12 @@ def add_tune_command(sub: argparse._SubParsersAction) -> None:
                     help="operating modes whose limits the tuning respects (default both): "
                     "comfort (tyre-load variation +25 %%, lift-offs +50 %%, compression within 80 mm of bump "
                     "clearance, against passive-equivalent) and balanced (no worse than passive-equivalent)")
+    tu.add_argument("--sensor-errors", choices=(EXACT, *PROFILES), default=EXACT, metavar="PROFILE",
+                    help="the law search only: the errors the ECU's sensors carry in every run, exact (default) or "
+                    "production (plant/sensor_profiles.py; scenario k of the set draws its own, the same for every "
+                    "setting and as rig evaluate-comfort --sensor-errors draws them); recorded in tuned_laws.json, "
+                    "and a folder holds runs of one kind only")
+    tu.add_argument("--law-bias-time", type=law_bias_time_arg, default=0.0, metavar="S",
+                    help="the law search only: the ECU's DC blocker before the law's heave integrator, time constant "
+                    "S seconds, in every run (as rig evaluate-comfort --law-bias-time; default 0: none)")
     tu.set_defaults(func=_cmd_tune, parser=tu)

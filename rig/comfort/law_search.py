@@ -40,6 +40,7 @@ import numpy as np
 
 from rig.comfort.limits import violations
 from rig.comfort.sets import EvalScenario
+from rig.comfort.tune_conditions import EXACT_RUNS, RunConditions, check_folder, read_doc
 from rig.errors import RigError
 
 SPACES: dict[str, dict[str, tuple[float, float]]] = {
@@ -100,15 +101,18 @@ def _key(law: str, params: Mapping[str, float], road: str, speed: float) -> tupl
     return (law, json.dumps({k: round(float(v), 6) for k, v in sorted(params.items())}), road, round(float(speed), 3))
 
 
-def run_point(law: str, params: Mapping[str, float], road: str, speed: float) -> dict[str, object]:
-    """One closed-loop run (the shipped virtual sensor in the loop); runs on a dask worker."""
+def run_point(law: str, params: Mapping[str, float], road: str, speed: float,
+              conditions: RunConditions = EXACT_RUNS, k: int = 0) -> dict[str, object]:
+    """One closed-loop run (the shipped virtual sensor in the loop) on scenario ``k`` of the set, under
+    ``conditions`` (rig/comfort/tune_conditions.py); runs on a dask worker."""
     from rig.comfort.evaluate import score
     from rig.comfort.runs import System, passive_equivalent, simulate
 
     base = law.removeprefix(ORACLE_PREFIX)
     system = (passive_equivalent() if law == REFERENCE
               else System(law, base, oracle=base != law, params=dict(params)))
-    row = score(simulate(system, road, speed), road, speed, law, None)
+    errors, cal = conditions.simulation_inputs(k)
+    row = score(simulate(system, road, speed, sensor_errors=errors, cal=cal), road, speed, law, None)
     return {"law": law, "params": _key(law, params, road, speed)[1], "road": road, "speed_kmh": speed,
             "a_w": row.a_w, "az_rms": row.az_rms, "tyre_load_rms_rel": row.tyre_load_rms_rel,
             "tyre_liftoffs": row.tyre_liftoffs, "peak_compression_m": row.peak_compression_m}
@@ -128,12 +132,18 @@ def _metrics(row: Mapping[str, str]) -> _Metrics:
 
 
 class RunCache:
-    """``tune_runs.csv``: every finished run, read back on a rerun; missing runs go to dask."""
+    """``tune_runs.csv``: every finished run, read back on a rerun; missing runs go to dask, each under
+    ``conditions`` with its scenario's position in the set (``positions``, by road and speed: the seed of its
+    sensor errors)."""
 
-    def __init__(self, path: Path, client, progress: Callable[[int, int], None] | None = None) -> None:
+    def __init__(self, path: Path, client, progress: Callable[[int, int], None] | None = None,
+                 conditions: RunConditions = EXACT_RUNS,
+                 positions: Mapping[tuple[str, float], int] | None = None) -> None:
         self.path = path
         self.client = client
         self.progress = progress
+        self.conditions = conditions
+        self.positions = dict(positions or {})
         self.rows: dict[tuple, _Metrics] = {}
         if path.exists():
             text = path.read_text()
@@ -156,7 +166,8 @@ class RunCache:
             return
         new_file = not self.path.exists() or self.path.stat().st_size == 0
         done = 0
-        futures = [self.client.submit(run_point, *j, pure=False) for j in todo]
+        futures = [self.client.submit(run_point, *j, self.conditions, self._position(j[2], j[3]), pure=False)
+                   for j in todo]
         with self.path.open("w" if new_file else "a", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=FIELDS)
             if new_file:
@@ -171,6 +182,12 @@ class RunCache:
                 done += 1
                 if self.progress:
                     self.progress(done, len(todo))
+
+    def _position(self, road: str, speed: float) -> int:
+        key = (road, round(float(speed), 3))
+        if key not in self.positions and self.conditions.sensor_errors != "exact":
+            raise TuningError(f"{road} at {speed:g} km/h is not a scenario of the set: its sensor errors have no seed")
+        return self.positions.get(key, 0)
 
     def get(self, law: str, params: Mapping[str, float], road: str, speed: float) -> _Metrics:
         return self.rows[_key(law, params, road, speed)]
@@ -244,20 +261,27 @@ def search(law: str, mode: str, scenarios: Sequence[EvalScenario], cache: RunCac
 def tune_laws(laws: Sequence[str], modes: Sequence[str], scenarios: Sequence[EvalScenario], set_name: str,
               out_dir: Path, scheduler: str | None = None, workers: int = 2,
               progress: Callable[[int, int], None] | None = None, min_step: float = MIN_STEP,
-              max_iterations: int = MAX_ITERATIONS, max_oracle_gap_pct: float | None = None) -> dict:
-    """Search every law in every mode; merge the results into ``out_dir/tuned_laws.json`` and return it."""
+              max_iterations: int = MAX_ITERATIONS, max_oracle_gap_pct: float | None = None,
+              conditions: RunConditions = EXACT_RUNS) -> dict:
+    """Search every law in every mode under ``conditions``; merge the results into ``out_dir/tuned_laws.json``
+    and return it."""
     from common.atomic_io import atomic_path
     from rig.dist.cluster import dask_client
 
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "tuned_laws.json"
-    doc = json.loads(path.read_text()) if path.exists() else {}
+    on_disk = read_doc(path)
+    doc = on_disk or {}
     scen = [{"road": s.road, "speed_kmh": s.speed_kmh} for s in scenarios]
     if doc.get("scenarios", scen) != scen:
         raise TuningError(f"{path} was tuned on other scenarios (set {doc.get('set')}): use another --out")
-    doc.update({"set": set_name, "reference": REFERENCE, "scenarios": scen})
+    check_folder(on_disk, out_dir / "tune_runs.csv", conditions)
+    doc.update({"set": set_name, "reference": REFERENCE, "scenarios": scen, **conditions.record()})
+    with atomic_path(path) as tmp:  # the conditions on disk before the first run (check_folder reads them)
+        tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    positions = {(s.road, round(float(s.speed_kmh), 3)): k for k, s in enumerate(scenarios)}
     with dask_client(scheduler, workers) as client:
-        cache = RunCache(out_dir / "tune_runs.csv", client, progress)
+        cache = RunCache(out_dir / "tune_runs.csv", client, progress, conditions, positions)
         for law in laws:
             for mode in modes:
                 res = search(law, mode, scenarios, cache, min_step, max_iterations, max_oracle_gap_pct)
