@@ -40,7 +40,7 @@ import numpy as np
 
 from rig.comfort.limits import violations
 from rig.comfort.sets import EvalScenario
-from rig.comfort.tune_conditions import EXACT_RUNS, RunConditions, check_folder, read_doc
+from rig.comfort.tune_conditions import EXACT, EXACT_RUNS, RunConditions, check_folder, read_doc
 from rig.errors import RigError
 
 SPACES: dict[str, dict[str, tuple[float, float]]] = {
@@ -185,7 +185,7 @@ class RunCache:
 
     def _position(self, road: str, speed: float) -> int:
         key = (road, round(float(speed), 3))
-        if key not in self.positions and self.conditions.sensor_errors != "exact":
+        if key not in self.positions and self.conditions.sensor_errors != EXACT:
             raise TuningError(f"{road} at {speed:g} km/h is not a scenario of the set: its sensor errors have no seed")
         return self.positions.get(key, 0)
 
