@@ -293,7 +293,8 @@ def test_an_ensembles_limit_comes_from_scenarios_no_member_saw(corpus: Path, one
     onnx.save(twin, str(tmp_path / "twin.onnx"))
     with pytest.raises(RigError, match="were all trained on it"):
         unseen_scenarios([model, tmp_path / "twin.onnx"], corpus, seed=0)
-    assert main([str(model), str(tmp_path / "twin.onnx"), "--out", str(tmp_path / "e.onnx"), "--corpus", str(corpus)]) == 2
+    argv = [str(model), str(tmp_path / "twin.onnx"), "--out", str(tmp_path / "e.onnx"), "--corpus", str(corpus)]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "rig corpus --out NEW" in err and not (tmp_path / "e.onnx").exists()
     limit = write_ensemble([model, tmp_path / "twin.onnx"], tmp_path / "e.onnx", corpus=fresh)
