@@ -78,3 +78,21 @@ def test_in_loop_rows_score_the_estimates_the_ecu_computed_under_the_law() -> No
     assert row.r2 == pytest.approx(1 - np.sum((truth_n[ok, 0] - est_n[ok, 0]) ** 2)
                                    / np.sum((truth_n[ok, 0] - truth_n[ok, 0].mean()) ** 2), abs=1e-9)
     assert not np.allclose(est_n[ok], est[ok])  # the ECU read other signals
+
+
+def test_in_loop_laws_come_from_the_tuned_folder_given(tmp_path: Path) -> None:
+    """rig evaluate-sensor --in-loop --tuned DIR: the settings of a folder rig tune wrote, not the shipped ones."""
+    import json
+    import shutil
+
+    from rig.comfort.tuned import SHIPPED_TUNED
+    from rig.sensor.in_loop import tuned_laws
+
+    shutil.copy(SHIPPED_TUNED / "best_constant.json", tmp_path)
+    doc = json.loads((SHIPPED_TUNED / "tuned_laws.json").read_text())
+    doc["laws"]["skyhook-linear"]["comfort"]["params"] = {"alpha": 0.25, "d_min": 1111.0, "d_max": 4444.0}
+    (tmp_path / "tuned_laws.json").write_text(json.dumps(doc))
+    mine, shipped = tuned_laws("comfort", tmp_path), tuned_laws("comfort")
+    assert (mine["skyhook-linear"]["alpha"], mine["skyhook-linear"]["d_min"], mine["skyhook-linear"]["d_max"]) == (
+        0.25, 1111.0, 4444.0)
+    assert mine["skyhook-linear"] != shipped["skyhook-linear"] and mine["groundhook"] == shipped["groundhook"]

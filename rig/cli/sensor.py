@@ -85,38 +85,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ecu.virtual_sensor import VirtualSensor
     from rig.sensor.evaluate import evaluate_on_dataset, write_report
 
-    if bool(args.road) != (args.speed is not None):
-        print("rig evaluate-sensor: error: --road and --speed go together (see 'rig evaluate-sensor --help')",
-              file=sys.stderr)
+    wrong = ("--road and --speed go together" if bool(args.road) != (args.speed is not None)
+             else "--in-loop drives a road set: give --set too" if args.in_loop and not args.set
+             else "--tuned names the laws of --in-loop: give --in-loop MODE too" if args.tuned and not args.in_loop
+             else None)
+    if wrong:
+        print(f"rig evaluate-sensor: error: {wrong} (see 'rig evaluate-sensor --help')", file=sys.stderr)
         return 2
     out = Path(args.out)
     if args.models is None:
         args.models = str(SHIPPED_MODEL if (args.set or args.road) else THESIS_MODEL)
     if args.set:
-        if args.road or args.data:
-            print("rig evaluate-sensor: error: --set names its own roads: give --set, --road/--speed or --data "
-                  "(see 'rig evaluate-sensor --help')", file=sys.stderr)
-            return 2
-        from rig.sensor.set_eval import KALMAN, VARIANTS, evaluate_on_set, write_set_report
+        from rig.cli.sensor_set import evaluate_set
 
-        if args.in_loop and args.models == KALMAN:
-            print("rig evaluate-sensor: error: --in-loop needs an ONNX model the ECU can run, not the 'kalman' "
-                  "baseline", file=sys.stderr)
-            return 2
-        out.mkdir(parents=True, exist_ok=True)
-        rows = evaluate_on_set(args.models, args.set, args.duration, progress=lambda s: print(
-            f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True), variants=tuple(args.variants or VARIANTS))
-        if args.in_loop:
-            from rig.sensor.in_loop import IN_LOOP_VARIANTS, in_loop_on_set, tuned_laws
-
-            in_loop_variants = tuple(v for v in (args.variants or VARIANTS) if v in IN_LOOP_VARIANTS) or ("nominal",)
-            rows += in_loop_on_set(args.models, args.set, tuned_laws(args.in_loop), args.duration,
-                                   progress=lambda s: print(f"rig evaluate-sensor: {s}", file=sys.stderr, flush=True),
-                                   variants=in_loop_variants)
-        md = write_set_report(rows, out)
-        print(md.read_text())
-        print(f"wrote {out / 'sensor_metrics.csv'} and {md}")
-        return 0
+        return evaluate_set(args, out)
     if args.models == "kalman" or (args.variants and not args.road):
         print("rig evaluate-sensor: error: " + ("'kalman' is scored with --set, and beside the model with --road; "
               "give a model file or folder" if args.models == "kalman" else "--variants goes with --set or --road"),
@@ -275,6 +257,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     "(variant 'in-loop LAW' for the nominal variant, 'in-loop LAW noise', the production sensor "
                     "errors on, for the noise variant; default both; the reference car only); about 1-2 s per "
                     "drive")
+    ev.add_argument("--tuned", default=None, metavar="DIR",
+                    help="with --in-loop: the laws' settings from this folder (tuned_laws.json and "
+                    "best_constant.json from rig tune; default the shipped rig/comfort/tuned/)")
     add_road_repeat_argument(ev)
     ev.add_argument("--speed", type=positive_float, default=None, help="speed for --road [km/h]")
     ev.add_argument("--duration", type=positive_float, default=30.0,

@@ -94,9 +94,10 @@ def in_loop_on_set(model: str | Path, set_name: str, laws: dict[str, dict[str, f
     return rows
 
 
-def tuned_laws(mode: str = "comfort") -> dict[str, dict[str, float]]:
-    """Every law's shipped tuned parameters of ``mode`` (rig/comfort/tuned/)."""
+def tuned_laws(mode: str = "comfort", folder: str | Path | None = None) -> dict[str, dict[str, float]]:
+    """Every law's tuned parameters of ``mode`` from ``folder`` (``rig tune --out``; default the shipped
+    rig/comfort/tuned/)."""
     from rig.comfort.tuned import SHIPPED_TUNED, load_tuned
 
-    tuned = load_tuned(SHIPPED_TUNED)
+    tuned = load_tuned(folder or SHIPPED_TUNED)
     return {law: tuned.params(law, mode) for law in tuned.laws}
