@@ -96,3 +96,14 @@ def test_in_loop_laws_come_from_the_tuned_folder_given(tmp_path: Path) -> None:
     assert (mine["skyhook-linear"]["alpha"], mine["skyhook-linear"]["d_min"], mine["skyhook-linear"]["d_max"]) == (
         0.25, 1111.0, 4444.0)
     assert mine["skyhook-linear"] != shipped["skyhook-linear"] and mine["groundhook"] == shipped["groundhook"]
+
+
+def test_set_tables_answers_help_and_names_a_missing_file(tmp_path: Path, capsys) -> None:
+    from rig.sensor.set_tables import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["--help"])
+    assert done.value.code == 0 and "sensor_metrics.csv" in capsys.readouterr().out
+    assert main([str(tmp_path / "none.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "none.csv: not found" in err

@@ -47,11 +47,18 @@ def summary_table(paths: Sequence[Path]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    paths = [Path(a) for a in (sys.argv[1:] if argv is None else argv)]
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m rig.sensor.set_tables", description="One Markdown table, a row "
+                                 "per (model, set, variant), from sensor_metrics.csv files of rig evaluate-sensor "
+                                 "--set: RMSE, R^2 mean, median and worst, the same over the corners that move, "
+                                 "and the in-sample count.")
+    ap.add_argument("csv", nargs="+", metavar="CSV", help="sensor_metrics.csv files")
+    paths = [Path(a) for a in ap.parse_args(argv).csv]
     missing = [p for p in paths if not p.is_file()]
-    if not paths or missing:
-        print(f"set_tables: error: give sensor_metrics.csv files{f' ({missing[0]}: not found)' if missing else ''}",
-              file=sys.stderr)
+    if missing:
+        print(f"set_tables: error: {missing[0]}: not found; give sensor_metrics.csv files of rig evaluate-sensor "
+              "--set", file=sys.stderr)
         return 2
     try:
         print(summary_table(paths))
