@@ -253,7 +253,8 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     "ECU's quarter-car filter on each)")
     ev.add_argument("--in-loop", choices=("comfort", "balanced"), default=None, metavar="MODE",
                     help="with --set: also drive every scenario under each tuned law of MODE (comfort or balanced; "
-                    "rig/comfort/tuned/) with this sensor in the ECU and score the estimates it computed "
+                    "from --tuned or the shipped rig/comfort/tuned/) with this sensor in the ECU and score the "
+                    "estimates it computed "
                     "(variant 'in-loop LAW' for the nominal variant, 'in-loop LAW noise', the production sensor "
                     "errors on, for the noise variant; default both; the reference car only); about 1-2 s per "
                     "drive")
