@@ -46,3 +46,12 @@ def test_provenance_names_commit_models_command_and_configuration(tmp_path: Path
     assert git_commit(tmp_path) == "not a git checkout"
     page = build_report([], tmp_path / "r.html", "T", preface="<div class='summary'>S</div>")
     assert page.read_text().index("class='summary'") < page.read_text().index("</body>")
+
+
+def test_the_balanced_label_turns_right_near_the_left_edge_of_the_pareto_axes() -> None:
+    from rig.comfort.set_tables import proposed_label_offset
+
+    assert proposed_label_offset("comfort", 0.05) == ((8, -12), "left")
+    assert proposed_label_offset("balanced", 0.5) == ((-10, -14), "right")  # clear of the labels near (1, 1)
+    (dx, dy), ha = proposed_label_offset("balanced", 0.15)  # near the left edge: written to the right
+    assert ha == "left" and dx > 0 and dy < -12

@@ -90,6 +90,17 @@ def legend_labels(points: dict[str, tuple[float, float] | None]) -> dict[str, st
     return out
 
 
+def proposed_label_offset(mode: str, x_fraction: float) -> tuple[tuple[int, int], str]:
+    """Where the Pareto figure writes "proposed (MODE)": (offset in points, horizontal alignment).
+
+    Comfort below right; balanced below left, clear of the constant-current labels near (1, 1), unless
+    its point lies in the left fifth of the axes (``x_fraction`` of the x range), where a right-aligned label
+    would run past the axes' edge into the tick labels: then further below right."""
+    if mode != "comfort" and x_fraction > 0.2:
+        return (-10, -14), "right"
+    return (8, -12 if mode == "comfort" else -24), "left"
+
+
 def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path, title: str) -> Path:
     """a_w against tyre-load variation, both relative to passive-equivalent, mean over the set's scenarios."""
     import matplotlib
@@ -126,17 +137,18 @@ def plot_pareto(rows: Sequence[ComfortRow], proposed: dict[str, str], path: Path
             if p:
                 ax.plot(*p, marker, color=colours[law], mfc=colours[law] if mode == "comfort" else "none", ms=8,
                         label=labels[law] if mode == "comfort" else None)
-        p = point(proposed[mode], mode)
-        if p:
-            # comfort below right; balanced below left, clear of the constant-current labels near 1, 1
-            ax.annotate(f"proposed ({mode})", p, fontsize=7, xytext=(8, -12) if mode == "comfort" else (-10, -14),
-                        ha="left" if mode == "comfort" else "right", textcoords="offset points",
-                        arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6})
         for name, style in ((f"oracle-{proposed[mode]}", "X"), ("bound", "*")):
             p = point(name, mode)
             if p:
                 ax.plot(*p, style, color="k", mfc="k" if mode == "comfort" else "none", ms=12 if style == "*" else 9,
                         label=f"{name.split('-')[0]} ({mode})")
+    x0, x1 = ax.get_xlim()  # the limits every point has set: a label must stay inside them
+    for mode in MODES:
+        p = point(proposed[mode], mode)
+        if p:
+            xytext, ha = proposed_label_offset(mode, (p[0] - x0) / (x1 - x0))
+            ax.annotate(f"proposed ({mode})", p, fontsize=7, xytext=xytext, ha=ha, textcoords="offset points",
+                        arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6})
     ax.axhline(1.0, color="0.85", lw=0.8, zorder=0)
     ax.axvline(1.0, color="0.85", lw=0.8, zorder=0)
     ax.set_xlabel("tyre-load variation / passive-equivalent (mean over scenarios)")
