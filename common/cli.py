@@ -74,10 +74,8 @@ seconds_or_off = non_negative("seconds", "must be a number of seconds >= 0 (0: o
 
 def off_or_at_least(minimum_s: float, why: str) -> Callable[[str], float]:
     """argparse type: 0 (off) or a time constant of at least ``minimum_s`` seconds; ``why`` says why not less."""
-    parse_seconds = seconds_or_off
-
     def parse(text: str) -> float:
-        v = parse_seconds(text)
+        v = seconds_or_off(text)
         if 0 < v < minimum_s:
             raise argparse.ArgumentTypeError(f"must be 0 (off) or at least {minimum_s:g} s ({why}), got {text}")
         return v
