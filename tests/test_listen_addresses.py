@@ -130,3 +130,23 @@ def test_the_ecu_runtime_imports_no_torch() -> None:
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def test_a_second_sweep_on_the_machine_takes_no_fixed_port(capfd: pytest.CaptureFixture[str]) -> None:
+    """The scheduler's HTTP routes take a free loopback port, so a sweep started while another runs (or while
+    anything holds distributed's default 8787) neither collides nor warns on stderr."""
+    import contextlib
+    import socket
+
+    from rig.dist.cluster import dask_client
+
+    holder = socket.socket()
+    with contextlib.suppress(OSError):  # already held (by another sweep) is the case under test too
+        holder.bind(("127.0.0.1", 8787))  # as the other sweep's scheduler would
+    try:
+        with dask_client(workers=1) as client:
+            assert client.submit(int, "41").result() + 1 == 42
+            port = client.cluster.scheduler.http_server.port
+    finally:
+        holder.close()
+    assert port != 8787 and "8787" not in capfd.readouterr().err

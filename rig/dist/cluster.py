@@ -21,8 +21,10 @@ def dask_client(scheduler: str | None = None, workers: int = 2) -> Iterator[Any]
 
     cluster = None
     if scheduler is None:
+        # no dashboard; the scheduler's own HTTP routes (health, metrics) on a free loopback port, not on 8787:
+        # with 8787 taken (a second sweep on the machine) distributed would warn on stderr and pick another anyway
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-                               processes=True)
+                               processes=True, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     client = Client(cluster if cluster is not None else scheduler)
     try:
         yield client
