@@ -13,6 +13,9 @@ saw in training.
 * ``kf_damped_zu_dot_fl`` .. ``_rr`` [m/s]: the same filter scheduled on the damping the ECU commanded
   (ecu/damped_quarter_car_filter.py): under a law the passive filter's damping is wrong by up to 2.5x;
 * ``vehicle_speed_wheels`` [m/s]: the mean of the four wheel speeds times the calibrated rolling radius;
+* ``wheel_speed_ripple_fl`` .. ``_rr`` [1]: each wheel speed over the four's mean, less 1. A wheel's speed
+  carries its vertical motion: the rolling radius shrinks with the tyre's load, and a wheel climbing the
+  road's slope is braked by the slope's share of its contact force (:func:`wheel_speed_ripple`);
 * ``preview_zu_dot_rl``, ``_rr`` [m/s]: the sensor's own estimate of the front wheel on the same side
   one wheelbase ago (ecu/wheelbase_preview.py): fed back from the model's outputs, so it exists only
   in the loop; offline it is computed row by row (rig/sensor/evaluate.py) or, in training, from the truth.
@@ -38,11 +41,15 @@ KF_INPUTS = per_corner("kf_zu_dot")
 KF_DAMPED_INPUTS = per_corner("kf_damped_zu_dot")
 SPEED_INPUT = "vehicle_speed_wheels"
 WHEEL_SPEEDS = per_corner("wheel_speed")
+RIPPLE_INPUTS = per_corner("wheel_speed_ripple")
+RIPPLE_MIN_RAD_S = 1.0
+"""Below this mean wheel speed [rad/s] (0.36 m/s) the ripple is 0: a ratio of near-zero speeds is noise."""
 DERIVED_INPUTS: dict[str, tuple[str, str]] = {
     **{n: ("A", "current the ECU commanded last cycle") for n in COMMAND_INPUTS},
     **{n: ("m/s", "causal quarter-car Kalman filter estimate") for n in KF_INPUTS},
     **{n: ("m/s", "quarter-car Kalman filter with the damping the ECU commanded") for n in KF_DAMPED_INPUTS},
     SPEED_INPUT: ("m/s", "mean wheel speed x calibrated rolling radius"),
+    **{n: ("1", "that wheel's speed over the four wheels' mean, less 1") for n in RIPPLE_INPUTS},
     **{n: ("m/s", "the sensor's own front-wheel estimate of that side, one wheelbase ago") for n in PREVIEW_INPUTS},
 }
 """Every derived input: name -> (unit, what it is)."""
@@ -85,6 +92,29 @@ def wheel_speed_mps(signals: Mapping[str, float | None], cal: EcuCalibration) ->
     return None if None in w else sum(w) / len(w) * cal.wheel_rolling_radius_m  # type: ignore[arg-type]
 
 
+def wheel_speed_ripple(speeds_rad_s: np.ndarray) -> np.ndarray:
+    """Each wheel's speed over the four's mean, less 1 (rows of FL FR RL RR [rad/s]; 0 where the mean is below
+    :data:`RIPPLE_MIN_RAD_S`).
+
+    Why a ratio: the per-mille ripple of a bump or a tyre's load change is the same share of the speed at
+    10 and at 100 km/h, while the speed itself spans 30 to 1; the mean of the four takes out the car's own
+    acceleration, and a wheel's part of a turn stays as a slow offset the network's window sees as such.
+    """
+    w = np.asarray(speeds_rad_s, dtype=np.float64)
+    mean = w.mean(axis=-1, keepdims=True)
+    moving = np.abs(mean) >= RIPPLE_MIN_RAD_S
+    return np.where(moving, w / np.where(moving, mean, 1.0) - 1.0, 0.0)
+
+
+def _ripple_now(w: list) -> list:
+    """:func:`wheel_speed_ripple` of one cycle's four speeds in floats (the same sums in the same order, so the
+    same numbers; a tenth of numpy's cost on four values), None for each where a speed is missing."""
+    if None in w:
+        return [None] * 4
+    mean = (((w[0] + w[1]) + w[2]) + w[3]) / 4
+    return [x / mean - 1.0 for x in w] if abs(mean) >= RIPPLE_MIN_RAD_S else [0.0] * 4
+
+
 class DerivedInputs:
     """Computes the derived inputs a model asks for, one ECU cycle at a time."""
 
@@ -99,6 +129,7 @@ class DerivedInputs:
         damped = any(n in KF_DAMPED_INPUTS for n in self.names)
         self._kf_damped = DampedQuarterCarFilter(self.cal, qc) if damped else None
         self._speed = SPEED_INPUT in self.names
+        self._ripple = any(n in RIPPLE_INPUTS for n in self.names)
         self._preview = WheelbasePreview(self.cal) if any(n in PREVIEW_INPUTS for n in self.names) else None
         self._kf_front = (0.0, 0.0)
 
@@ -141,6 +172,8 @@ class DerivedInputs:
                 out[SPEED_INPUT] = speed
             if self._preview is not None:
                 out.update(zip(PREVIEW_INPUTS, self._preview.value(speed), strict=True))
+        if self._ripple:
+            out.update(zip(RIPPLE_INPUTS, _ripple_now([signals.get(n) for n in WHEEL_SPEEDS]), strict=True))
         return out
 
     def record(self, estimate_mps: np.ndarray) -> None:
@@ -176,5 +209,7 @@ def derived_columns(columns: Mapping[str, np.ndarray], cal: EcuCalibration | Non
         kfd = DampedQuarterCarFilter(cal, qc).run(columns["accel_z"], columns["roll_rate"], columns["pitch_rate"],
                                                   commands_a)
         out |= {n: kfd[:, i] for i, n in enumerate(KF_DAMPED_INPUTS)}
-    out[SPEED_INPUT] = np.mean(np.column_stack([columns[n] for n in WHEEL_SPEEDS]), axis=1) * cal.wheel_rolling_radius_m
+    wheels = np.column_stack([columns[n] for n in WHEEL_SPEEDS])
+    out[SPEED_INPUT] = np.mean(wheels, axis=1) * cal.wheel_rolling_radius_m
+    out |= {n: r for n, r in zip(RIPPLE_INPUTS, wheel_speed_ripple(wheels).T, strict=True)}
     return out

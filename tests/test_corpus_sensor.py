@@ -183,7 +183,9 @@ def test_rig_train_takes_the_preview_noise_for_the_preview_family_only(corpus: P
     done = subprocess.run([sys.executable, "-m", "rig", "train", "--corpus", str(corpus), "--epochs", "1",
                            "--preview-noise", "fixed", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert VirtualSensor.load(out / "hybrid-preview.onnx").metadata["training_preview_noise"] == "fixed"
+    sensor = VirtualSensor.load(out / "hybrid-ripple.onnx")  # the default family, the shipped sensor's
+    assert sensor.metadata["training_preview_noise"] == "fixed"
+    assert {f"wheel_speed_ripple_{c}" for c in ("fl", "fr", "rl", "rr")} <= set(sensor.input_names)
     assert "Preview training noise: fixed" in (out / "MODEL_CARD.md").read_text()
     for extra in (["--corpus", str(corpus), "--model", "hybrid"], ["--data", str(tmp_path / "none")]):
         bad = subprocess.run([sys.executable, "-m", "rig", "train", *extra, "--preview-noise", "scaled",

@@ -12,7 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ecu.derived_inputs import COMMAND_INPUTS, KF_INPUTS, DerivedInputs, derived_columns
+from ecu.derived_inputs import (
+    COMMAND_INPUTS,
+    KF_INPUTS,
+    RIPPLE_INPUTS,
+    DerivedInputs,
+    derived_columns,
+    wheel_speed_ripple,
+)
 from ecu.quarter_car_filter import QuarterCarCalibration, QuarterCarFilter
 from plant.roads.registry import make_road, road_length_for
 from plant.scenario import Scenario
@@ -149,3 +156,28 @@ def test_derived_inputs_are_none_without_the_imu() -> None:
                             **{f"wheel_speed_{c}": np.full(3, 10.0) for c in ("fl", "fr", "rl", "rr")},
                             **{f"command_current_{c}": np.full(3, 0.5) for c in ("fl", "fr", "rl", "rr")}})
     np.testing.assert_allclose(full["vehicle_speed_wheels"], 3.6)
+
+
+def test_the_wheel_speed_ripple_is_the_same_each_cycle_as_offline_and_carries_the_road() -> None:
+    """The ripple a model reads is one and the same in training and in the ECU, and it is the road's: on
+    cleats the wheels' speeds move by per-mille, on a road 0.1 mm high they do not."""
+    spread = {}
+    for road in ("cleats", "waves:wavelength_m=15,amplitude_m=0.0001"):
+        res = Simulator(make_road(road, length_m=road_length_for(20.0, 4.0)),
+                        Scenario(speed_kmh=20.0, duration_s=4.0)).run()
+        cols = {n: res[n] for n in res.names}
+        offline = np.column_stack([derived_columns(cols, names=RIPPLE_INPUTS)[n] for n in RIPPLE_INPUTS])
+        d = DerivedInputs(RIPPLE_INPUTS)
+        stepped = np.array([[d.update({n: float(v[i]) for n, v in cols.items()}, np.full(4, 0.8))[n]
+                             for n in RIPPLE_INPUTS] for i in range(len(res))])
+        np.testing.assert_array_equal(stepped, offline)
+        spread[road] = offline[150:].std(axis=0).max()  # in time, after the start (the driven wheels slip: an offset)
+    assert spread["cleats"] > 1e-3 and spread["cleats"] > 1000 * spread["waves:wavelength_m=15,amplitude_m=0.0001"]
+
+
+def test_the_wheel_speed_ripple_is_a_ratio_zero_at_a_standstill_and_none_without_a_speed() -> None:
+    np.testing.assert_allclose(wheel_speed_ripple(np.array([[10.0, 10.0, 11.0, 9.0]])), [[0.0, 0.0, 0.1, -0.1]])
+    np.testing.assert_array_equal(wheel_speed_ripple(np.array([0.5, 0.0, 0.9, 0.2])), np.zeros(4))  # mean < 1 rad/s
+    got = DerivedInputs(RIPPLE_INPUTS).update({"wheel_speed_fl": None, "wheel_speed_fr": 10.0, "wheel_speed_rl": 10.0,
+                                               "wheel_speed_rr": 10.0}, np.full(4, 0.8))
+    assert [got[n] for n in RIPPLE_INPUTS] == [None] * 4

@@ -16,15 +16,17 @@ from rig.sensor.relative_loss import LOSSES
 
 def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     """The options of ``rig train`` that only a corpus family takes (refused with ``--data``)."""
-    parser.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "hybrid-damped",
-                                                 "gru"),
-                        default="hybrid-preview",
+    parser.add_argument("--model", choices=("tdnn-12", "mlp-c", "tdnn-c", "hybrid", "hybrid-preview", "hybrid-ripple",
+                                                 "hybrid-damped", "gru"),
+                        default="hybrid-ripple",
                         help="with --corpus: tdnn-12 (10-sample window of the 12 thesis signals), mlp-c (one sample of "
                         "those plus accel_x/y and the ECU's own currents), tdnn-c (a 10-sample window of them), "
                         "hybrid (tdnn-c correcting the quarter-car filter), hybrid-preview (hybrid plus its own front "
-                        "estimates one wheelbase ago: the shipped sensor), hybrid-damped (hybrid-preview plus the "
-                        "quarter-car filter scheduled on the damping the ECU commanded), gru (a recurrent network "
-                        "correcting the filter, its state carried by the ECU); default hybrid-preview")
+                        "estimates one wheelbase ago), hybrid-ripple (hybrid-preview plus each wheel's speed over "
+                        "the four's mean, which carries the wheel's own vertical motion: the shipped sensor), "
+                        "hybrid-damped (hybrid-preview plus the quarter-car filter scheduled on the damping the ECU "
+                        "commanded), gru (a recurrent network correcting the filter, its state carried by the ECU); "
+                        "default hybrid-ripple")
     parser.add_argument("--limit", type=int, default=None,
                         help="with --corpus: use only the first N finished scenarios (a scenario the corpus "
                         "could not run is skipped, so a grown corpus can give later ones)")
@@ -38,8 +40,8 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loss", choices=tuple(LOSSES), default=None,
                         help="with --corpus: mse, or relative (each corner's squared error / its true RMS velocity "
                         "in that scenario, >= 0.05 m/s: quiet roads count as R^2 counts them; "
-                        "rig/sensor/relative_loss.py); default relative for hybrid-preview (the shipped sensor) and "
-                        "hybrid-damped, "
+                        "rig/sensor/relative_loss.py); default relative for hybrid-preview, "
+                        "hybrid-ripple (the shipped sensor) and hybrid-damped, "
                         "mse for the others; not for gru")
     parser.add_argument("--stride", type=int, default=None,
                         help="with --corpus: train on every N-th window of each scenario (default 1: all). "
@@ -47,20 +49,20 @@ def add_corpus_options(parser: argparse.ArgumentParser) -> None:
                         "windows (an epoch's time) as the whole of one N times smaller, but not as well "
                         "(docs/virtual-sensor.md); not for gru")
     parser.add_argument("--preview-noise", choices=PREVIEW_NOISES, default=None,
-                        help="with --corpus, for hybrid-preview and hybrid-damped: how large the noise on the "
+                        help="with --corpus, for the families with the wheelbase preview: how large the noise on the "
                         "preview's training values "
                         "is: scaled (default, as the shipped sensor: the fed-back estimate's fitted error for that "
                         "scenario's wheel motion, less on smooth roads; rig/sensor/corpus_data.py) or fixed "
                         "(0.08 m/s, as the version before it)")
     parser.add_argument("--filter-accel-std", type=float, default=None, metavar="M/S2",
                         help="with --corpus, for the families that read the quarter-car filter (hybrid, "
-                        "hybrid-preview, hybrid-damped): the noise [m/s^2] the filter assumes on each corner's "
-                        "acceleration, kept in the model's metadata so the ECU runs the same filter (default 0.3, "
-                        "the ECU's own filter; the rate gyros' noise, differenced, is about 0.4 at the rear "
-                        "axle: docs/virtual-sensor.md)")
+                        "hybrid-preview, hybrid-ripple, hybrid-damped): the noise [m/s^2] the filter assumes on "
+                        "each corner's acceleration, kept in the model's metadata so the ECU runs the same filter "
+                        "(default 0.3, the ECU's own filter; the rate gyros' noise, differenced, is about 0.4 at "
+                        "the rear axle: docs/virtual-sensor.md)")
     parser.add_argument("--lr-drop-every", type=int, default=None, metavar="N",
                         help="with --corpus: halve Adam's learning rate (0.003 at the start) every N epochs "
-                        "(default 3, as the shipped hybrid-preview: its 16 epochs end at 1/32 of it); not for gru")
+                        "(default 3, as the shipped hybrid-ripple: its 16 epochs end at 1/32 of it); not for gru")
 
 
 def refuse_corpus_options(args: argparse.Namespace) -> bool:
@@ -125,7 +127,7 @@ def cmd_train_corpus(args: argparse.Namespace) -> int:
     level_ok = args.filter_accel_std is not None and math.isfinite(args.filter_accel_std) and args.filter_accel_std > 0
     if args.filter_accel_std is not None and not (level_ok and reads_filter):
         what = (f"{args.filter_accel_std:g} is not a positive, finite noise level" if not level_ok else
-                f"{args.model} takes no filter setting; only hybrid, hybrid-preview and hybrid-damped do")
+                f"{args.model} takes no filter setting; only the hybrid families do")
         print(f"rig train: error: --filter-accel-std: {what} (see 'rig train --help')", file=sys.stderr)
         return 2
     cfg = replace(CORPUS_TRAIN, epochs=args.epochs or CORPUS_TRAIN.epochs, seed=args.seed,

@@ -12,6 +12,9 @@ Families (all one ONNX file, four outputs, normalisation and metadata inside):
 * ``hybrid-preview``: ``hybrid`` plus its own front estimates one wheelbase ago
   (ecu/wheelbase_preview.py), which make the warp mode that no body IMU sees observable; trained with
   the relative loss (rig/sensor/relative_loss.py), so quiet roads count as the R^2 metric counts them;
+* ``hybrid-ripple``: ``hybrid-preview`` plus each wheel's speed ripple (its speed over the four's mean,
+  less 1: ecu/derived_inputs.py), which carries the wheel's own vertical motion (its rolling radius and
+  the road's slope under it) where the body's IMU sees none of a warp pattern;
 * ``hybrid-damped``: ``hybrid-preview`` plus the quarter-car filter scheduled on the damping the ECU
   commanded (ecu/damped_quarter_car_filter.py), meant for the soft damping a comfort law runs with
   (measured and not kept: docs/virtual-sensor.md).
@@ -40,6 +43,7 @@ from ecu.derived_inputs import (
     FILTER_ACCEL_STD_KEY,
     KF_DAMPED_INPUTS,
     KF_INPUTS,
+    RIPPLE_INPUTS,
     SPEED_INPUT,
     is_derived,
 )
@@ -75,6 +79,8 @@ CORPUS_MODELS = {
     "hybrid": CorpusModelSpec("hybrid", 10, (*CORPUS_INPUTS, *KF_INPUTS), residual=True),
     "hybrid-preview": CorpusModelSpec("hybrid-preview", 10, (*CORPUS_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS),
                                       residual=True, loss="relative", preview_noise="scaled"),
+    "hybrid-ripple": CorpusModelSpec("hybrid-ripple", 10, (*CORPUS_INPUTS, *KF_INPUTS, *PREVIEW_INPUTS, *RIPPLE_INPUTS),
+                                     residual=True, loss="relative", preview_noise="scaled"),
     "hybrid-damped": CorpusModelSpec("hybrid-damped", 10,
                                      (*CORPUS_INPUTS, *KF_INPUTS, *KF_DAMPED_INPUTS, *PREVIEW_INPUTS),
                                      residual=True, loss="relative", preview_noise="scaled"),
