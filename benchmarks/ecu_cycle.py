@@ -1,6 +1,6 @@
 """Where the ECU's cycle spends its time: p50, p99 and max per stage, in one process, no transport.
 
-    python benchmarks/ecu_cycle.py [--steps 3000] [--model ecu/models/hybrid-preview] [--controller skyhook-linear]
+    python benchmarks/ecu_cycle.py [--steps 3000] [--model ecu/models/hybrid-ripple] [--controller skyhook-linear]
                                    [--sleep-ms 9 [--warm-lead-ms 1]]
 
 The plant simulates the cleats road at 20 km/h and encodes its frames exactly as the plant node does;

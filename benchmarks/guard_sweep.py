@@ -120,7 +120,7 @@ def main() -> int:
                     help="also run the law on the true wheel velocities (rows of model 'oracle'): where the oracle "
                          "is above 1.000 too, the law is worse than the fixed damper there, not the sensor")
     ap.add_argument("--models", nargs="+", metavar="NAME|PATH",
-                    help="only these sensors: shipped models by name (e.g. hybrid-preview) or model files or folders "
+                    help="only these sensors: shipped models by name (e.g. hybrid-ripple) or model files or folders "
                          "(default every model in ecu/models/)")
     args = ap.parse_args()
     speeds = args.speeds

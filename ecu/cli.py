@@ -114,8 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "On the hub a lost bus is reported and rejoined. Runs until SIGINT/SIGTERM (exit 0).")
     run.add_argument("--model", default=str(SHIPPED_MODEL),
                      help="ONNX virtual sensor: a file with 4 outputs or a folder of 4 per-corner files (default: "
-                     "the corpus-trained ecu/models/hybrid-preview; the earlier ecu/models/hybrid and the thesis "
-                     "network ecu/models/thesis-mlp are shipped beside it); "
+                     "the corpus-trained ecu/models/hybrid-ripple; the earlier ecu/models/hybrid-preview and "
+                     "ecu/models/hybrid and the thesis network ecu/models/thesis-mlp are shipped beside it); "
                      "'none' runs without a sensor (laws that "
                      "need it then stay in FAILSAFE)")
     run.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),

@@ -47,7 +47,7 @@ from ecu.model_file import (
 #: Where the shipped models live, one folder each (``ecu/models/<name>/``).
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 #: The model ``ecu run`` (and every bench and comfort command) loads by default.
-SHIPPED_MODEL = MODELS_DIR / "hybrid-preview"
+SHIPPED_MODEL = MODELS_DIR / "hybrid-ripple"
 #: The thesis's network per corner (Table 2.3), trained on the thesis roads: the reproduction's model
 #: (Table 2.4, the chapter 4 tables), shipped beside the default.
 THESIS_MODEL = MODELS_DIR / "thesis-mlp"

@@ -39,7 +39,7 @@ def test_provenance_names_commit_models_command_and_configuration(tmp_path: Path
     assert re.fullmatch(r"[0-9a-f]{40}( \+ local changes)?|not a git checkout", str(p["commit"]))
     assert p["command"] == "rig report --out r" and re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", str(p["date"]))
     hashes = model_hashes([SHIPPED_MODEL])
-    shipped = "ecu/models/hybrid-preview/hybrid-preview.onnx"
+    shipped = "ecu/models/hybrid-ripple/hybrid-ripple.onnx"
     assert list(hashes) == [shipped] and all(len(h) == 16 for h in hashes.values())
     html = provenance_html(p)
     assert "held-out set" in html and hashes[shipped] in html

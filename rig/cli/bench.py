@@ -170,7 +170,7 @@ def _add_run_args(p: argparse.ArgumentParser, up: bool) -> None:
     p.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=controller_names(),
                    help="ECU control law (default %(default)s; 'ecu controllers' lists them)")
     p.add_argument("--model", help="ONNX virtual sensor for the ECU (file or folder; default: the ECU's, "
-                   "ecu/models/hybrid-preview)")
+                   "ecu/models/hybrid-ripple)")
     p.add_argument("--oracle", action="store_true", help="ECU uses the plant's truth unsprung velocities")
     p.add_argument("--no-guard", action="store_true",
                    help="ECU without its out-of-domain guard (ecu run --no-guard), as the thesis ran its network: the "

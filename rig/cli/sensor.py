@@ -226,7 +226,7 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     tr.add_argument("--hidden", type=_hidden, default=None, help="hidden layer sizes (default 256,128, the "
                     "thesis's table; its text says 512,256,128); with --corpus the family's own (256,128), not for gru")
     tr.add_argument("--epochs", type=int, default=None,
-                    help="epochs (default 100; with --corpus 16, as the shipped hybrid-preview; gru 12)")
+                    help="epochs (default 100; with --corpus 16, as the shipped hybrid-ripple; gru 12)")
     tr.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     tr.add_argument("--leave-one-road-out", action="store_true",
                     help="for each road of the dataset, train the four networks on the other roads only and write "
